@@ -1,0 +1,504 @@
+"""Estimation of the 1D trifocal tensor from bearing triplets (SPEC §8).
+
+Each feature seen in the three views gives one row ``u ⊗ v ⊗ w`` of ``A T = 0``
+(views and element order as in :mod:`tt1d_ctrl.conventions`). Two linear methods:
+
+* **calibrated (5-point)**: ``T = Nk z`` with ``Nk`` an orthonormal basis of the null
+  space of the calibration constraints ``K`` and ``z`` the last right singular vector
+  of ``A Nk``; needs ``n >= 5`` and satisfies (K1), (K2) exactly;
+* **uncalibrated (7-point)**: ``T`` is the last right singular vector of ``A``;
+  needs ``n >= 7``.
+
+Points are scaled to unit norm before the rows are built. That is the normalisation
+of this problem: with unit points and unit ``T`` the algebraic residual of a feature
+is ``|l_v| sin(delta_v)`` for each view v, with ``delta_v`` its bearing transfer error
+and ``|l_v| <= 1`` (see :func:`transfer_errors`), so least squares minimises bearing
+sines and weighs every feature alike. Only points are rescaled, not mixed by a
+per-view similarity as in projective (Hartley) normalisation, so the tensor keeps the
+form (4) and the calibration constraints still apply.
+
+Degeneracy. The dimension of the solution space is the number of singular values
+``<= rank_tol * s_max`` of the solved system, at least one. The default 1e-10 is
+five decades above the round-off of noise-free degenerate data (second-smallest
+singular value ~1e-16 relative, SPEC §8) and decades below what any real bearing
+noise gives (sigma = 1e-6 rad already gives ~1e-6), so noisy data near a degenerate
+pose (1 cm from the target: 3e-3) is never flagged. Noisy data *at* a degenerate pose
+is flagged only with a ``rank_tol`` of the order of the noise. Two near-null
+directions are then classified: antisymmetric in (i, j) (camera 2 at camera 1) or
+all with ``xi1 = xi2 = 0`` (camera 2 at the target position), to
+``max(1e-6, sqrt(rank_tol))``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+from typing import Any, Final, Literal, NamedTuple
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from tt1d_ctrl.conventions import CALIBRATION_CONSTRAINTS, I121
+from tt1d_ctrl.errors import DegenerateGeometryError
+
+__all__ = [
+    "TensorEstimate",
+    "estimate_tensor",
+    "estimate_tensor_from_points",
+    "normalize_tensor",
+    "transfer_errors",
+]
+
+#: Orthonormal basis (8, 6) of the null space of the calibration constraints.
+NULL_K: Final = np.linalg.svd(CALIBRATION_CONSTRAINTS)[2][2:].T.copy()
+NULL_K.setflags(write=False)
+
+#: |T121| / |T| below this makes the normalisation N = T / T121 meaningless.
+NORMALIZE_RTOL: Final = 1e-8
+
+# Orthonormal basis of the tensors antisymmetric in (i, j): T11k = T22k = 0,
+# T12k = -T21k. They fit every triplet when camera 2 sits at camera 1 (SPEC §8).
+_ANTISYM: Final = np.array(
+    [[0, 0, 1, 0, -1, 0, 0, 0], [0, 0, 0, 1, 0, -1, 0, 0]], dtype=float
+).T / np.sqrt(2.0)
+# Linear forms xi1 = T112 + T121 and xi2 = T212 + T221; they vanish on every
+# null-space member when camera 2 is at the target position (SPEC §3, §8).
+_XI_FORMS: Final = np.array([[0, 1, 1, 0, 0, 0, 0, 0], [0, 0, 0, 0, 0, 1, 1, 0]], float)
+_BATCH: Final = 32  # RANSAC hypotheses solved and scored together
+_TH: Final = "theta1 theta2 theta3"
+
+
+@dataclass(frozen=True, slots=True, eq=False)  # eq=False: arrays have no truth value
+class TensorEstimate:
+    """Result of a tensor estimate.
+
+    Attributes
+    ----------
+    T : ndarray, shape (8,)
+        Unit-norm tensor, element order of ``TENSOR_LABELS``, sign fixed so that
+        ``T121 >= 0`` (if ``T121 == 0``, so that the largest element is positive).
+    singular_values : ndarray, shape (6,) or (8,)
+        Singular values, descending, of the system solved: ``A Nk`` (calibrated) or
+        ``A`` (7-point), on the inliers. Zero-padded when there are fewer rows.
+    inliers : ndarray of bool, shape (n,)
+        Features used in the final fit (all of them without RANSAC).
+    residuals : ndarray, shape (n,)
+        Bearing error of each feature (``error`` of the estimate, Sampson by
+        default), radians in [0, pi/2].
+    calibrated : bool
+        Whether the calibration constraints were imposed.
+    null_space_dim : int
+        Numerical dimension of the solution space, at least 1 (module docstring).
+    degeneracy : str or None
+        ``None``; ``"camera2_at_camera1"``; ``"camera2_at_target"``; or ``"unknown"``
+        for another solution space of dimension > 1.
+    iterations : int
+        RANSAC hypotheses evaluated, 0 without RANSAC.
+    """
+
+    T: NDArray[np.float64]
+    singular_values: NDArray[np.float64]
+    inliers: NDArray[np.bool_]
+    residuals: NDArray[np.float64]
+    calibrated: bool
+    null_space_dim: int
+    degeneracy: str | None
+    iterations: int
+
+    @property
+    def normalized(self) -> NDArray[np.float64]:
+        """Normalised tensor ``N = T / T121``, shape (8,) (SPEC §2).
+
+        Raises
+        ------
+        DegenerateGeometryError
+            If ``|T121|`` is negligible relative to ``|T|``.
+        """
+        return normalize_tensor(self.T)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain JSON-serialisable summary; ``normalized`` is None when undefined."""
+        out = {f.name: getattr(self, f.name) for f in fields(self)}
+        out = {
+            k: v.tolist() if isinstance(v, np.ndarray) else v for k, v in out.items()
+        }
+        try:
+            out["normalized"] = self.normalized.tolist()
+        except DegenerateGeometryError:
+            out["normalized"] = None
+        out["n_inliers"] = int(self.inliers.sum())
+        return out
+
+
+def normalize_tensor(T: ArrayLike) -> NDArray[np.float64]:
+    """Normalise a tensor by its element T121, ``N = T / T121`` (SPEC §2).
+
+    Parameters
+    ----------
+    T : array_like, shape (8,)
+        Tensor of any scale and sign.
+
+    Returns
+    -------
+    ndarray, shape (8,)
+        ``N`` with ``N121 = 1``; independent of the scale and sign of ``T``.
+
+    Raises
+    ------
+    ValueError
+        If ``T`` is not a finite array of shape (8,).
+    DegenerateGeometryError
+        If ``|T121| <= NORMALIZE_RTOL * |T|`` (including ``T = 0``).
+    """
+    t = np.asarray(T, dtype=float)
+    if t.shape != (8,) or not np.isfinite(t).all():
+        raise ValueError(f"T must be a finite array of shape (8,), got shape {t.shape}")
+    norm = float(np.sqrt(t @ t))
+    ratio = abs(t[I121]) / norm if norm > 0.0 else 0.0
+    if not ratio > NORMALIZE_RTOL:
+        raise DegenerateGeometryError(
+            f"cannot normalise by T121: |T121|/|T| = {ratio:.1e} <= {NORMALIZE_RTOL:g}"
+            " (T121 vanishes, e.g. cos phi2 = 0 or ty1 = 0)"
+        )
+    return t / t[I121]
+
+
+def _points(arrays: tuple, names: str, bearings: bool) -> NDArray[np.float64]:
+    """Validate three views of n features; return unit 1D points, shape (3, n, 2)."""
+    a = [np.asarray(x, dtype=float) for x in arrays]
+    want = "a 1-D array of bearings (rad)" if bearings else "shape (n, 2) (1D points)"
+    for name, x in zip(names.split(), a, strict=True):
+        if x.ndim != (1 if bearings else 2) or (not bearings and x.shape[1] != 2):
+            raise ValueError(f"{name} must be {want}, got shape {x.shape}")
+    if not len(a[0]) == len(a[1]) == len(a[2]):
+        raise ValueError(
+            f"{names.replace(' ', ', ')} must hold one entry per feature each, got "
+            f"lengths {len(a[0])}, {len(a[1])}, {len(a[2])}"
+        )
+    x = np.stack(a)
+    if not np.isfinite(x).all():
+        bad = [
+            nm
+            for nm, y in zip(names.split(), a, strict=True)
+            if not np.isfinite(y).all()
+        ]
+        raise ValueError(f"{', '.join(bad)} contain non-finite values")
+    if bearings:
+        return np.stack((np.sin(x), np.cos(x)), axis=-1)
+    r = np.sqrt((x * x).sum(-1, keepdims=True))
+    if not r.all():
+        raise ValueError(f"{names} must be nonzero 1D points (a zero has no direction)")
+    return x / r
+
+
+# T[..., _LINES[v]] is the (4, 2) map from the pair product of the other two views
+# to the line l_v that view v's point must lie on: l1 = T(., v, w), l2 = T(u, ., w),
+# l3 = T(u, v, .), with pair products ordered (v w), (u w), (u v).
+_LINES: Final = np.array(
+    [
+        [[4 * i + q for i in range(2)] for q in range(4)],
+        [[4 * (q // 2) + 2 * j + q % 2 for j in range(2)] for q in range(4)],
+        [[2 * q + k for k in range(2)] for q in range(4)],
+    ]
+)
+
+
+class _Design:
+    """Rows ``A`` (n, 8) of the system, pair products (3, n, 4) and ``w`` (n, 2)."""
+
+    __slots__ = ("A", "pairs", "w")
+
+    def __init__(self, x: NDArray) -> None:
+        n, w = x.shape[1], x[2]
+        self.pairs = (x[[1, 0, 0], :, :, None] * x[[2, 2, 1], :, None, :]).reshape(
+            3, n, 4
+        )
+        self.w = w
+        self.A = (self.pairs[2][:, :, None] * w[:, None, :]).reshape(n, 8)
+
+
+def _errors(d: _Design, T: NDArray, kind: str) -> NDArray[np.float64]:
+    """Bearing error (rad) of each feature for one (8,) or many (B, 8) tensors.
+
+    ``l_v`` is the line view v's point must lie on given the two others; with unit
+    points ``l_v . p_v = T(u, v, w) = r`` for each v, and ``|l_v|^2 - r^2`` is the
+    squared derivative of ``r`` with respect to bearing v. Hence:
+
+    * ``"transfer"``: the bearing predicted in view v differs from the measured one,
+      modulo pi, by ``asin(|r| / |l_v|)``; the largest over v is
+      ``asin(|r| / min_v |l_v|)``;
+    * ``"sampson"``: ``|r| / sqrt(sum_v (|l_v|^2 - r^2))``, the first-order smallest
+      bearing perturbation (2-norm over the three views) that satisfies the
+      constraint, clipped to pi/2.
+
+    A line that vanishes (feature on a baseline, any bearing fits) implies ``r = 0``
+    and gives error 0.
+    """
+    Tb = np.atleast_2d(T)
+    lines = d.pairs @ Tb[:, _LINES]  # (B, 3, n, 2)
+    r = np.abs((lines[:, 2] * d.w).sum(-1))  # (B, n)
+    sq = (lines * lines).sum(-1)  # (B, 3, n)
+    floor = 1e-24 * (Tb * Tb).sum(-1)[:, None]
+    if kind == "sampson":
+        grad = np.maximum(sq.sum(1) - 3.0 * r * r, floor)
+        err = np.minimum(r / np.sqrt(grad), np.pi / 2)
+    else:
+        err = np.arcsin(np.minimum(r / np.sqrt(np.maximum(sq.min(1), floor)), 1.0))
+    return err[0] if np.ndim(T) == 1 else err
+
+
+def transfer_errors(
+    T: ArrayLike,
+    theta1: ArrayLike,
+    theta2: ArrayLike,
+    theta3: ArrayLike,
+    *,
+    kind: Literal["transfer", "sampson"] = "transfer",
+) -> NDArray[np.float64]:
+    """Bearing-space error of each triplet under a tensor.
+
+    Given two views the constraint is linear in the third view's point, which
+    predicts its bearing modulo pi. ``kind="transfer"`` gives the largest of the three
+    differences between predicted and measured bearings; it is ill-conditioned for
+    features near a baseline (a few percent of inliers exceed 40 sigma).
+    ``kind="sampson"`` combines the three to first order: the smallest perturbation
+    ``sqrt(d1^2 + d2^2 + d3^2)`` of the bearings that satisfies the constraint,
+    distributed like ``sigma |N(0, 1)|`` for inliers with bearing noise sigma. The
+    RANSAC inlier test uses it by default.
+
+    Parameters
+    ----------
+    T : array_like, shape (8,)
+        Tensor, any scale and sign.
+    theta1, theta2, theta3 : array_like, shape (n,)
+        Bearings (rad) of the same features in cameras 1, 2 and 3 (SPEC §1).
+    kind : {"transfer", "sampson"}
+        Which error.
+
+    Returns
+    -------
+    ndarray, shape (n,)
+        Errors in radians, in [0, pi/2]; invariant to ``theta + pi`` and to the
+        scale and sign of ``T``.
+    """
+    t = np.asarray(T, dtype=float)
+    if t.shape != (8,) or not np.isfinite(t).all():
+        raise ValueError(f"T must be a finite array of shape (8,), got shape {t.shape}")
+    if kind not in ("sampson", "transfer"):
+        raise ValueError(f"kind must be 'transfer' or 'sampson', got {kind!r}")
+    return _errors(_Design(_points((theta1, theta2, theta3), _TH, True)), t, kind)
+
+
+def _null_vectors(M: NDArray) -> tuple[NDArray, NDArray]:
+    """Singular values (descending, zero-padded to M's column count) and Vt."""
+    k, m = M.shape[-2:]
+    if k < m:  # pad with zero rows so the SVD also returns the null directions
+        pad = np.zeros((*M.shape[:-2], m - k, m))
+        M = np.concatenate((M, pad), axis=-2)
+    _, s, vt = np.linalg.svd(M, full_matrices=False)
+    return s, vt
+
+
+def _fix_sign(T: NDArray) -> NDArray:
+    ref = T[I121] if T[I121] != 0.0 else T[np.argmax(np.abs(T))]
+    return -T if ref < 0.0 else T
+
+
+def _fit(A: NDArray, calibrated: bool, rank_tol: float) -> tuple:
+    """Least-squares null vector, singular values, dimension and degeneracy."""
+    s, vt = _null_vectors(A @ NULL_K if calibrated else A)
+    dim = max(1, int(np.count_nonzero(s <= rank_tol * s[0]))) if s[0] > 0 else len(s)
+    T = vt[-1] @ NULL_K.T if calibrated else vt[-1]
+    degeneracy = None
+    if dim > 1:
+        Q = NULL_K @ vt[-dim:].T if calibrated else vt[-dim:].T  # (8, dim)
+        tol = max(1e-6, np.sqrt(rank_tol))
+        if dim == 2 and np.linalg.norm(Q - _ANTISYM @ (_ANTISYM.T @ Q)) <= tol:
+            degeneracy = "camera2_at_camera1"
+        elif np.linalg.norm(_XI_FORMS @ Q) <= tol:
+            degeneracy = "camera2_at_target"
+        else:
+            degeneracy = "unknown"
+    return _fix_sign(T / np.linalg.norm(T)), s, dim, degeneracy
+
+
+def _ransac(d: _Design, o: _Options, rng: np.random.Generator) -> tuple[NDArray, int]:
+    """MSAC over minimal samples, batched; returns the best hypothesis' inliers."""
+    n, k = len(d.A), (5 if o.calibrated else 7)
+    M = d.A @ NULL_K if o.calibrated else d.A
+    best_cost, best_in, needed, done = np.inf, np.ones(n, bool), o.max_iterations, 0
+    while done < needed:
+        nb = min(_BATCH, o.max_iterations - done)
+        if n == k:
+            idx = np.broadcast_to(np.arange(n), (nb, n))
+        else:
+            idx = np.argpartition(rng.random((nb, n)), k, axis=1)[:, :k]
+        vt = _null_vectors(M[idx])[1]
+        hyp = vt[:, -1] @ NULL_K.T if o.calibrated else vt[:, -1]
+        err = _errors(d, hyp, o.error)
+        cost = (np.minimum(err, o.threshold) ** 2).sum(axis=1)
+        b, done = int(np.argmin(cost)), done + nb
+        if cost[b] < best_cost:
+            best_cost, best_in = cost[b], err[b] < o.threshold
+            w = best_in.mean() ** k  # probability that a sample is all inliers
+            if w >= 1.0:
+                needed = done
+            elif w > 0.0:
+                trials = np.log(1.0 - o.confidence) / np.log1p(-w)
+                needed = min(o.max_iterations, int(np.ceil(trials)))
+    return best_in, done
+
+
+class _Options(NamedTuple):  # a NamedTuple: cheaper to build than a dataclass
+    calibrated: bool
+    ransac: bool
+    threshold: float
+    confidence: float
+    max_iterations: int
+    error: str
+    strict: bool
+    rank_tol: float
+
+    def check(self, n: int) -> None:
+        k = 5 if self.calibrated else 7
+        if n < k:
+            method = "calibrated (5-point)" if self.calibrated else "7-point"
+            raise DegenerateGeometryError(
+                f"{method} estimation needs at least {k} bearing triplets, got {n}"
+            )
+        if self.error not in ("sampson", "transfer"):
+            raise ValueError(f"error must be 'sampson' or 'transfer': {self.error!r}")
+        ok = self.threshold > 0 and 0 < self.confidence < 1 and self.max_iterations >= 1
+        if not ok:
+            raise ValueError(
+                "need threshold > 0 (rad), 0 < confidence < 1, max_iterations >= 1, "
+                f"got {self.threshold}, {self.confidence}, {self.max_iterations}"
+            )
+
+
+def _estimate(x: NDArray, o: _Options, rng: Any) -> TensorEstimate:
+    o.check(x.shape[1])
+    d = _Design(x)
+    iterations, inliers = 0, np.ones(x.shape[1], dtype=bool)
+    if not o.ransac:
+        fit = _fit(d.A, o.calibrated, o.rank_tol)
+        return _result(fit, inliers, _errors(d, fit[0], o.error), o, iterations)
+    inliers, iterations = _ransac(d, o, np.random.default_rng(rng))
+    fit = _fit(d.A[inliers], o.calibrated, o.rank_tol)
+    residuals = _errors(d, fit[0], o.error)
+    cost = float((np.minimum(residuals, o.threshold) ** 2).sum())
+    for _ in range(5):  # refit on the inliers while the MSAC cost improves
+        new = residuals < o.threshold
+        if new.sum() < (5 if o.calibrated else 7) or np.array_equal(new, inliers):
+            break
+        cand = _fit(d.A[new], o.calibrated, o.rank_tol)
+        res = _errors(d, cand[0], o.error)
+        new_cost = float((np.minimum(res, o.threshold) ** 2).sum())
+        if new_cost >= cost:
+            break
+        inliers, fit, residuals, cost = new, cand, res, new_cost
+    return _result(fit, inliers, residuals, o, iterations)
+
+
+def _result(
+    fit: tuple, inliers: NDArray, residuals: NDArray, o: _Options, iterations: int
+) -> TensorEstimate:
+    T, s, dim, degeneracy = fit
+    if o.strict and dim > 1:
+        raise DegenerateGeometryError(
+            f"tensor not determined: solution space of dimension {dim} "
+            f"({degeneracy}); last singular values {s[-dim - 1 :].tolist()}"
+        )
+    for a in (T, s, inliers, residuals):
+        a.setflags(write=False)
+    return TensorEstimate(
+        T, s, inliers, residuals, o.calibrated, dim, degeneracy, iterations
+    )
+
+
+def estimate_tensor(
+    theta1: ArrayLike,
+    theta2: ArrayLike,
+    theta3: ArrayLike,
+    *,
+    calibrated: bool = True,
+    ransac: bool = False,
+    threshold: float = 0.025,
+    confidence: float = 0.999,
+    max_iterations: int = 2000,
+    rng: np.random.Generator | int | None = None,
+    error: Literal["sampson", "transfer"] = "sampson",
+    strict: bool = False,
+    rank_tol: float = 1e-10,
+) -> TensorEstimate:
+    """Estimate the 1D trifocal tensor from bearing triplets (SPEC §8).
+
+    Parameters
+    ----------
+    theta1, theta2, theta3 : array_like, shape (n,)
+        Bearings (rad) of the same n features in camera 1 (auxiliary), camera 2
+        (current) and camera 3 (target), convention of SPEC §1. ``theta + pi``
+        is the same measurement.
+    calibrated : bool
+        True: 5-point method with (K1), (K2) imposed, ``n >= 5``. False: 7-point
+        method, ``n >= 7``.
+    ransac : bool
+        Robust estimate: MSAC over minimal samples with an adaptive number of
+        iterations, then least-squares refits on the inliers until they settle.
+    threshold : float
+        Inlier bound (rad) on the ``error`` of each triplet, also used for the
+        ``inliers`` of the result. The Sampson error of an inlier is distributed like
+        ``sigma |N(0, 1)|``, so about 3 sigma; the default 0.025 suits 0.5 deg.
+    confidence : float
+        Probability, in (0, 1), of drawing at least one all-inlier sample.
+    max_iterations : int
+        Upper bound on the RANSAC hypotheses.
+    rng : numpy.random.Generator or int or None
+        Source (or seed) of the RANSAC samples.
+    error : {"sampson", "transfer"}
+        Bearing error of the inlier test and of ``residuals``, the ``kind`` of
+        :func:`transfer_errors`; ``"transfer"`` needs a much larger threshold.
+    strict : bool
+        Raise instead of returning when the solution space has dimension > 1.
+    rank_tol : float
+        Relative singular-value bound of the dimension test (module docstring).
+
+    Returns
+    -------
+    TensorEstimate
+        Unit-norm tensor with diagnostics.
+
+    Raises
+    ------
+    ValueError
+        Bad shapes, non-finite bearings or bad RANSAC settings.
+    DegenerateGeometryError
+        Too few triplets, or (``strict=True``) a solution space of dimension > 1.
+    """
+    x = _points((theta1, theta2, theta3), _TH, True)
+    opts = (calibrated, ransac, threshold, confidence, max_iterations, error)
+    return _estimate(x, _Options(*opts, strict, rank_tol), rng)
+
+
+def estimate_tensor_from_points(
+    u: ArrayLike, v: ArrayLike, w: ArrayLike, **options: Any
+) -> TensorEstimate:
+    """Estimate the tensor from homogeneous 1D points, e.g. perspective ``(u_n, 1)``.
+
+    Each point is scaled to unit norm first (the module docstring says why this and
+    not a projective normalisation); the result is the same as :func:`estimate_tensor`
+    on the bearings ``atan2(p_1, p_2)``.
+
+    Parameters
+    ----------
+    u, v, w : array_like, shape (n, 2)
+        Points of the same features in cameras 1, 2 and 3, nonzero, any scale/sign.
+    **options
+        Keywords of :func:`estimate_tensor` (``calibrated``, ``ransac``, ...).
+
+    Returns
+    -------
+    TensorEstimate
+        Unit-norm tensor with diagnostics.
+    """
+    x = _points((u, v, w), "u v w", False)
+    return estimate_tensor(*np.arctan2(x[..., 0], x[..., 1]), **options)
