@@ -120,7 +120,9 @@ def rotation(phi: float) -> NDArray[np.float64]:
 def _as_pose(pose: ArrayLike) -> NDArray[np.float64]:
     c = np.asarray(pose, dtype=float)
     if c.shape != (3,):
-        raise ValueError(f"pose must be (x, y, phi) with shape (3,), got shape {c.shape}")
+        raise ValueError(
+            f"pose must be (x, y, phi) with shape (3,), got shape {c.shape}"
+        )
     if not np.all(np.isfinite(c)):
         raise ValueError(f"pose must be finite, got {c.tolist()}")
     return c
@@ -158,7 +160,9 @@ def camera_coordinates(pose: ArrayLike, points: ArrayLike) -> NDArray[np.float64
     p = _as_points(points)
     d = p - c[:2]
     cphi, sphi = np.cos(c[2]), np.sin(c[2])
-    return np.column_stack((cphi * d[:, 0] + sphi * d[:, 1], -sphi * d[:, 0] + cphi * d[:, 1]))
+    return np.column_stack(
+        (cphi * d[:, 0] + sphi * d[:, 1], -sphi * d[:, 0] + cphi * d[:, 1])
+    )
 
 
 def bearings(pose: ArrayLike, points: ArrayLike) -> NDArray[np.float64]:

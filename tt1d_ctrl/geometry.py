@@ -1,0 +1,63 @@
+"""The 1D trifocal tensor of given poses and its constraint (SPEC §1-§3).
+
+``tensor_from_poses`` evaluates the generated function derived from the projection
+matrices (``derivations/tensor.py``); the conventions are those of
+:mod:`tt1d_ctrl.conventions`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from tt1d_ctrl.conventions import _as_pose, bearing_to_point, trifocal_rows
+from tt1d_ctrl.functions import evaluate
+
+__all__ = ["tensor_from_poses", "trifocal_residuals"]
+
+
+def tensor_from_poses(c1: ArrayLike, c2: ArrayLike) -> NDArray[np.float64]:
+    """Metric 1D trifocal tensor of cameras 1 and 2, camera 3 at the origin (eq. (4)).
+
+    Parameters
+    ----------
+    c1, c2 : array_like, shape (3,)
+        Poses ``(x, y, phi)`` of camera 1 (fixed auxiliary view) and camera 2
+        (current view) in metres and radians, in the frame of camera 3.
+
+    Returns
+    -------
+    ndarray, shape (8,)
+        ``[T111, T112, T121, T122, T211, T212, T221, T222]`` in metres.
+
+    Examples
+    --------
+    >>> T = tensor_from_poses([0.5, -2.0, 0.0], [0.0, 0.0, 0.0])
+    >>> np.round(T, 6).tolist()
+    [0.0, -2.0, 2.0, 0.0, 0.0, -0.5, 0.5, 0.0]
+    """
+    (T,) = evaluate("tensor_from_poses", _as_pose(c1), _as_pose(c2))
+    return T + 0.0  # turn -0.0 into 0.0 for readable output
+
+
+def trifocal_residuals(
+    T: ArrayLike, theta1: ArrayLike, theta2: ArrayLike, theta3: ArrayLike
+) -> NDArray[np.float64]:
+    """Algebraic residuals ``sum_ijk T_ijk u_i v_j w_k`` of eq. (3), one per triplet.
+
+    Parameters
+    ----------
+    T : array_like, shape (8,)
+        Tensor in the package order; scale it to unit norm for comparable residuals.
+    theta1, theta2, theta3 : array_like, shape (n,)
+        Bearings (rad) of the same features in cameras 1, 2 and 3.
+
+    Returns
+    -------
+    ndarray, shape (n,)
+        Zero for exact correspondences and the true tensor.
+    """
+    rows = trifocal_rows(
+        bearing_to_point(theta1), bearing_to_point(theta2), bearing_to_point(theta3)
+    )
+    return rows @ np.asarray(T, dtype=float)
