@@ -1,0 +1,191 @@
+"""Tests of the ``tt1d`` command line: ``estimate``, ``derive`` and ``--help``."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tt1d_ctrl.cli import main
+from tt1d_ctrl.conventions import bearings
+from tt1d_ctrl.geometry import tensor_from_poses
+
+ROOT = Path(__file__).resolve().parents[1]
+ORIGIN = np.zeros(3)
+C1 = np.array([-0.55, -1.35, -0.61])
+C2 = np.array([-0.30, -0.90, -0.35])
+
+
+def write_csv(path: Path, rng, n=12, deg=False, extra_column=True) -> np.ndarray:
+    """Noise-free bearing triplets of n random points; returns the true N."""
+    P = rng.uniform(-6, 6, (n, 2))
+    P = P[np.hypot(*P.T) > 0.5]  # keep every point away from the cameras
+    th = np.column_stack([bearings(c, P) for c in (C1, C2, ORIGIN)])
+    if deg:
+        th = np.degrees(th)
+    header = "id,theta1,theta2,theta3" if extra_column else "theta1,theta2,theta3"
+    lines = [header]
+    for i, row in enumerate(th):
+        cells = [repr(float(t)) for t in row]
+        lines.append(",".join(([str(i)] if extra_column else []) + cells))
+    path.write_text("\n".join(lines) + "\n")
+    T = tensor_from_poses(C1, C2)
+    return T / T[2]
+
+
+def one_error_line(err: str) -> str:
+    lines = err.splitlines()
+    assert len(lines) == 1, err
+    assert lines[0].startswith("tt1d estimate: error:"), err
+    assert "Traceback" not in err
+    return lines[0]
+
+
+# ----------------------------------------------------------------------------------
+# tt1d estimate
+
+
+@pytest.mark.parametrize("deg", [False, True])
+def test_estimate_good_csv(tmp_path, rng, capsys, deg):
+    csv = tmp_path / "triplets.csv"
+    N = write_csv(csv, rng, deg=deg)
+    args = ["estimate", str(csv)] + (["--deg"] if deg else [])
+    assert main(args) == 0
+    out, err = capsys.readouterr()
+    assert err == ""
+    result = json.loads(out)
+    # Noise-free calibrated solve on 12 points, round-tripped through repr() text
+    # (and radians() for --deg): observed ~1e-13; 1e-9 as in the estimation tests.
+    np.testing.assert_allclose(result["normalized"], N, rtol=1e-9, atol=1e-9)
+    assert result["n_inliers"] == len(result["inliers"])
+    assert result["null_space_dim"] == 1 and result["degeneracy"] is None
+
+
+def test_estimate_uncalibrated_and_ransac(tmp_path, rng, capsys):
+    csv = tmp_path / "triplets.csv"
+    N = write_csv(csv, rng, n=15, extra_column=False)
+    assert (
+        main(["estimate", str(csv), "--uncalibrated", "--ransac", "--seed", "3"]) == 0
+    )
+    result = json.loads(capsys.readouterr().out)
+    assert result["calibrated"] is False
+    # Noise-free data: every RANSAC hypothesis from inliers is exact (1e-9 as above).
+    np.testing.assert_allclose(result["normalized"], N, rtol=1e-9, atol=1e-9)
+
+
+def test_estimate_out_file_and_force(tmp_path, rng, capsys):
+    csv = tmp_path / "triplets.csv"
+    write_csv(csv, rng)
+    out = tmp_path / "est.json"
+    out.write_text("old\n")
+    assert main(["estimate", str(csv), "--out", str(out)]) == 2
+    line = one_error_line(capsys.readouterr().err)
+    assert "--force" in line
+    assert out.read_text() == "old\n"  # untouched
+    assert main(["estimate", str(csv), "--out", str(out), "--force"]) == 0
+    printed = capsys.readouterr().out
+    assert json.loads(out.read_text()) == json.loads(printed)
+
+
+def _bad_inputs(tmp_path: Path) -> dict[str, tuple[Path, str]]:
+    """Bad CSV files, each with a word the one-line message must contain."""
+    good_rows = ["0.1,0.2,0.3", "0.4,0.5,0.6", "0.7,0.8,0.9", "1.0,1.1,1.2"]
+    cases = {
+        "missing file": (tmp_path / "nowhere.csv", "no such file"),
+        "wrong columns": ("a,b,c\n1,2,3\n", "missing column"),
+        "fewer than 5 rows": (
+            "theta1,theta2,theta3\n" + "\n".join(good_rows),
+            "at least 5",
+        ),
+        "NaN cell": (
+            "theta1,theta2,theta3\n" + "\n".join([*good_rows, "nan,0.1,0.2"]),
+            "not finite",
+        ),
+        "non-number cell": (
+            "theta1,theta2,theta3\n" + "\n".join([*good_rows, "0.1,abc,0.2"]),
+            "not a number",
+        ),
+    }
+    out = {}
+    for i, (name, (content, word)) in enumerate(cases.items()):
+        if isinstance(content, Path):
+            out[name] = (content, word)
+            continue
+        path = tmp_path / f"bad{i}.csv"
+        path.write_text(content + "\n")
+        out[name] = (path, word)
+    return out
+
+
+@pytest.mark.parametrize(
+    "case",
+    ["missing file", "wrong columns", "fewer than 5 rows", "NaN cell", "non-number"],
+)
+def test_estimate_bad_input_is_one_line_and_exit_2(tmp_path, capsys, case):
+    cases = _bad_inputs(tmp_path)
+    path, word = cases[next(k for k in cases if k.startswith(case))]
+    assert main(["estimate", str(path)]) == 2
+    out, err = capsys.readouterr()
+    assert out == ""
+    assert word in one_error_line(err)
+
+
+@pytest.mark.parametrize("case", ["missing file", "NaN cell"])
+def test_estimate_bad_input_in_a_subprocess(tmp_path, case):
+    path, word = _bad_inputs(tmp_path)[case]
+    proc = subprocess.run(
+        [sys.executable, "-m", "tt1d_ctrl.cli", "estimate", str(path)],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+        timeout=120,
+    )
+    assert proc.returncode == 2, proc.stderr
+    assert proc.stdout == ""
+    assert word in one_error_line(proc.stderr)
+
+
+# ----------------------------------------------------------------------------------
+# tt1d derive --check
+
+
+def test_derive_check_is_clean_on_the_checkout(capsys):
+    assert main(["derive", "--check"]) == 0
+    out, err = capsys.readouterr()
+    assert "fresh" in out and err == ""
+
+
+def test_derive_check_reports_a_tampered_copy(tmp_path, capsys):
+    ignore = shutil.ignore_patterns("__pycache__", "*.pyc")
+    for folder in ("tt1d_ctrl", "derivations", "reports"):
+        shutil.copytree(ROOT / folder, tmp_path / folder, ignore=ignore)
+    tampered = tmp_path / "tt1d_ctrl" / "_generated" / "tensor.py"
+    text = tampered.read_text()
+    assert "ca.sin(phi1)" in text
+    tampered.write_text(text.replace("ca.sin(phi1)", "ca.cos(phi1)", 1))
+    assert main(["derive", "--check", "--root", str(tmp_path)]) == 1
+    out, err = capsys.readouterr()
+    assert f"{tampered} (committed)" in out  # the unified diff names the file
+    assert "-    w0 = ca.cos(phi1)" in out and "+    w0 = ca.sin(phi1)" in out
+    assert "1 generated file(s) are stale" in err and "tt1d derive" in err
+    assert tampered.read_text() != text  # --check writes nothing
+
+
+# ----------------------------------------------------------------------------------
+# help
+
+
+@pytest.mark.parametrize("argv", [["--help"], ["estimate", "--help"]])
+def test_help_exits_0(capsys, argv):
+    with pytest.raises(SystemExit) as exc:
+        main(argv)
+    assert exc.value.code == 0
+    out = capsys.readouterr().out
+    assert out.startswith("usage: tt1d")
+    if "estimate" in argv:
+        assert "theta1,theta2,theta3" in out and "--deg" in out
