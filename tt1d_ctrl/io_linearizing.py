@@ -1,0 +1,90 @@
+"""Input-output linearising control of the camera position (paper §IV-B, SPEC §7).
+
+With ``M(phi) = [[-s, -ell c], [c, -ell s]]`` (``det M = ell``), eq. (12) reads
+``xi_{k+1} = xi_k + Ts (M u - xd')`` for the position error ``xi = (x, y) - (x_d,
+y_d)`` (called xi in the paper; a different quantity from the IB outputs, E14). The
+law (13), ``u = M^-1 nu`` with ``nu = -k xi + xd'``, gives ``xi_{k+1} = (1 - k Ts)
+xi_k``: exponentially stable iff ``0 < k Ts < 2`` (E11), monotone for ``k Ts <= 1``.
+The heading is the zero dynamics; the parabolic reference arrives tangent to the y
+axis so that it ends near 0.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from tt1d_ctrl.functions import Evaluator
+from tt1d_ctrl.references import parabolic_reference
+from tt1d_ctrl.scenario import PBParams
+
+__all__ = ["IOLinearizingController"]
+
+
+class IOLinearizingController:
+    """Law (13) tracking a parabolic reference that reaches the target at ``tau``.
+
+    Parameters
+    ----------
+    params : PBParams
+        ``Ts`` (s), ``tau`` (s), gains ``k`` (1/s).
+    ell : float
+        Camera offset ahead of the axle (m); must not be 0.
+
+    Raises
+    ------
+    ValueError
+        If ``ell == 0`` (the law is singular) or some ``k Ts`` is outside (0, 2).
+    """
+
+    def __init__(self, params: PBParams, ell: float) -> None:
+        if ell == 0 or not np.isfinite(ell):
+            raise ValueError(
+                f"ell = {ell}: the IO-linearising law (13) needs a camera offset "
+                "ell != 0 (det M = ell)"
+            )
+        for i, k in enumerate(params.k):
+            if not 0 < k * params.Ts < 2:
+                raise ValueError(
+                    f"k[{i}] = {k} with Ts = {params.Ts}: k Ts = {k * params.Ts:.3g} "
+                    "must lie in (0, 2) (SPEC E11)"
+                )
+        self.params = params
+        self._k = np.asarray(params.k, dtype=float)
+        self._io = Evaluator("io_linearization")
+        self._io.inputs[1][...] = ell
+        self.t0: float | None = None
+        self.start_xy = np.zeros(2)
+
+    def start(self, t: float, x_hat: NDArray[np.float64]) -> None:
+        """Start the reference at time ``t`` (s) from the estimated position."""
+        self.t0 = t
+        self.start_xy = np.array(x_hat[:2], dtype=float)
+        parabolic_reference(0.0, self.start_xy, self.params.tau)  # validates y0 != 0
+
+    def reference(self, t: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Reference position (m) and velocity (m/s) at time ``t`` (s)."""
+        if self.t0 is None:
+            raise RuntimeError("IOLinearizingController.start() must be called first")
+        return parabolic_reference(t - self.t0, self.start_xy, self.params.tau)
+
+    def __call__(
+        self, t: float, x_hat: NDArray[np.float64]
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        """Command ``(v, omega)`` from the estimated pose ``x_hat`` (3,) at ``t``.
+
+        Returns
+        -------
+        u : ndarray, shape (2,)
+            ``(v, omega)`` in m/s and rad/s.
+        error : ndarray, shape (2,)
+            Position tracking error ``xi`` (m).
+        ref : ndarray, shape (2,)
+            Reference position (m).
+        """
+        ref, ref_rate = self.reference(t)
+        err = x_hat[:2] - ref
+        nu = -self._k * err + ref_rate
+        self._io.inputs[0][...] = x_hat[2]
+        _, m_inv = self._io.run()
+        return m_inv @ nu, err, ref

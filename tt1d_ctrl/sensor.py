@@ -1,0 +1,170 @@
+"""The measurement path: bearings of landmarks and the tensor estimated from them.
+
+:class:`BearingSensor` is an ideal central camera that returns bearings (SPEC §1) with
+Gaussian noise, wrong correspondences (outliers) and dropped points. The images of
+camera 1 (auxiliary view) and camera 3 (target view) are taken once, with their own
+noise; the current view is taken at every step.
+
+:class:`TensorMeter` turns bearing triplets into the normalised tensor ``N = T / T121``
+at every step (calibrated 5-point method; RANSAC when outliers are configured) and
+says whether the estimate is *determined*: its null space must be one-dimensional,
+i.e. the two smallest singular values must differ by the factor ``min_gap``. It is
+not when camera 2 is at camera 1 (SPEC §8, E13), which is where the run starts when
+camera 1 is the initial view. Nothing here sees the true pose except the sensor's
+own projection of the landmarks.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from tt1d_ctrl.conventions import I121, bearings, wrap_angle
+from tt1d_ctrl.errors import DegenerateGeometryError
+from tt1d_ctrl.estimation import estimate_tensor
+from tt1d_ctrl.functions import Evaluator
+from tt1d_ctrl.scenario import SensorParams
+
+__all__ = ["BearingSensor", "TensorMeasurement", "TensorMeter"]
+
+_TARGET = np.zeros(3)
+
+
+class BearingSensor:
+    """Bearings of fixed landmarks from the three views, with configurable errors.
+
+    Parameters
+    ----------
+    landmarks : ndarray, shape (n, 3)
+        Landmark positions (m); height is ignored (planar bearings).
+    camera1 : ndarray, shape (3,)
+        True pose of the auxiliary view (m, m, rad).
+    params : SensorParams
+        Noise (rad), outlier and dropout fractions.
+    rng : numpy.random.Generator
+        Source of every random error.
+    """
+
+    def __init__(
+        self,
+        landmarks: NDArray[np.float64],
+        camera1: NDArray[np.float64],
+        params: SensorParams,
+        rng: np.random.Generator,
+    ) -> None:
+        self.landmarks = np.asarray(landmarks, dtype=float)
+        self.params = params
+        self._rng = rng
+        self.theta1 = self._view(camera1)
+        self.theta3 = self._view(_TARGET)
+
+    def _view(self, pose: NDArray[np.float64]) -> NDArray[np.float64]:
+        theta = bearings(pose, self.landmarks)
+        if self.params.noise > 0:
+            theta = theta + self.params.noise * self._rng.standard_normal(theta.shape)
+        return wrap_angle(theta)
+
+    def measure(
+        self, pose: NDArray[np.float64]
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray]:
+        """Bearing triplets of the landmarks seen from the current ``pose``.
+
+        Returns
+        -------
+        theta1, theta2, theta3 : ndarray, shape (m,)
+            Bearings (rad) in cameras 1, 2 (current) and 3 of the points kept.
+        index : ndarray of int, shape (m,)
+            Which landmarks they are (dropped points are left out; an outlier keeps
+            its index but its current bearing is a random direction).
+        """
+        p = self.params
+        theta2 = self._view(pose)
+        n = theta2.shape[0]
+        index = np.arange(n)
+        if p.dropout_fraction > 0:
+            keep = self._rng.random(n) >= p.dropout_fraction
+            index = index[keep]
+        if p.outlier_fraction > 0:
+            wrong = self._rng.random(index.shape[0]) < p.outlier_fraction
+            theta2 = theta2.copy()
+            theta2[index[wrong]] = self._rng.uniform(-np.pi, np.pi, int(wrong.sum()))
+        return self.theta1[index], theta2[index], self.theta3[index], index
+
+
+@dataclass(frozen=True, slots=True)
+class TensorMeasurement:
+    """One normalised tensor measurement.
+
+    ``N`` (8,) normalised tensor (``T / T121``); ``determined``: the estimate has a
+    one-dimensional null space (``gap >= min_gap``); ``gap``: ratio of the two smallest
+    singular values; ``n_used``: triplets used (inliers for RANSAC).
+    """
+
+    N: NDArray[np.float64]
+    determined: bool
+    gap: float
+    n_used: int
+
+
+class TensorMeter:
+    """Normalised tensor from bearing triplets, every step.
+
+    Parameters
+    ----------
+    params : SensorParams
+        Mode ("estimated" or "analytic"), RANSAC threshold, ``min_gap``.
+    camera1 : ndarray, shape (3,)
+        True pose of camera 1: used **only** in the analytic mode (ground truth, for
+        analysis), never by the estimated mode.
+    seed : int
+        Seed of the RANSAC sampling.
+    """
+
+    def __init__(
+        self, params: SensorParams, camera1: NDArray[np.float64], seed: int = 0
+    ) -> None:
+        self.params = params
+        self._rng = np.random.default_rng(seed)
+        self._analytic = Evaluator("tensor_from_poses")
+        self._analytic.inputs[0][...] = camera1
+
+    def analytic(self, pose: NDArray[np.float64]) -> TensorMeasurement:
+        """The exact normalised tensor of the true ``pose`` (analysis only)."""
+        self._analytic.inputs[1][...] = pose
+        (T,) = self._analytic.run()
+        if abs(T[I121]) < 1e-12 * max(1.0, float(np.abs(T).max())):
+            raise DegenerateGeometryError("T121 = 0: the normalisation is undefined")
+        return TensorMeasurement(T / T[I121], True, np.inf, 0)
+
+    def estimate(
+        self,
+        theta1: NDArray[np.float64],
+        theta2: NDArray[np.float64],
+        theta3: NDArray[np.float64],
+    ) -> TensorMeasurement:
+        """Estimate ``N`` from bearing triplets (rad), flagging an undetermined one."""
+        p = self.params
+        if theta1.shape[0] < 5:
+            raise DegenerateGeometryError(
+                f"only {theta1.shape[0]} bearing triplets survive; the calibrated "
+                "estimate needs at least 5"
+            )
+        est = estimate_tensor(
+            theta1,
+            theta2,
+            theta3,
+            ransac=p.outlier_fraction > 0,
+            threshold=p.ransac_threshold,
+            rng=self._rng,
+        )
+        sv = est.singular_values
+        gap = float(sv[-2] / max(sv[-1], 1e-15 * sv[0]))
+        determined = gap >= p.min_gap
+        T = est.T
+        if abs(T[I121]) < 1e-9:
+            if determined:
+                raise DegenerateGeometryError("estimated T121 = 0: cannot normalise")
+            return TensorMeasurement(np.zeros(8), False, gap, int(est.inliers.sum()))
+        return TensorMeasurement(T / T[I121], determined, gap, int(est.inliers.sum()))

@@ -1,0 +1,275 @@
+"""Closed-loop simulation of both schemes: robot, sensor, estimation, control.
+
+The loop runs at the controller's period (IB: ``1 / ib.rate``; PB: ``pb.Ts``). At
+each step the sensor takes the current view, the tensor is estimated from the
+bearing triplets, the controller (and for PB the filter) maps it to a command, the
+actuators accept it at most at their actuation rate, and the plant moves exactly
+under the held command. Ground truth reaches only the plant, the sensor's projection
+and the analysis below; never a controller or the filter.
+
+Start at camera 1 (``scene.camera1 = "initial"``, as in the paper): the tensor is not
+determined while camera 2 is at camera 1 (SPEC E13). The IB scheme then drives
+straight ahead at ``ib.bootstrap_v`` until the estimate is determined and starts its
+references from that first determined measurement; the PB filter only predicts
+(from its stated prior) until then. Both choices use no ground truth.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from tt1d_ctrl.conventions import I111, I122, I211, wrap_angle
+from tt1d_ctrl.metrics import chattering, pose_error
+from tt1d_ctrl.robot import Robot
+from tt1d_ctrl.scenario import Scenario
+from tt1d_ctrl.sensor import BearingSensor, TensorMeasurement, TensorMeter
+from tt1d_ctrl.sliding_mode import Phase, SlidingModeController
+
+__all__ = ["SimulationResult", "simulate"]
+
+#: Measured elements of the EKF: (T122, T211, T111) / T121.
+MEASURED = np.array([I122, I211, I111])
+
+
+@dataclass(slots=True)
+class SimulationResult:
+    """Time-major record of a run (``n`` control steps, ``n + 1`` poses).
+
+    Attributes
+    ----------
+    t : (n + 1,) s.  x : (n + 1, 3) true camera pose (m, m, rad).
+    u : (n, 2) command executed by the robot (m/s, rad/s).
+    N : (n, 8) measured normalised tensor (zeros where not ``determined``).
+    determined : (n,) bool.  outputs, refs : (n, 2) controlled outputs and references
+    (IB: xi; PB: estimated position, m).  s : (n, 2) IB sliding surfaces or PB
+    tracking errors.  det : (n,) det of the IB decoupling matrix.  phase : (n,) int.
+    x_hat : (n + 1, 3) and sigma : (n + 1, 3) PB estimate and its standard deviations
+    (None for IB).  nees, nis : (n,) PB filter consistency (nan before updates).
+    summary : dict, the run's figures (see :func:`summarize`).
+    """
+
+    scenario: Scenario
+    t: NDArray[np.float64]
+    x: NDArray[np.float64]
+    u: NDArray[np.float64]
+    N: NDArray[np.float64]
+    determined: NDArray[np.bool_]
+    outputs: NDArray[np.float64]
+    refs: NDArray[np.float64]
+    s: NDArray[np.float64]
+    det: NDArray[np.float64]
+    phase: NDArray[np.int_]
+    x_hat: NDArray[np.float64] | None = None
+    sigma: NDArray[np.float64] | None = None
+    nis: NDArray[np.float64] | None = None
+    nees: NDArray[np.float64] | None = None
+    events: dict[str, float | None] = field(default_factory=dict)
+    summary: dict = field(default_factory=dict)
+
+
+def _allocate(sc: Scenario, n: int) -> SimulationResult:
+    pb = sc.scheme == "pb"
+    return SimulationResult(
+        scenario=sc,
+        t=np.zeros(n + 1),
+        x=np.zeros((n + 1, 3)),
+        u=np.zeros((n, 2)),
+        N=np.zeros((n, 8)),
+        determined=np.zeros(n, dtype=bool),
+        outputs=np.zeros((n, 2)),
+        refs=np.zeros((n, 2)),
+        s=np.zeros((n, 2)),
+        det=np.zeros(n),
+        phase=np.zeros(n, dtype=int),
+        x_hat=np.zeros((n + 1, 3)) if pb else None,
+        sigma=np.zeros((n + 1, 3)) if pb else None,
+        nis=np.full(n, np.nan) if pb else None,
+        nees=np.full(n, np.nan) if pb else None,
+    )
+
+
+class _Measure:
+    """Sensor + tensor meter, in the mode the scenario asks for."""
+
+    def __init__(self, sc: Scenario, camera1: NDArray[np.float64], rng) -> None:
+        self.sensor = BearingSensor(sc.scene.landmarks(), camera1, sc.sensor, rng)
+        self.meter = TensorMeter(sc.sensor, camera1, seed=sc.seed)
+        self.analytic = sc.sensor.mode == "analytic"
+
+    def __call__(self, pose: NDArray[np.float64]) -> TensorMeasurement:
+        if self.analytic:
+            return self.meter.analytic(pose)
+        th1, th2, th3, _ = self.sensor.measure(pose)
+        return self.meter.estimate(th1, th2, th3)
+
+
+def _camera1(sc: Scenario) -> NDArray[np.float64]:
+    if sc.scene.camera1 == "pose":
+        return np.array(sc.scene.camera1_pose, dtype=float)
+    return np.array(sc.robot.x0, dtype=float)
+
+
+def simulate(
+    sc: Scenario, *, progress: Callable[[int, int], None] | None = None
+) -> SimulationResult:
+    """Run the closed loop of a scenario.
+
+    Parameters
+    ----------
+    sc : Scenario
+        All parameters (see :mod:`tt1d_ctrl.scenario`).
+    progress : callable, optional
+        Called as ``progress(step, total)`` after every step (for progress bars).
+
+    Returns
+    -------
+    SimulationResult
+        Time-major arrays and the summary.
+    """
+    period = 1.0 / sc.ib.rate if sc.scheme == "ib" else sc.pb.Ts
+    n = max(1, math.ceil(sc.duration / period - 1e-9))
+    rng = np.random.default_rng(sc.seed)
+    robot = Robot(sc.robot, rng)
+    camera1 = _camera1(sc)
+    measure = _Measure(sc, camera1, rng)
+    res = _allocate(sc, n)
+    res.x[0] = robot.x
+    if sc.scheme == "ib":
+        step, belief = _ib_stepper(sc, res), None
+    else:
+        step, belief = _pb_stepper(sc, res, camera1, robot)
+    for k in range(n):
+        t = k * period
+        m = measure(robot.x)
+        res.N[k] = m.N
+        res.determined[k] = m.determined
+        u = step(k, t, m)
+        if belief is not None:
+            _log_belief(res, k, belief(False))
+        robot.command(u)
+        res.u[k] = robot.u
+        robot.advance(period)
+        res.t[k + 1] = robot.t
+        res.x[k + 1] = robot.x
+        if progress is not None:
+            progress(k + 1, n)
+    if belief is not None:
+        _log_belief(res, n, belief(True))
+    res.summary = summarize(res, period)
+    return res
+
+
+def _ib_stepper(sc: Scenario, res: SimulationResult):
+    ctrl = SlidingModeController(sc.ib, sc.robot.ell)
+    res.events.update(loop_closed_s=None)
+
+    def step(k: int, t: float, m: TensorMeasurement) -> NDArray[np.float64]:
+        if ctrl.t0 is None:
+            if not m.determined:
+                res.phase[k] = Phase.BOOTSTRAP
+                return np.array([sc.ib.bootstrap_v, 0.0])
+            ctrl.start(t, m.N)
+            res.events["loop_closed_s"] = t
+        u, st = ctrl(t, m.N)
+        res.outputs[k], res.refs[k], res.s[k] = st.xi, st.ref, st.s
+        res.det[k], res.phase[k] = st.det, st.phase
+        res.events["switch_time_s"] = ctrl.switch_time
+        res.events["step2_start_s"] = ctrl.step2_time
+        return u
+
+    return step
+
+
+def _pb_stepper(
+    sc: Scenario, res: SimulationResult, camera1: NDArray[np.float64], robot: Robot
+):
+    from tt1d_ctrl.ekf import FilterParams, TensorEKF
+    from tt1d_ctrl.io_linearizing import IOLinearizingController
+
+    p = sc.pb
+    prior = np.array(p.prior_pose if p.prior_pose is not None else sc.robot.x0)
+    # Camera 1 as the filter knows it: the stated prior when it is the start view.
+    c1_hat = prior.copy() if sc.scene.camera1 == "initial" else camera1
+    params = FilterParams(
+        Ts=p.Ts,
+        ell=sc.robot.ell,
+        c1=c1_hat,
+        Q=np.diag(np.square(p.process_sigma)),
+        R=np.eye(3) * p.measurement_sigma**2,
+        kind=p.filter,
+    )
+    ekf = TensorEKF(params, prior, np.diag(np.square(p.prior_sigma)))
+    ctrl = IOLinearizingController(p, sc.robot.ell)
+    ctrl.start(0.0, prior)
+
+    def step(k: int, t: float, m: TensorMeasurement) -> NDArray[np.float64]:
+        if k > 0:
+            ekf.predict(robot.u_nominal)  # the command the robot executed (odometry)
+        if m.determined:
+            b = ekf.update(m.N[MEASURED])
+            assert res.nis is not None
+            res.nis[k] = np.nan if b.nis is None else b.nis
+        b = ekf.belief
+        u, err, ref = ctrl(t, b.x)
+        res.outputs[k], res.refs[k], res.s[k] = b.x[:2], ref, err
+        res.phase[k] = 1 if m.determined else 0
+        return u
+
+    def belief(final: bool):
+        """The filter's belief now; at the end, predicted to the last time."""
+        return ekf.predict(robot.u_nominal) if final else ekf.belief
+
+    return step, belief
+
+
+def _log_belief(res: SimulationResult, k: int, b) -> None:
+    assert res.x_hat is not None and res.sigma is not None and res.nees is not None
+    res.x_hat[k], res.sigma[k] = b.x, np.sqrt(np.diag(b.P))
+    e = res.x[k] - b.x
+    e[2] = wrap_angle(e[2])
+    if k < res.nees.shape[0]:
+        res.nees[k] = float(e @ np.linalg.solve(b.P, e))
+
+
+def summarize(res: SimulationResult, period: float) -> dict:
+    """The figures of ``summary.json`` (units in the key names)."""
+    sc = res.scenario
+    final = res.x[-1]
+    pos_err, ang_err = pose_error(final)
+    dur = float(res.t[-1])
+    out = {
+        "scheme": sc.scheme,
+        "x0": [sc.robot.x0[0], sc.robot.x0[1], math.degrees(sc.robot.x0[2])],
+        "final_pose": [float(final[0]), float(final[1]), math.degrees(final[2])],
+        "position_error_m": pos_err,
+        "orientation_error_deg": math.degrees(ang_err),
+        "converged": bool(
+            pos_err <= sc.tolerances.position and ang_err <= sc.tolerances.orientation
+        ),
+        "duration_s": dur,
+        "control_rate_hz": 1.0 / period,
+        "actuation_rate_hz": sc.robot.actuation_rate,
+        "steps": int(res.u.shape[0]),
+        "max_abs_v": float(np.abs(res.u[:, 0]).max()),
+        "max_abs_omega": float(np.abs(res.u[:, 1]).max()),
+        "chattering": chattering(res.u, dur),
+        "sensor_mode": sc.sensor.mode,
+        "undetermined_steps": int((~res.determined).sum()),
+    }
+    if sc.scheme == "ib":
+        out["switch_time_s"] = res.events.get("switch_time_s")
+        out["step2_start_s"] = res.events.get("step2_start_s")
+        out["loop_closed_s"] = res.events.get("loop_closed_s")
+    else:
+        assert res.x_hat is not None
+        e = res.x[-1] - res.x_hat[-1]
+        out["estimation_error_m"] = float(np.hypot(e[0], e[1]))
+        out["estimation_error_deg"] = math.degrees(abs(float(wrap_angle(e[2]))))
+        assert res.nees is not None
+        out["mean_nees"] = float(np.nanmean(res.nees))
+    return out
