@@ -219,8 +219,9 @@ class PBParams:
 
 @dataclass(frozen=True, slots=True)
 class Tolerances:
-    """Convergence tolerances on the final true pose: ``position`` (m), ``orientation``
-    (rad).
+    """Convergence tolerances on the final true pose.
+
+    ``position`` (m) and ``orientation`` (rad).
     """
 
     position: float = field(default=0.02, metadata=_key("position_m", "m", gt=0))

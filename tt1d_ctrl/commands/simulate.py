@@ -1,0 +1,125 @@
+"""``tt1d simulate``: run a closed-loop scenario and write its results."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+
+HELP = """\
+Run a closed-loop scenario (a TOML file, see sims/) and write into the output folder:
+  summary.json     final errors, convergence verdict, commands' range, chattering,
+                   the IB commutation and second-step times or the PB estimation error
+  trajectory.csv   one row per control step: time, true pose, executed command,
+                   controlled outputs and references, PB estimate, the eight
+                   normalised tensor elements
+Angles are in degrees in both files (names ending _deg); lengths in metres.
+
+examples:
+  tt1d simulate sims/paper_ib.toml --out runs/ib
+  tt1d simulate sims/paper_pb.toml --x0 -0.4 -1.5 10 --noise-deg 0.5 --seed 3 \\
+      --out runs/pb_noisy --force
+"""
+
+
+def add_parser(sub: argparse._SubParsersAction, name: str, help_text: str) -> None:
+    """Register the ``simulate`` subcommand."""
+    p = sub.add_parser(
+        name,
+        help=help_text,
+        description=HELP,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("scenario", type=Path, metavar="SCENARIO.toml")
+    p.add_argument(
+        "--x0",
+        nargs=3,
+        type=float,
+        metavar=("X", "Y", "PHI_DEG"),
+        help="true start pose of the camera (m, m, degrees), instead of robot.x0",
+    )
+    p.add_argument("--seed", type=int, help="seed of every random draw")
+    p.add_argument("--noise-deg", type=float, help="bearing noise std (degrees)")
+    p.add_argument("--duration", type=float, help="simulated time (s)")
+    p.add_argument(
+        "--out", type=Path, default=Path("runs/latest"), help="output folder"
+    )
+    p.add_argument("--force", action="store_true", help="overwrite the output folder")
+    p.add_argument("--quiet", action="store_true", help="no progress bar, no summary")
+    p.set_defaults(run=run)
+
+
+def _overrides(args: argparse.Namespace) -> dict:
+    changes: dict = {}
+    if args.x0 is not None:
+        x, y, phi_deg = args.x0
+        if not all(math.isfinite(v) for v in args.x0):
+            raise ValueError(f"--x0 must be finite, got {args.x0}")
+        changes["robot__x0"] = (x, y, math.radians(phi_deg))
+    if args.seed is not None:
+        if args.seed < 0:
+            raise ValueError(f"--seed must be >= 0, got {args.seed}")
+        changes["seed"] = args.seed
+    if args.noise_deg is not None:
+        if not (math.isfinite(args.noise_deg) and args.noise_deg >= 0):
+            raise ValueError(f"--noise-deg must be >= 0, got {args.noise_deg}")
+        changes["sensor__noise"] = math.radians(args.noise_deg)
+    if args.duration is not None:
+        if not (math.isfinite(args.duration) and args.duration > 0):
+            raise ValueError(f"--duration must be positive (s), got {args.duration}")
+        changes["duration"] = args.duration
+    return changes
+
+
+def _prepare_out(out: Path, force: bool) -> None:
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"--out {out} exists and is not a folder")
+    if out.is_dir() and any(out.iterdir()) and not force:
+        raise ValueError(f"output folder {out} is not empty; pass --force to overwrite")
+    out.mkdir(parents=True, exist_ok=True)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Simulate, write the outputs, print a summary; return the exit code."""
+    from tt1d_ctrl.scenario import load_scenario
+
+    sc = load_scenario(args.scenario)
+    changes = _overrides(args)
+    if changes:
+        sc = sc.with_overrides(**changes)
+    _prepare_out(args.out, args.force)
+
+    from tt1d_ctrl.outputs import write_summary, write_trajectory
+    from tt1d_ctrl.simulation import simulate
+
+    bar = None
+    if not args.quiet:
+        from tqdm import tqdm
+
+        bar = tqdm(
+            total=1, unit="step", desc=f"{sc.scheme} closed loop", file=sys.stderr
+        )
+
+    def progress(k: int, n: int) -> None:
+        if bar is not None:
+            bar.total = n
+            bar.update(k - bar.n)
+
+    res = simulate(sc, progress=progress)
+    if bar is not None:
+        bar.close()
+    write_summary(res, args.out / "summary.json")
+    write_trajectory(res, args.out / "trajectory.csv")
+    if not args.quiet:
+        s = res.summary
+        verdict = "converged" if s["converged"] else "did NOT converge"
+        print(
+            f"{sc.scheme.upper()} {verdict}: final error "
+            f"{100 * s['position_error_m']:.2f} cm, "
+            f"{s['orientation_error_deg']:.2f} deg after {s['duration_s']:.1f} s "
+            f"({s['steps']} steps at {s['control_rate_hz']:g} Hz); wrote {args.out}/"
+        )
+        print(json.dumps({k: s[k] for k in ("final_pose", "chattering")}, indent=None))
+    return 0

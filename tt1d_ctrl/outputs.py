@@ -1,0 +1,62 @@
+"""Files a run writes: ``summary.json`` and the time-major ``trajectory.csv``."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from tt1d_ctrl.conventions import TENSOR_LABELS
+from tt1d_ctrl.simulation import SimulationResult
+
+__all__ = ["trajectory_table", "write_summary", "write_trajectory"]
+
+
+def trajectory_table(res: SimulationResult) -> tuple[list[str], np.ndarray]:
+    """Column names and rows (one per control step) of ``trajectory.csv``.
+
+    Angles are converted to degrees here, at the output boundary (names ``*_deg``).
+    """
+    n = res.u.shape[0]
+    cols: dict[str, np.ndarray] = {
+        "t_s": res.t[:n],
+        "x_m": res.x[:n, 0],
+        "y_m": res.x[:n, 1],
+        "phi_deg": np.degrees(res.x[:n, 2]),
+        "v_mps": res.u[:, 0],
+        "omega_radps": res.u[:, 1],
+        "output1": res.outputs[:, 0],
+        "output2": res.outputs[:, 1],
+        "ref1": res.refs[:, 0],
+        "ref2": res.refs[:, 1],
+        "s1": res.s[:, 0],
+        "s2": res.s[:, 1],
+        "det_D": res.det,
+        "phase": res.phase.astype(float),
+        "determined": res.determined.astype(float),
+    }
+    if res.x_hat is not None and res.sigma is not None:
+        cols |= {
+            "x_hat_m": res.x_hat[:n, 0],
+            "y_hat_m": res.x_hat[:n, 1],
+            "phi_hat_deg": np.degrees(res.x_hat[:n, 2]),
+            "sigma_x_m": res.sigma[:n, 0],
+            "sigma_y_m": res.sigma[:n, 1],
+            "sigma_phi_deg": np.degrees(res.sigma[:n, 2]),
+        }
+    cols |= {f"N{label[1:]}": res.N[:, i] for i, label in enumerate(TENSOR_LABELS)}
+    return list(cols), np.column_stack(list(cols.values()))
+
+
+def write_trajectory(res: SimulationResult, path: Path) -> None:
+    """Write ``trajectory.csv`` (header row, then one row per control step)."""
+    names, rows = trajectory_table(res)
+    np.savetxt(
+        path, rows, delimiter=",", header=",".join(names), comments="", fmt="%.9g"
+    )
+
+
+def write_summary(res: SimulationResult, path: Path) -> None:
+    """Write ``summary.json``."""
+    path.write_text(json.dumps(res.summary, indent=2) + "\n")
