@@ -26,6 +26,31 @@ from tt1d_ctrl.functions import Evaluator, casadi_function, evaluate
 from tt1d_ctrl.geometry import tensor_from_poses, trifocal_residuals
 from tt1d_ctrl.recovery import PosePrior, PoseRecovery, recover_poses
 
+
+def __getattr__(name: str):
+    # The closed loop pulls in filterpy and the scenario machinery: imported lazily so
+    # that ``import tt1d_ctrl`` (and ``tt1d --help``) stay fast.
+    lazy = {
+        "simulate": ("tt1d_ctrl.simulation", "simulate"),
+        "SimulationResult": ("tt1d_ctrl.simulation", "SimulationResult"),
+        "load_scenario": ("tt1d_ctrl.scenario", "load_scenario"),
+        "Scenario": ("tt1d_ctrl.scenario", "Scenario"),
+        "SlidingModeController": ("tt1d_ctrl.sliding_mode", "SlidingModeController"),
+        "IOLinearizingController": (
+            "tt1d_ctrl.io_linearizing",
+            "IOLinearizingController",
+        ),
+        "TensorEKF": ("tt1d_ctrl.ekf", "TensorEKF"),
+        "FilterParams": ("tt1d_ctrl.ekf", "FilterParams"),
+    }
+    if name in lazy:
+        import importlib
+
+        module, attr = lazy[name]
+        return getattr(importlib.import_module(module), attr)
+    raise AttributeError(f"module 'tt1d_ctrl' has no attribute {name!r}")
+
+
 __version__ = "0.1.0"
 
 __all__ = [
@@ -33,8 +58,14 @@ __all__ = [
     "TENSOR_LABELS",
     "DegenerateGeometryError",
     "Evaluator",
+    "FilterParams",
+    "IOLinearizingController",
     "PosePrior",
     "PoseRecovery",
+    "Scenario",
+    "SimulationResult",
+    "SlidingModeController",
+    "TensorEKF",
     "TensorEstimate",
     "TrackingLostError",
     "bearing_to_point",
@@ -44,9 +75,11 @@ __all__ = [
     "estimate_tensor",
     "estimate_tensor_from_points",
     "evaluate",
+    "load_scenario",
     "normalize_tensor",
     "point_to_bearing",
     "recover_poses",
+    "simulate",
     "tensor_from_poses",
     "transfer_errors",
     "trifocal_residuals",

@@ -1,7 +1,7 @@
 """Image-based two-step sliding-mode control on tensor outputs (paper §III).
 
-First step (position), until ``t = tau`` (time since the run's start): the outputs ``xi = (N112 + N121,
-N212 + N221)`` track cosine references to zero with law (7),
+First step (position), until ``t = tau`` (time since the run's start): the outputs
+``xi = (N112 + N121, N212 + N221)`` track cosine references to zero with law (7),
 ``u = D^-1 (xi_d' - kappa sw(s) - lambda s)``, ``s = xi - xi_d``, where ``D`` is the
 decoupling matrix with the corrected sign of D21 (SPEC §4, erratum E2). When
 ``|det D|`` falls below ``switch_det / T_N`` (near the singularity at the target
