@@ -5,8 +5,8 @@ With ``M(phi) = [[-s, -ell c], [c, -ell s]]`` (``det M = ell``), eq. (12) reads
 y_d)`` (called xi in the paper; a different quantity from the IB outputs, E14). The
 law (13), ``u = M^-1 nu`` with ``nu = -k xi + xd'``, gives ``xi_{k+1} = (1 - k Ts)
 xi_k``: exponentially stable iff ``0 < k Ts < 2`` (E11), monotone for ``k Ts <= 1``.
-The heading is the zero dynamics; the parabolic reference arrives tangent to the y
-axis so that it ends near 0.
+The heading is the zero dynamics; the path reference arrives tangent to the y axis
+so that it ends near 0 (see :func:`tt1d_ctrl.references.path_reference`).
 """
 
 from __future__ import annotations
@@ -15,14 +15,14 @@ import numpy as np
 from numpy.typing import NDArray
 
 from tt1d_ctrl.functions import Evaluator
-from tt1d_ctrl.references import parabolic_reference
+from tt1d_ctrl.references import path_reference
 from tt1d_ctrl.scenario import PBParams
 
 __all__ = ["IOLinearizingController"]
 
 
 class IOLinearizingController:
-    """Law (13) tracking a parabolic reference that reaches the target at ``tau``.
+    """Law (13) tracking a path reference that reaches the target at ``tau``.
 
     Parameters
     ----------
@@ -60,13 +60,14 @@ class IOLinearizingController:
         """Start the reference at time ``t`` (s) from the estimated position."""
         self.t0 = t
         self.start_xy = np.array(x_hat[:2], dtype=float)
-        parabolic_reference(0.0, self.start_xy, self.params.tau)  # validates y0 != 0
+        self.reference(t)  # validates the start (y0 != 0)
 
     def reference(self, t: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Reference position (m) and velocity (m/s) at time ``t`` (s)."""
         if self.t0 is None:
             raise RuntimeError("IOLinearizingController.start() must be called first")
-        return parabolic_reference(t - self.t0, self.start_xy, self.params.tau)
+        p = self.params
+        return path_reference(t - self.t0, self.start_xy, p.tau, p.path_exponent)
 
     def __call__(
         self, t: float, x_hat: NDArray[np.float64]

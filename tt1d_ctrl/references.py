@@ -7,7 +7,7 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-__all__ = ["cosine_reference", "parabolic_reference"]
+__all__ = ["cosine_reference", "path_reference"]
 
 
 def cosine_reference(
@@ -39,13 +39,17 @@ def cosine_reference(
     return s * (1.0 + math.cos(a)) / 2.0, -s * math.pi * math.sin(a) / (2.0 * tau)
 
 
-def parabolic_reference(
-    t: float, start: ArrayLike, tau: float
+def path_reference(
+    t: float, start: ArrayLike, tau: float, exponent: float = 2.0
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Parabolic path ``x = x0 (y / y0)^2`` to the origin, timed by a cosine law.
+    """Path ``x = x0 (y / y0)^p`` to the origin, timed by a cosine law.
 
-    ``y_d = y0 (1 + cos(pi t / tau)) / 2`` and ``x_d = x0 (y_d / y0)^2``: the path
-    arrives tangent to the y axis, so the zero dynamics (heading) end near 0 (SPEC §7).
+    ``y_d = y0 (1 + cos(pi t / tau)) / 2`` and ``x_d = x0 (y_d / y0)^p``. With ``p = 2``
+    this is the parabola of the paper (SPEC §7): it arrives tangent to the y axis, but
+    with curvature ``2 x0 / y0^2``, and the heading (the zero dynamics, which follow
+    the tangent with a lag of about ``ell`` metres of travel) ends about ``ell``
+    times that curvature short of 0. With ``p = 3`` the curvature vanishes at the
+    target too, and so does that heading lag.
 
     Parameters
     ----------
@@ -55,6 +59,8 @@ def parabolic_reference(
         Start position ``(x0, y0)`` in metres; ``y0`` must not be 0.
     tau : float
         Arrival time (s).
+    exponent : float
+        ``p >= 2``: 2 for the parabola, 3 for a path with zero end curvature.
 
     Returns
     -------
@@ -64,9 +70,15 @@ def parabolic_reference(
     x0, y0 = np.asarray(start, dtype=float)
     if abs(y0) < 1e-9:
         raise ValueError(
-            f"parabolic reference needs a start with y0 != 0 (abeam of the target "
-            f"gives no parabola x = x0 (y/y0)^2), got y0 = {y0}"
+            f"the path reference needs a start with y0 != 0 (abeam of the target "
+            f"gives no path x = x0 (y/y0)^p), got y0 = {y0}"
+        )
+    if exponent < 2:
+        raise ValueError(
+            f"path exponent must be >= 2 (tangent arrival), got {exponent}"
         )
     (yd,), (yd_dot,) = cosine_reference(t, [y0], tau)
     r = yd / y0
-    return np.array([x0 * r * r, yd]), np.array([2.0 * x0 * r * yd_dot / y0, yd_dot])
+    xd = x0 * r**exponent
+    xd_dot = exponent * x0 * r ** (exponent - 1) * yd_dot / y0
+    return np.array([xd, yd]), np.array([xd_dot, yd_dot])

@@ -187,7 +187,9 @@ class PBParams:
     """Position-based scheme: EKF on tensor elements + IO linearisation (paper §IV).
 
     ``Ts`` sampling period (s); ``tau`` time at which the references reach the target
-    (s); ``k`` gains of law (13) (1/s; 0 < k Ts < 2 required, SPEC E11); ``filter``
+    (s); ``k`` gains of law (13) (1/s; 0 < k Ts < 2 required, SPEC E11);
+    ``path_exponent`` p of the reference path ``x = x0 (y / y0)^p`` (2: the paper's
+    parabola; 3: zero curvature at the target, no heading lag); ``filter``
     "ekf" or "ukf"; ``prior_pose`` the stated prior of the start pose (m, m, rad), or
     None for "the robot is told its nominal start ``robot.x0``" (the paper measured
     it); ``prior_sigma`` its standard deviations (m, m, rad); ``process_sigma`` per-step
@@ -199,6 +201,9 @@ class PBParams:
     tau: float = field(default=40.0, metadata=_key("tau_s", "s", gt=0))
     k: tuple[float, float] = field(
         default=(0.4, 0.4), metadata=_key("k", "1/s", length=2, gt=0)
+    )
+    path_exponent: float = field(
+        default=2.0, metadata=_key("path_exponent", None, ge=2)
     )
     filter: str = field(
         default="ekf", metadata=_key("filter", None, choices=("ekf", "ukf"))
