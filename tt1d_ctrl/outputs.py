@@ -2,15 +2,24 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from tt1d_ctrl.conventions import TENSOR_LABELS
 from tt1d_ctrl.simulation import SimulationResult
 
-__all__ = ["trajectory_table", "write_summary", "write_trajectory"]
+__all__ = [
+    "load_run",
+    "trajectory_table",
+    "write_arrays",
+    "write_run",
+    "write_summary",
+    "write_trajectory",
+]
 
 
 def trajectory_table(res: SimulationResult) -> tuple[list[str], np.ndarray]:
@@ -60,3 +69,55 @@ def write_trajectory(res: SimulationResult, path: Path) -> None:
 def write_summary(res: SimulationResult, path: Path) -> None:
     """Write ``summary.json``."""
     path.write_text(json.dumps(res.summary, indent=2) + "\n")
+
+
+def write_arrays(res: SimulationResult, path: Path) -> None:
+    """Write every time-major array of the run to ``arrays.npz`` (SI units, radians)."""
+    arrays = {
+        f.name: getattr(res, f.name)
+        for f in dataclasses.fields(res)
+        if isinstance(getattr(res, f.name), np.ndarray)
+    }
+    arrays["landmarks"] = res.scenario.scene.landmarks()
+    np.savez_compressed(path, **arrays)
+
+
+def write_run(res: SimulationResult, out: Path) -> None:
+    """Write a run folder: summary.json, trajectory.csv, arrays.npz, scenario.json.
+
+    ``scenario.json`` is the effective scenario (after command-line overrides) in SI
+    units and radians, so that a report can be rebuilt from the folder alone.
+    """
+    write_summary(res, out / "summary.json")
+    write_trajectory(res, out / "trajectory.csv")
+    write_arrays(res, out / "arrays.npz")
+    scenario = dataclasses.asdict(res.scenario)
+    (out / "scenario.json").write_text(json.dumps(scenario, indent=2) + "\n")
+
+
+def load_run(
+    folder: Path,
+) -> tuple[dict[str, Any], dict[str, Any], dict[str, np.ndarray]]:
+    """Read a run folder written by :func:`write_run`.
+
+    Returns
+    -------
+    summary, scenario, arrays
+        The parsed ``summary.json``, ``scenario.json`` (SI units, radians) and the
+        arrays of ``arrays.npz``.
+    """
+    folder = Path(folder)
+    missing = [
+        n
+        for n in ("summary.json", "scenario.json", "arrays.npz")
+        if not (folder / n).is_file()
+    ]
+    if missing:
+        raise ValueError(
+            f"{folder} is not a run folder of 'tt1d simulate' (missing {', '.join(missing)})"
+        )
+    summary = json.loads((folder / "summary.json").read_text())
+    scenario = json.loads((folder / "scenario.json").read_text())
+    with np.load(folder / "arrays.npz") as data:
+        arrays = {k: data[k] for k in data.files}
+    return summary, scenario, arrays

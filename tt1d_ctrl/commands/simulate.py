@@ -15,7 +15,9 @@ Run a closed-loop scenario (a TOML file, see sims/) and write into the output fo
   trajectory.csv   one row per control step: time, true pose, executed command,
                    controlled outputs and references, PB estimate, the eight
                    normalised tensor elements
-Angles are in degrees in both files (names ending _deg); lengths in metres.
+  arrays.npz       every time-major array of the run (SI units, radians)
+  scenario.json    the effective scenario after overrides (SI units, radians)
+Angles are in degrees in summary.json and trajectory.csv (names ending _deg).
 
 examples:
   tt1d simulate sims/paper_ib.toml --out runs/ib
@@ -91,7 +93,7 @@ def run(args: argparse.Namespace) -> int:
         sc = sc.with_overrides(**changes)
     _prepare_out(args.out, args.force)
 
-    from tt1d_ctrl.outputs import write_summary, write_trajectory
+    from tt1d_ctrl.outputs import write_run
     from tt1d_ctrl.simulation import simulate
 
     bar = None
@@ -110,8 +112,7 @@ def run(args: argparse.Namespace) -> int:
     res = simulate(sc, progress=progress)
     if bar is not None:
         bar.close()
-    write_summary(res, args.out / "summary.json")
-    write_trajectory(res, args.out / "trajectory.csv")
+    write_run(res, args.out)
     if not args.quiet:
         s = res.summary
         verdict = "converged" if s["converged"] else "did NOT converge"
