@@ -114,7 +114,8 @@ def load_run(
     ]
     if missing:
         raise ValueError(
-            f"{folder} is not a run folder of 'tt1d simulate' (missing {', '.join(missing)})"
+            f"{folder} is not a run folder of 'tt1d simulate' "
+            f"(missing {', '.join(missing)})"
         )
     summary = json.loads((folder / "summary.json").read_text())
     scenario = json.loads((folder / "scenario.json").read_text())
