@@ -27,6 +27,7 @@ __all__ = [
     "Tolerances",
     "load_scenario",
     "parse_scenario",
+    "scenario_from_dict",
 ]
 
 _DEG = math.pi / 180.0
@@ -409,3 +410,21 @@ def load_scenario(path: str | Path) -> Scenario:
         return parse_scenario(data)
     except ValueError as exc:
         raise ValueError(f"{p}: {exc}") from None
+
+
+def scenario_from_dict(data: dict[str, Any]) -> Scenario:
+    """Rebuild a :class:`Scenario` from ``dataclasses.asdict`` output (SI, radians).
+
+    This is the inverse of what ``scenario.json`` in a run folder holds; lists become
+    tuples again. Use :func:`load_scenario` for user-written TOML files.
+    """
+
+    def tup(v: Any) -> Any:
+        return tuple(tup(x) for x in v) if isinstance(v, list) else v
+
+    tables = {
+        name: cls(**{k: tup(v) for k, v in data[name].items()})
+        for name, cls in _TABLES.items()
+    }
+    top = {k: v for k, v in data.items() if k not in _TABLES}
+    return Scenario(**top, **tables)
