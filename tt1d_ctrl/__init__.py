@@ -5,6 +5,14 @@ once in :mod:`tt1d_ctrl.conventions`; every derived quantity is evaluated throug
 generated CasADi functions of :mod:`tt1d_ctrl.functions`.
 """
 
+import os as _os
+
+# Every matrix here is tiny (at most tens of rows): a multi-threaded BLAS only adds
+# synchronisation, up to 1000x on a small SVD. Pin it to one thread unless the user
+# chose otherwise; effective when tt1d_ctrl is imported before numpy (as by `tt1d`).
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    _os.environ.setdefault(_var, "1")
+
 from tt1d_ctrl.conventions import (
     CALIBRATION_CONSTRAINTS,
     TENSOR_LABELS,

@@ -1,0 +1,134 @@
+"""The benchmark: medians of repeated timings of the per-step and whole-loop paths.
+
+Each figure is the median over ``repeats`` timings of a batch of calls (so timer
+resolution does not matter), on one thread. Figures (keys of :func:`run_benchmark`):
+
+* ``tensor_estimate_us``: calibrated 5-point estimate from 20 bearing triplets;
+* ``ransac_estimate_us``: RANSAC estimate from 20 triplets, 30 % of them outliers;
+* ``ib_step_us``: one image-based control step (sliding-mode law on a tensor);
+* ``pb_step_us``: one position-based step (EKF predict + update and law (13));
+* ``ib_loop_400_ms``, ``pb_loop_400_ms``: 400-step ideal-sensor closed loops, 20
+  landmarks, bearing noise, tensor estimated every step;
+* ``render_frame_ms``, ``track_frame_ms``: one 800x600 rendered frame and one
+  tracked frame, when the rendered camera is available (else None).
+"""
+
+from __future__ import annotations
+
+import math
+import statistics
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["run_benchmark"]
+
+_SIMS = Path(__file__).resolve().parent.parent / "sims"
+
+
+def _median_time(fn: Callable[[], object], number: int, repeats: int) -> float:
+    """Median over ``repeats`` of the mean time (s) of ``number`` calls of ``fn``."""
+    fn()  # warm up (caches, first CasADi calls)
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        for _ in range(number):
+            fn()
+        times.append((time.perf_counter() - t0) / number)
+    return statistics.median(times)
+
+
+def _triplets(rng: np.random.Generator, n: int, outliers: float = 0.0):
+    from tt1d_ctrl.conventions import bearings
+
+    pts = rng.uniform(-4.0, 4.0, (n, 2))
+    c1, c2 = np.array([-0.55, -1.35, -0.61]), np.array([-0.3, -0.9, -0.35])
+    th = [
+        bearings(c, pts) + 0.003 * rng.standard_normal(n) for c in (c1, c2, np.zeros(3))
+    ]
+    k = round(outliers * n)
+    th[1][:k] = rng.uniform(-math.pi, math.pi, k)
+    return th
+
+
+def _scenario(scheme: str, steps: int):
+    from tt1d_ctrl.scenario import load_scenario
+
+    name = "paper_ib.toml" if scheme == "ib" else "paper_pb.toml"
+    path = _SIMS / name
+    if not path.is_file():
+        raise ValueError(f"benchmark scenario {path} not found (run from a checkout)")
+    sc = load_scenario(path)
+    period = 1.0 / sc.ib.rate if scheme == "ib" else sc.pb.Ts
+    return sc.with_overrides(duration=steps * period, scene__count=20)
+
+
+def run_benchmark(*, quick: bool = False, seed: int = 0) -> dict[str, float | None]:
+    """Measure every figure; ``quick`` uses few repetitions (for tests and CI).
+
+    Returns
+    -------
+    dict
+        Figure name -> value (units in the name), None where unavailable.
+    """
+    from tt1d_ctrl.ekf import FilterParams, TensorEKF
+    from tt1d_ctrl.estimation import estimate_tensor
+    from tt1d_ctrl.geometry import tensor_from_poses
+    from tt1d_ctrl.io_linearizing import IOLinearizingController
+    from tt1d_ctrl.simulation import simulate
+    from tt1d_ctrl.sliding_mode import SlidingModeController
+
+    rng = np.random.default_rng(seed)
+    reps, number = (3, 20) if quick else (15, 200)
+    out: dict[str, float | None] = {}
+    th = _triplets(rng, 20)
+    out["tensor_estimate_us"] = 1e6 * _median_time(
+        lambda: estimate_tensor(*th), number, reps
+    )
+    tho = _triplets(rng, 20, outliers=0.3)
+    out["ransac_estimate_us"] = 1e6 * _median_time(
+        lambda: estimate_tensor(*tho, ransac=True, rng=seed), max(1, number // 10), reps
+    )
+    sc_ib = _scenario("ib", 400)
+    c1 = np.array(sc_ib.robot.x0)
+    T = tensor_from_poses(c1, [-0.3, -0.9, -0.35])
+    N = T / T[2]
+    ctrl = SlidingModeController(sc_ib.ib, 0.0)
+    ctrl.start(0.0, N)
+    out["ib_step_us"] = 1e6 * _median_time(lambda: ctrl(1.0, N), number, reps)
+    sc_pb = _scenario("pb", 400)
+    p = sc_pb.pb
+    x0 = np.array(sc_pb.robot.x0)
+    params = FilterParams(
+        Ts=p.Ts,
+        ell=sc_pb.robot.ell,
+        c1=x0,
+        Q=np.diag(np.square(p.process_sigma)),
+        R=np.eye(3) * p.measurement_sigma**2,
+    )
+    ekf = TensorEKF(params, x0, np.diag(np.square(p.prior_sigma)))
+    law = IOLinearizingController(p, sc_pb.robot.ell)
+    law.start(0.0, x0)
+    Tp = tensor_from_poses(x0, [-0.5, -1.5, 0.1])
+    z = (Tp / Tp[2])[[3, 4, 0]]
+    u = np.array([0.05, 0.01])
+
+    def pb_step() -> None:
+        ekf.predict(u)
+        b = ekf.update(z)
+        law(1.0, b.x)
+
+    out["pb_step_us"] = 1e6 * _median_time(pb_step, number, reps)
+    loop_reps = 3 if quick else 7
+    out["ib_loop_400_ms"] = 1e3 * _median_time(lambda: simulate(sc_ib), 1, loop_reps)
+    out["pb_loop_400_ms"] = 1e3 * _median_time(lambda: simulate(sc_pb), 1, loop_reps)
+    out.update(_rendering(quick))
+    return out
+
+
+def _rendering(quick: bool) -> dict[str, float | None]:
+    """Render and track timings (None until the rendered camera chain exists)."""
+    del quick
+    return {"render_frame_ms": None, "track_frame_ms": None}
