@@ -406,6 +406,7 @@ def load_scenario(path: str | Path) -> Scenario:
         data = tomllib.loads(p.read_text())
     except tomllib.TOMLDecodeError as exc:
         raise ValueError(f"{p}: not valid TOML ({exc})") from None
+    data.pop("sweep", None)  # the campaign table, read by tt1d_ctrl.campaign
     try:
         return parse_scenario(data)
     except ValueError as exc:
