@@ -20,6 +20,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "derive": ("derive", "regenerate (or --check) the generated CasADi code"),
     "estimate": ("estimate", "estimate the 1D trifocal tensor from bearing triplets"),
     "simulate": ("simulate", "run a closed-loop scenario and write its results"),
+    "sweep": ("sweep", "run a Monte Carlo campaign over a scenario's [sweep] table"),
     "bench": ("bench", "time the per-step control path and closed loops"),
 }
 

@@ -75,7 +75,8 @@ def _overrides(args: argparse.Namespace) -> dict:
     return changes
 
 
-def _prepare_out(out: Path, force: bool) -> None:
+def prepare_out(out: Path, force: bool) -> None:
+    """Create ``out``; refuse a non-empty folder unless ``force`` (``ValueError``)."""
     if out.exists() and not out.is_dir():
         raise ValueError(f"--out {out} exists and is not a folder")
     if out.is_dir() and any(out.iterdir()) and not force:
@@ -91,7 +92,7 @@ def run(args: argparse.Namespace) -> int:
     changes = _overrides(args)
     if changes:
         sc = sc.with_overrides(**changes)
-    _prepare_out(args.out, args.force)
+    prepare_out(args.out, args.force)
 
     from tt1d_ctrl.outputs import write_run
     from tt1d_ctrl.simulation import simulate

@@ -1,0 +1,118 @@
+"""Campaigns agree with the single runs they contain; failures reproduce alone."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tt1d_ctrl.campaign import (
+    _scenario_for,
+    load_sweep,
+    plan_runs,
+    run_campaign,
+    summarize_campaign,
+)
+from tt1d_ctrl.cli import main
+from tt1d_ctrl.simulation import simulate
+
+SWEEP = Path(__file__).resolve().parent.parent / "sims" / "sweep_ib.toml"
+
+
+@pytest.fixture(scope="module")
+def campaign():
+    sc, spec = load_sweep(SWEEP)
+    planned = plan_runs(sc, spec, 6, seed=3)
+    results = run_campaign(sc, planned, workers=2)
+    return sc, planned, results
+
+
+def test_campaign_matches_single_runs(campaign):
+    sc, planned, results = campaign
+    assert [r["seed"] for r in results] == [3, 4, 5, 6, 7, 8]
+    for run, r in zip(planned, results, strict=True):
+        alone = simulate(_scenario_for(sc, run)).summary
+        # Same seed, same scenario, deterministic code: identical to the last bit.
+        assert r["position_error_m"] == alone["position_error_m"]
+        assert r["converged"] == alone["converged"]
+    summary = summarize_campaign(results, str(SWEEP))
+    rate = np.mean([r["converged"] for r in results])
+    assert summary["success_rate"] == rate
+    errs = [r["position_error_m"] for r in results]
+    assert summary["position_error_m"]["p50"] == pytest.approx(np.median(errs))
+    assert summary["position_error_m"]["max"] == max(errs)
+
+
+def test_random_plan_respects_ranges():
+    sc, spec = load_sweep(SWEEP)
+    runs = plan_runs(sc, spec, 50, seed=0)
+    for key, (lo, hi) in spec.ranges.items():
+        values = [r[key] for r in runs]
+        assert lo <= min(values) and max(values) <= hi
+
+
+def test_failure_is_recorded_and_reproduces_alone(tmp_path):
+    # A start heading well away from the target does not converge (see sims/sweep_ib).
+    sc, _ = load_sweep(SWEEP)
+    run = {"seed": 11, "x_m": 0.37, "y_m": -1.82, "phi_deg": -28.0}
+    (result,) = run_campaign(sc, [run])
+    summary = summarize_campaign([result], str(SWEEP))
+    assert summary["success_rate"] == 0.0
+    (failure,) = summary["failures"]
+    assert "--seed 11" in failure["rerun"]
+    # Rerun through the printed command line: same final error.
+    args = failure["rerun"].split()[1:]
+    out = tmp_path / "rerun"
+    assert main([*args, "--out", str(out), "--quiet"]) == 0
+    alone = json.loads((out / "summary.json").read_text())
+    assert alone["position_error_m"] == pytest.approx(
+        failure["position_error_m"], rel=1e-9, abs=1e-12
+    )  # the command prints 9 significant digits of the start pose
+
+
+def test_sweep_command_writes_outputs(tmp_path):
+    out = tmp_path / "sw"
+    code = main(
+        [
+            "sweep",
+            str(SWEEP),
+            "--runs",
+            "4",
+            "--workers",
+            "1",
+            "--out",
+            str(out),
+            "--quiet",
+        ]
+    )
+    assert code == 0
+    data = json.loads((out / "campaign.json").read_text())
+    assert data["runs"] == 4 and len(data["results"]) == 4
+    assert (out / "starts.png").stat().st_size > 0
+    assert (out / "noise.png").stat().st_size > 0
+
+
+def test_bad_sweep_table(tmp_path, capsys):
+    text = SWEEP.read_text().replace("x_m = [-0.6, 0.6]", "x_m = [0.6, -0.6]")
+    bad = tmp_path / "bad.toml"
+    bad.write_text(text)
+    assert main(["sweep", str(bad), "--runs", "2", "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "sweep.x_m" in err[0]
+
+
+def test_bench_quick_runs(capsys):
+    assert main(["bench", "--quick", "--json"]) == 0
+    figures = json.loads(capsys.readouterr().out)
+    for key in (
+        "tensor_estimate_us",
+        "ransac_estimate_us",
+        "ib_step_us",
+        "pb_step_us",
+        "ib_loop_400_ms",
+        "pb_loop_400_ms",
+    ):
+        assert math.isfinite(figures[key]) and figures[key] > 0

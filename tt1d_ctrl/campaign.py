@@ -1,0 +1,221 @@
+"""Monte Carlo robustness campaigns: many closed loops over starts and disturbances.
+
+A campaign draws ``runs`` variations of a scenario from its ``[sweep]`` table:
+
+.. code-block:: toml
+
+    [sweep]
+    mode = "random"              # "random": uniform draws; "grid": full factorial
+    x_m = [-0.8, 0.8]            # start x range (m)
+    y_m = [-2.0, -1.0]           # start y range (m)
+    phi_deg = [-30.0, 30.0]      # start heading range (deg)
+    noise_deg = [0.0, 0.5]       # bearing noise std range (deg)
+    outlier_fraction = [0.0, 0.2]
+    grid_points = 3              # values per swept quantity in "grid" mode
+
+A quantity left out keeps the scenario's value. Run ``i`` gets seed ``seed + i``, so
+any run (a failure, say) can be rerun alone with ``tt1d simulate`` and the printed
+arguments. Runs execute in a process pool, each worker on one BLAS/OpenCV thread.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import os
+import tomllib
+from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from tt1d_ctrl.scenario import Scenario, _number, load_scenario
+
+__all__ = ["SweepSpec", "load_sweep", "plan_runs", "run_campaign", "summarize_campaign"]
+
+_RANGES = ("x_m", "y_m", "phi_deg", "noise_deg", "outlier_fraction")
+
+
+@dataclass(frozen=True, slots=True)
+class SweepSpec:
+    """What a campaign varies: ``ranges`` name -> (low, high), in the key's unit."""
+
+    mode: str
+    ranges: dict[str, tuple[float, float]]
+    grid_points: int = 3
+
+
+def load_sweep(path: str | Path) -> tuple[Scenario, SweepSpec]:
+    """The scenario and its ``[sweep]`` table; ``ValueError`` names a bad key."""
+    sc = load_scenario(path)
+    table = tomllib.loads(Path(path).read_text()).get("sweep")
+    if not isinstance(table, dict):
+        raise ValueError(f"{path}: no [sweep] table (see 'tt1d sweep --help')")
+    mode = table.get("mode", "random")
+    if mode not in ("random", "grid"):
+        raise ValueError(f"sweep.mode = {mode!r}: expected 'random' or 'grid'")
+    ranges: dict[str, tuple[float, float]] = {}
+    for key, value in table.items():
+        if key in ("mode", "grid_points"):
+            continue
+        if key not in _RANGES:
+            expected = ", ".join(("mode", "grid_points", *_RANGES))
+            raise ValueError(f"unknown key 'sweep.{key}'; expected one of {expected}")
+        if not isinstance(value, list) or len(value) != 2:
+            raise ValueError(f"sweep.{key} = {value!r}: expected [low, high]")
+        lo, hi = (_number(v, f"sweep.{key}", {}) for v in value)
+        if lo > hi:
+            raise ValueError(f"sweep.{key} = {value}: low must not exceed high")
+        ranges[key] = (lo, hi)
+    points = table.get("grid_points", 3)
+    if isinstance(points, bool) or not isinstance(points, int) or points < 1:
+        raise ValueError(f"sweep.grid_points = {points!r}: expected an integer >= 1")
+    return sc, SweepSpec(mode, ranges, points)
+
+
+def plan_runs(sc: Scenario, spec: SweepSpec, runs: int, seed: int) -> list[dict]:
+    """The override dictionary of each run (values in the sweep's units).
+
+    Grid mode cycles through the full factorial design until ``runs`` runs.
+    """
+    if runs < 1:
+        raise ValueError(f"--runs must be >= 1, got {runs}")
+    rng = np.random.default_rng(seed)
+    keys = sorted(spec.ranges)
+    if spec.mode == "grid":
+        axes = [np.linspace(*spec.ranges[k], spec.grid_points) for k in keys]
+        design = list(itertools.product(*axes)) or [()]
+        rows = [design[i % len(design)] for i in range(runs)]
+    else:
+        rows = [tuple(rng.uniform(*spec.ranges[k]) for k in keys) for _ in range(runs)]
+    return [
+        {"seed": seed + i, **dict(zip(keys, map(float, row), strict=True))}
+        for i, row in enumerate(rows)
+    ]
+
+
+def _scenario_for(sc: Scenario, run: dict) -> Scenario:
+    x0 = list(sc.robot.x0)
+    for i, key in enumerate(("x_m", "y_m")):
+        if key in run:
+            x0[i] = run[key]
+    if "phi_deg" in run:
+        x0[2] = math.radians(run["phi_deg"])
+    changes: dict[str, Any] = {"seed": run["seed"], "robot__x0": tuple(x0)}
+    if "noise_deg" in run:
+        changes["sensor__noise"] = math.radians(run["noise_deg"])
+    if "outlier_fraction" in run:
+        changes["sensor__outlier_fraction"] = run["outlier_fraction"]
+    return sc.with_overrides(**changes)
+
+
+def _one_run(args: tuple[Scenario, dict]) -> dict:
+    """Worker: simulate one run; never raises (a failure is a result)."""
+    from tt1d_ctrl.simulation import simulate
+
+    sc, run = args
+    one = _scenario_for(sc, run)
+    run = {
+        **run,
+        "x0": [one.robot.x0[0], one.robot.x0[1], math.degrees(one.robot.x0[2])],
+        "noise_deg": math.degrees(one.sensor.noise),
+    }
+    try:
+        res = simulate(one)
+    except (ValueError, RuntimeError, ArithmeticError) as exc:
+        return {**run, "error": f"{type(exc).__name__}: {exc}", "converged": False}
+    pos = np.hypot(res.x[:, 0], res.x[:, 1])
+    inside = pos <= sc.tolerances.position
+    # Convergence time: first instant after which the position stays within tolerance.
+    outside = np.flatnonzero(~inside)
+    k = 0 if outside.size == 0 else int(outside[-1]) + 1
+    s = res.summary
+    return {
+        **run,
+        "converged": s["converged"],
+        "position_error_m": s["position_error_m"],
+        "orientation_error_deg": s["orientation_error_deg"],
+        "convergence_time_s": float(res.t[k]) if k < res.t.shape[0] else None,
+        "omega_sign_changes_per_s": s["chattering"]["omega_sign_changes_per_s"],
+        "omega_total_variation": s["chattering"]["omega_total_variation"],
+    }
+
+
+def _init_worker() -> None:
+    for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ[var] = "1"
+    import cv2
+
+    cv2.setNumThreads(1)
+
+
+def run_campaign(
+    sc: Scenario,
+    planned: list[dict],
+    *,
+    workers: int = 1,
+    progress: Callable[[int], None] | None = None,
+) -> list[dict]:
+    """Simulate every planned run (in ``workers`` processes); results in plan order."""
+    jobs = [(sc, run) for run in planned]
+    if workers <= 1:
+        out = []
+        for job in jobs:
+            out.append(_one_run(job))
+            if progress is not None:
+                progress(1)
+        return out
+    with ProcessPoolExecutor(max_workers=workers, initializer=_init_worker) as pool:
+        out = []
+        for r in pool.map(_one_run, jobs, chunksize=max(1, len(jobs) // (8 * workers))):
+            out.append(r)
+            if progress is not None:
+                progress(1)
+        return out
+
+
+def _percentiles(values: list[float]) -> dict[str, float] | None:
+    if not values:
+        return None
+    q = np.percentile(values, [50, 90, 95, 100])
+    return {
+        "p50": float(q[0]),
+        "p90": float(q[1]),
+        "p95": float(q[2]),
+        "max": float(q[3]),
+    }
+
+
+def summarize_campaign(results: list[dict], scenario_path: str) -> dict:
+    """The statistics of ``campaign.json``, with each failure's rerun command."""
+    ok = [r for r in results if "error" not in r]
+    failures = []
+    for r in results:
+        if r["converged"]:
+            continue
+        x, y, phi = r["x0"]
+        cmd = (
+            f"tt1d simulate {scenario_path} --seed {r['seed']} "
+            f"--x0 {x:.9g} {y:.9g} {phi:.9g} --noise-deg {r['noise_deg']:.9g}"
+        )
+        if "outlier_fraction" in r:
+            cmd += f"  # with sensor.outlier_fraction = {r['outlier_fraction']:.6g}"
+        failures.append({**r, "rerun": cmd})
+    times = [r["convergence_time_s"] for r in ok if r["convergence_time_s"] is not None]
+    return {
+        "runs": len(results),
+        "success_rate": sum(r["converged"] for r in results) / max(1, len(results)),
+        "errors": sum("error" in r for r in results),
+        "position_error_m": _percentiles([r["position_error_m"] for r in ok]),
+        "orientation_error_deg": _percentiles([r["orientation_error_deg"] for r in ok]),
+        "convergence_time_s": _percentiles(times),
+        "omega_sign_changes_per_s": _percentiles(
+            [r["omega_sign_changes_per_s"] for r in ok]
+        ),
+        "omega_total_variation": _percentiles([r["omega_total_variation"] for r in ok]),
+        "failures": failures,
+        "results": results,
+    }
