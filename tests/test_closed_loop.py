@@ -1,0 +1,422 @@
+"""Closed-loop properties of both schemes: the issue's acceptance criteria.
+
+Every bound below was measured on the code it tests (numbers in the comments) and is
+justified from the design where the design gives one. A criterion that the code does
+not meet is kept at the issue's tolerance and marked ``xfail(strict=True)`` with the
+measured numbers, so that ``pytest -ra`` shows the gap and the test fails (XPASS) on
+the day the gap closes.
+"""
+
+from __future__ import annotations
+
+import functools
+import itertools
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.stats import chi2
+
+from tt1d_ctrl.conventions import wrap_angle
+from tt1d_ctrl.references import path_reference
+from tt1d_ctrl.scenario import Scenario, load_scenario
+from tt1d_ctrl.sensor import TensorMeter
+from tt1d_ctrl.simulation import SimulationResult, simulate
+from tt1d_ctrl.sliding_mode import Phase
+
+SIMS = Path(__file__).resolve().parent.parent / "sims"
+IB = load_scenario(SIMS / "paper_ib.toml")
+PB = load_scenario(SIMS / "paper_pb.toml")
+PAPER = {"ib": IB, "pb": PB}
+
+#: The issue's convergence tolerances on the final true pose: (m, deg).
+TOLERANCE = {"ib": (0.02, 1.0), "pb": (0.03, 2.0)}
+#: Seeds of the noisy Monte Carlo runs (bearing noise 0.2 deg, the files' default).
+SEEDS = tuple(range(5))
+
+
+@functools.cache
+def run(sc: Scenario) -> SimulationResult:
+    """One closed loop per distinct scenario (frozen, hence hashable): several tests
+    look at the same runs. The results are shared, so tests must not modify them."""
+    return simulate(sc)
+
+
+def final_error(res: SimulationResult) -> tuple[float, float]:
+    """Distance (m) and absolute heading error (deg) of the final true pose."""
+    x, y, phi = res.x[-1]
+    return float(np.hypot(x, y)), math.degrees(abs(float(wrap_angle(phi))))
+
+
+def assert_converged(runs: dict[str, SimulationResult], scheme: str) -> None:
+    pos_tol, deg_tol = TOLERANCE[scheme]
+    errors = {name: final_error(res) for name, res in runs.items()}
+    bad = {k: e for k, e in errors.items() if e[0] > pos_tol or e[1] > deg_tol}
+    table = ", ".join(
+        f"{k}: {e[0] * 100:.2f} cm {e[1]:.2f} deg" for k, e in errors.items()
+    )
+    assert not bad, f"not within {pos_tol * 100:g} cm and {deg_tol:g} deg: {table}"
+
+
+# 1. The paper scenarios converge
+
+
+@pytest.mark.parametrize("scheme", ["ib", "pb"])
+def test_paper_scenario_converges_noise_free(scheme):
+    # Measured: IB 0.77 cm 0.04 deg; PB 0.34 cm 0.52 deg.
+    res = run(PAPER[scheme].with_overrides(sensor__noise=0.0))
+    assert_converged({"noise-free": res}, scheme)
+
+
+@pytest.mark.parametrize(
+    "scheme",
+    [
+        pytest.param(
+            "ib",
+            marks=pytest.mark.xfail(
+                strict=True,
+                raises=AssertionError,
+                reason="IB with 0.2 deg bearing noise, seeds 0-4: 1.02, 1.15, 2.07, "
+                "1.52, 1.29 cm (0.13, 0.05, 0.17, 0.14, 0.02 deg); seed 2 ends 2.07 cm "
+                "> 2 cm (over seeds 0-9 one of ten exceeds 2 cm)",
+            ),
+        ),
+        "pb",
+    ],
+)
+def test_paper_scenario_converges_with_bearing_noise(scheme):
+    # Measured PB, seeds 0-4: 0.68, 0.16, 0.68, 0.12, 0.33 cm; 0.29-0.83 deg.
+    sc = PAPER[scheme]
+    assert sc.sensor.noise == pytest.approx(math.radians(0.2), rel=1e-12)
+    assert_converged(
+        {f"seed {s}": run(sc.with_overrides(seed=s)) for s in SEEDS}, scheme
+    )
+
+
+# 2. Other starting poses in front of the target
+
+GRID = list(itertools.product([-0.8, -0.3, 0.3, 0.8], [-2.0, -1.2], [-30, 0, 30]))
+
+# Noise-free IB failures, measured (final distance, heading error). They come in mirror
+# pairs (x, phi) -> (-x, -phi). Every one satisfies the sign condition of SPEC §4 at the
+# start; they fail because the heading sweeps through +-90 deg on the way, where
+# T121 = ty1 cos(phi2) + tx2 sin(phi1) changes sign and the normalised outputs flip
+# (T121 < 0 from 6-8 s on; for (-+0.8, -2, 0) min T121 = 0.11 at phi2 = -+87 deg and
+# the commutation never happens). The cosine references shrink xi1 and xi2 in
+# proportion, which keeps the target's bearing relative to the heading constant: an
+# equiangular spiral whose heading sweep grows with the initial bearing (here
+# |bearing| >= 21.8 deg fails, <= 21.5 deg converges). Neither phi1_hat = true phi1,
+# decoupling "B" nor tau = 20 s repairs them.
+_IB_GRID_MEASURED_FAILURES = {
+    (-0.8, -2.0, 0): "2.59 cm, 0.08 deg (no commutation before tau)",
+    (-0.8, -2.0, 30): "94.6 cm, 165.9 deg (T121 < 0 from 7.5 s)",
+    (-0.8, -1.2, 0): "66.0 cm, 169.1 deg (T121 < 0 from 6.3 s)",
+    (-0.8, -1.2, 30): "139.2 cm, 154.1 deg (T121 < 0 from 6.0 s)",
+    (-0.3, -2.0, 30): "121.0 cm, 160.8 deg (T121 < 0 from 7.8 s)",
+    (-0.3, -1.2, 30): "170.1 cm, 151.0 deg (T121 < 0 from 6.8 s)",
+}
+IB_GRID_FAILURES = _IB_GRID_MEASURED_FAILURES | {
+    (-x, y, -p): why for (x, y, p), why in _IB_GRID_MEASURED_FAILURES.items()
+}
+
+
+def _grid_params(failures: dict[tuple[float, float, int], str]) -> list:
+    params = []
+    for pose in GRID:
+        marks = ()
+        if pose in failures:
+            reason = f"start {pose} (m, m, deg) ends {failures[pose]}"
+            xfail = pytest.mark.xfail(strict=True, raises=AssertionError, reason=reason)
+            marks = (xfail,)
+        params.append(pytest.param(pose, marks=marks, id="x{}_y{}_phi{}".format(*pose)))
+    return params
+
+
+def _in_front(x: float, y: float, phi: float) -> bool:
+    """SPEC §4 sign condition at the start (camera 1 = start view): ty1 cos phi2 > 0."""
+    ty1 = x * math.sin(phi) - y * math.cos(phi)
+    return ty1 * math.cos(phi) > 0
+
+
+@pytest.mark.parametrize("pose", _grid_params(IB_GRID_FAILURES))
+def test_ib_converges_from_grid_of_starts(pose):
+    # Measured on the 13 converging starts: at most 1.49 cm and 0.30 deg.
+    x, y, phi_deg = pose
+    x0 = (x, y, math.radians(phi_deg))
+    assert _in_front(*x0)
+    res = run(IB.with_overrides(sensor__noise=0.0, robot__x0=x0))
+    assert_converged({str(pose): res}, "ib")
+
+
+@pytest.mark.parametrize("pose", _grid_params({}))
+def test_pb_converges_from_grid_of_starts(pose):
+    # Measured: all 24 converge, at most 0.38 cm and 1.78 deg (the heading, the zero
+    # dynamics, ends worst from the starts with the largest |x0| / y0^2).
+    x, y, phi_deg = pose
+    x0 = (x, y, math.radians(phi_deg))
+    assert _in_front(*x0)
+    res = run(PB.with_overrides(sensor__noise=0.0, robot__x0=x0))
+    assert_converged({str(pose): res}, "pb")
+
+
+# 3. IB: the sliding surfaces are reached; commutation and second step
+
+IB_RUNS = {"noise-free": {"sensor__noise": 0.0}} | {
+    f"seed {s}": {"seed": s} for s in SEEDS
+}
+
+
+@pytest.mark.parametrize("name", IB_RUNS)
+def test_ib_sliding_surfaces_reached_in_first_step(name):
+    res = run(IB.with_overrides(**IB_RUNS[name]))
+    p = IB.ib
+    dt = 1.0 / p.rate
+    phase = res.phase
+    # The phases follow each other in order and all four occur.
+    assert np.all(np.diff(phase) >= 0)
+    assert set(phase.tolist()) == {
+        Phase.BOOTSTRAP,
+        Phase.REACHING,
+        Phase.BOUNDED,
+        Phase.ORIENTATION,
+    }
+    reaching = np.flatnonzero(phase == Phase.REACHING)
+    last = reaching[-1]
+    assert phase[last + 1] == Phase.BOUNDED
+    # A sampled sign law keeps s in a quasi-sliding band of about kappa Ts per step
+    # (kappa Ts = 0.01 here). At the end of the first step, the last step of law (7)
+    # before the commutation, |s| <= 2 kappa Ts. Measured: noise-free (0.0071, 0.0020);
+    # seeds 0-4 at most (0.0104, 0.0077); seeds 0-19 at most (0.0120, 0.0101).
+    band = np.asarray(p.kappa) * dt
+    assert np.all(np.abs(res.s[last]) <= 2 * band), res.s[last]
+    # s . ds/dt < 0 on most steps of law (7), leaving out the first 5 steps (0.5 s)
+    # after the references start (at s = 0). Measured share per surface: noise-free
+    # (0.91, 0.99); seeds 0-19 at least 0.76.
+    k = reaching[5:-1]
+    share = np.mean(res.s[k] * (res.s[k + 1] - res.s[k]) < 0, axis=0)
+    assert np.all(share >= (0.85 if name == "noise-free" else 0.7)), share
+    if name == "noise-free":
+        # Measured max |s| over the whole of law (7): (0.0155, 0.0224).
+        assert np.all(np.abs(res.s[reaching]).max(axis=0) <= 3 * band)
+
+
+@pytest.mark.parametrize("name", IB_RUNS)
+def test_ib_commutes_before_tau_and_starts_step_two_at_tau(name):
+    res = run(IB.with_overrides(**IB_RUNS[name]))
+    tau, dt = IB.ib.tau, 1.0 / IB.ib.rate
+    summary = res.summary
+    t = res.t[:-1]
+    # Measured commutation at 8.6-8.8 s, tau = 9.4 s.
+    switch = summary["switch_time_s"]
+    assert switch is not None
+    assert summary["loop_closed_s"] < switch < tau
+    assert switch == pytest.approx(t[np.argmax(res.phase == Phase.BOUNDED)], abs=1e-12)
+    # Step 2 starts at the first control instant at or after tau (here exactly tau).
+    step2 = summary["step2_start_s"]
+    assert step2 == pytest.approx(
+        t[np.argmax(res.phase == Phase.ORIENTATION)], abs=1e-12
+    )
+    assert tau - 1e-9 <= step2 < tau + dt
+    np.testing.assert_allclose(step2, tau, rtol=0, atol=1e-9)
+
+
+# 4. PB: the tracking error decays like (1 - k Ts)^k
+
+# Camera 1 a distinct, known view, and a prior 28 cm from the true start with a prior
+# covariance that admits it: the first (exact, analytic) measurement moves the
+# estimate to within 1 mm of the truth while the reference, started from the prior,
+# stays put. That creates an initial tracking error of the *estimated* state. With the
+# paper's start (camera 1 = start view, prior = start) the reference starts at the
+# estimate and the error starts at 0, so there is no decay to see (next test).
+PB_DECAY = PB.with_overrides(
+    sensor__mode="analytic",
+    sensor__noise=0.0,
+    scene__camera1="pose",
+    scene__camera1_pose=(0.5, -2.5, 0.0),
+    pb__prior_pose=(-0.4, -1.6, 0.0),
+    pb__prior_sigma=(0.5, 0.5, 0.1),
+)
+
+
+def test_pb_tracking_error_decays_at_designed_rate():
+    # SPEC §7: law (13) applied to the Euler model (2) gives
+    # xi_{k+1} = (1 - k Ts) xi_k + d_k exactly, d_k = x_d,k + Ts x_d'(t_k) - x_d,k+1
+    # being the reference's own Euler defect (|d_k| <= 0.62 mm here). The filter
+    # predicts with (2) and its updates correct the exact-flow plant's departure from
+    # (2), so the recursion holds up to that mismatch. Over steps 1-9 |xi| falls from
+    # 0.23 to 0.04 m, far above d_k. Measured: least-squares ratio 0.8069; per step
+    # 0.806-0.814 (1 - k Ts = 0.8).
+    sc = PB_DECAY
+    ratio = 1.0 - sc.pb.k[0] * sc.pb.Ts
+    assert sc.pb.k[0] == sc.pb.k[1]
+    xi = run(sc).s
+    assert np.linalg.norm(xi[1]) > 0.2
+    a, b = 1, 9
+    fit = np.sum(xi[a + 1 : b + 1] * xi[a:b]) / np.sum(xi[a:b] * xi[a:b])
+    np.testing.assert_allclose(fit, ratio, rtol=0, atol=0.015)
+    norms = np.linalg.norm(xi, axis=1)
+    np.testing.assert_allclose(
+        norms[a + 1 : b + 1] / norms[a:b], ratio, rtol=0, atol=0.02
+    )
+
+
+def test_pb_paper_tracking_error_is_the_forced_response_of_the_reference_defect():
+    # In the paper scenario the error starts at 0 and grows to about 4.4 mm: it is the
+    # response of xi_{k+1} = (1 - k Ts) xi_k + d_k to the reference defect d_k
+    # (max 0.69 mm; steady state ~ d / (k Ts)), because law (13) feeds forward the
+    # reference's derivative, not its increment over Ts. Measured residual of that
+    # recursion: 0.33 mm, the Euler-vs-exact-flow mismatch over one 0.5 s step
+    # (~ Ts^2 / 2 |v omega| + filter corrections).
+    sc = PB.with_overrides(sensor__mode="analytic", sensor__noise=0.0)
+    res = run(sc)
+    p, xi = sc.pb, res.s
+    t = res.t[:-1]
+    ref = [path_reference(tk, res.refs[0], p.tau, p.path_exponent) for tk in t]
+    xd = np.array([r for r, _ in ref])
+    xd_rate = np.array([r for _, r in ref])
+    np.testing.assert_allclose(xd, res.refs, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(xi[0], 0.0, rtol=0, atol=1e-12)
+    d = xd[:-1] + p.Ts * xd_rate[:-1] - xd[1:]
+    residual = xi[1:] - (1.0 - np.asarray(p.k) * p.Ts) * xi[:-1] - d
+    assert np.abs(residual).max() <= 0.5e-3
+    assert np.linalg.norm(xi, axis=1).max() > 5 * np.abs(residual).max()
+
+
+# 5. EKF consistency in the loop
+
+NEES_SEEDS = tuple(range(20))
+
+
+def test_pb_filter_nees_noise_free_is_small():
+    # Without bearing noise the only model error is the exact flow's departure from
+    # (2), below 1 mm a step, against a process noise of 5 mm a step: the filter's
+    # covariance must bound the error with room to spare. Measured max NEES 0.019
+    # (a consistent filter would average 3).
+    res = run(PB.with_overrides(sensor__noise=0.0))
+    assert np.nanmax(res.nees) <= 0.1
+
+
+def test_pb_filter_is_not_overconfident_once_tracking():
+    # From step 20 (10 s) on, the baseline to camera 1 is long and the measured
+    # elements' errors (std 0.0015-0.0023, measured against the exact tensor) are far
+    # below the filter's R (std 0.01): the filter can only be conservative. For a
+    # consistent filter the mean NEES over S independent runs at one step is
+    # chi2(3 S) / S; assert every step stays below its 99.5 % quantile (4.60 for
+    # S = 20). Measured: per-step means 0.06-0.36, overall 0.20.
+    # Not asserted, reported: over steps 5-20, just after the tensor becomes
+    # determined (short baseline; error std of T122 / T121 0.022 over steps 5-9 and
+    # 0.0064 over steps 10-19, against R's 0.01), the mean NEES is 5.6: overconfident.
+    # Over the whole run it is 1.21; per seed 0.12-6.36.
+    nees = np.array([run(PB.with_overrides(seed=s)).nees for s in NEES_SEEDS])
+    late = nees[:, 20:]
+    assert np.isfinite(late).all()
+    s = len(NEES_SEEDS)
+    upper = chi2.ppf(0.995, 3 * s) / s
+    assert np.all(late.mean(axis=0) <= upper)
+
+
+# 6. Chattering: sign against the boundary layer at 10 Hz
+
+
+def test_ib_sign_law_chatters_more_than_boundary_layer():
+    # The sign law reverses omega at full amplitude (+-k_omega in law (8), a jump of
+    # 2 k_omega = 0.6 rad/s each time); inside the boundary layer the saturation law
+    # scales every reversal by |s| / width < 1 and reverses less often. Measured means
+    # over seeds 0-4 (0.2 deg noise): omega sign changes 2.50 against 1.27 per s
+    # (x1.97), omega total variation 29.8 against 9.9 rad/s (x3.0); noise-free 2.71
+    # against 0.14 per s and 30.1 against 3.9 rad/s.
+    def mean_chattering(switching: str) -> tuple[float, float]:
+        figures = [
+            run(IB.with_overrides(seed=s, ib__switching=switching)).summary[
+                "chattering"
+            ]
+            for s in SEEDS
+        ]
+        return (
+            float(np.mean([f["omega_sign_changes_per_s"] for f in figures])),
+            float(np.mean([f["omega_total_variation"] for f in figures])),
+        )
+
+    assert IB.ib.rate == 10.0 and IB.robot.actuation_rate == 10.0
+    sign_changes, sign_tv = mean_chattering("sign")
+    sat_changes, sat_tv = mean_chattering("saturation")
+    assert sign_changes >= 1.5 * sat_changes
+    assert sign_tv >= 2.0 * sat_tv
+
+
+# 7. Ground truth never enters the controller
+
+
+@pytest.mark.parametrize("scheme", ["ib", "pb"])
+def test_estimated_mode_never_computes_the_true_tensor(scheme, monkeypatch):
+    # The only way from the true pose to a tensor, other than through bearings, is the
+    # analytic meter (ground truth, for analysis). Make it explode: the estimated
+    # mode must not notice, and must give the same run.
+    sc = PAPER[scheme].with_overrides(seed=1)
+    reference = run(sc)
+
+    def forbidden(self, pose):
+        raise AssertionError("ground truth tensor evaluated in the estimated mode")
+
+    monkeypatch.setattr(TensorMeter, "analytic", forbidden)
+    res = simulate(sc)
+    np.testing.assert_array_equal(res.u, reference.u)
+    with pytest.raises(AssertionError, match="ground truth"):
+        simulate(sc.with_overrides(sensor__mode="analytic"))
+
+
+@pytest.mark.parametrize("scheme", ["ib", "pb"])
+def test_landmark_heights_change_nothing(scheme, rng):
+    # Bearings are planar: the landmarks' heights must not reach the sensor's output,
+    # the estimate or the controller. Same landmarks, heights redrawn at random.
+    sc = PAPER[scheme].with_overrides(seed=2)
+    points = sc.scene.landmarks()
+    moved = points.copy()
+    moved[:, 2] = rng.uniform(-10.0, 10.0, points.shape[0])
+    a = simulate(sc.with_overrides(scene__points=tuple(map(tuple, points))))
+    b = simulate(sc.with_overrides(scene__points=tuple(map(tuple, moved))))
+    for name in ("x", "u", "N", "s", "outputs"):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
+
+
+def test_pb_belief_before_first_measurement_ignores_true_start(rng):
+    # The filter starts from the stated prior and, until the tensor is determined
+    # (camera 2 still at camera 1), only predicts with the commands it sent. So moving
+    # the true start while keeping the prior must leave the estimates and commands of
+    # those first steps bit for bit unchanged, and change them once bearings count.
+    prior = PB.robot.x0
+    sc = PB.with_overrides(pb__prior_pose=prior)
+    shift = np.array([*rng.uniform(-0.1, 0.1, 2), math.radians(rng.uniform(-5, 5))])
+    a = run(sc)
+    b = run(sc.with_overrides(robot__x0=tuple((np.array(prior) + shift).tolist())))
+    k0 = min(np.argmax(a.determined), np.argmax(b.determined))
+    assert k0 >= 1
+    np.testing.assert_array_equal(a.x_hat[0], prior)
+    np.testing.assert_array_equal(b.x_hat[0], prior)
+    np.testing.assert_array_equal(a.x_hat[:k0], b.x_hat[:k0])
+    np.testing.assert_array_equal(a.u[:k0], b.u[:k0])
+    assert not np.array_equal(a.x[k0], b.x[k0])
+    assert not np.array_equal(a.x_hat[k0], b.x_hat[k0])
+
+
+# 8. Actuation limit
+
+
+def test_actuation_rate_limits_executed_command():
+    # Control at 50 Hz, actuators at 10 Hz: the executed command may change only every
+    # fifth control step (0.1 s). Measured: 135 changes in 700 steps, all at multiples
+    # of 5. With 50 Hz actuators the same check must fail (666 changes, 1-step gaps).
+    sc = IB.with_overrides(ib__rate=50.0, robot__actuation_rate=10.0)
+    res = run(sc)
+
+    def change_steps(u):
+        return np.flatnonzero(np.any(np.diff(u, axis=0) != 0, axis=1)) + 1
+
+    steps = change_steps(res.u)
+    assert steps.size > 50  # the command does change
+    assert np.all(steps % 5 == 0)
+    assert np.all(np.diff(res.t[steps]) >= 0.1 - 1e-9)
+    assert steps.size <= sc.duration * sc.robot.actuation_rate
+    fast = run(sc.with_overrides(robot__actuation_rate=50.0))
+    assert np.diff(change_steps(fast.u)).min() == 1

@@ -1,0 +1,265 @@
+"""Tests of tt1d_ctrl.scenario: loading, unit conversion, validation, overrides."""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import json
+import math
+import re
+import tomllib
+from pathlib import Path
+
+import pytest
+
+from tt1d_ctrl.scenario import Scenario, load_scenario, parse_scenario
+
+SIMS = Path(__file__).resolve().parent.parent / "sims"
+FILES = {"ib": SIMS / "paper_ib.toml", "pb": SIMS / "paper_pb.toml"}
+
+
+def raw(scheme: str) -> dict:
+    """The parsed TOML of a paper scenario, as written (degrees, units in keys)."""
+    return tomllib.loads(FILES[scheme].read_text())
+
+
+def _value(v) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, str):
+        return json.dumps(v)
+    if isinstance(v, float) and not math.isfinite(v):
+        return "nan" if math.isnan(v) else ("inf" if v > 0 else "-inf")
+    if isinstance(v, list):
+        return "[" + ", ".join(_value(x) for x in v) + "]"
+    return repr(v)
+
+
+def to_toml(data: dict) -> str:
+    """Write a scenario dict (scalars and one level of tables) back to TOML."""
+    lines = [f"{k} = {_value(v)}" for k, v in data.items() if not isinstance(v, dict)]
+    for name, table in data.items():
+        if isinstance(table, dict):
+            lines.append(f"\n[{name}]")
+            lines += [f"{k} = {_value(v)}" for k, v in table.items()]
+    return "\n".join(lines) + "\n"
+
+
+def write(tmp_path: Path, data: dict) -> Path:
+    path = tmp_path / "scenario.toml"
+    path.write_text(to_toml(data))
+    return path
+
+
+# Loading and units
+
+
+@pytest.mark.parametrize("scheme", ["ib", "pb"])
+def test_paper_scenarios_load(scheme):
+    sc = load_scenario(FILES[scheme])
+    assert isinstance(sc, Scenario)
+    assert sc.scheme == scheme
+    assert sc.duration == raw(scheme)["duration_s"]
+
+
+@pytest.mark.parametrize("scheme", ["ib", "pb"])
+def test_units_converted_to_si_and_radians(scheme):
+    sc, data = load_scenario(FILES[scheme]), raw(scheme)
+    deg = math.pi / 180
+    x, y, phi_deg = data["robot"]["x0"]
+    assert sc.robot.x0 == pytest.approx((x, y, phi_deg * deg), rel=1e-15, abs=0)
+    assert sc.sensor.noise == pytest.approx(
+        data["sensor"]["noise_deg"] * deg, rel=1e-15
+    )
+    assert sc.sensor.ransac_threshold == pytest.approx(
+        data["sensor"]["ransac_threshold_deg"] * deg, rel=1e-15
+    )
+    assert sc.tolerances.orientation == pytest.approx(
+        data["tolerances"]["orientation_deg"] * deg, rel=1e-15
+    )
+    assert sc.tolerances.position == data["tolerances"]["position_m"]
+    assert sc.robot.ell == data["robot"]["ell_m"]
+    if scheme == "pb":
+        sx, sy, sphi = data["pb"]["prior_sigma"]
+        assert sc.pb.prior_sigma == pytest.approx((sx, sy, sphi * deg), rel=1e-15)
+        px, py, pphi = data["pb"]["process_sigma"]
+        assert sc.pb.process_sigma == pytest.approx((px, py, pphi * deg), rel=1e-15)
+        assert sc.pb.k == tuple(data["pb"]["k"])
+    else:
+        assert sc.ib.phi1 == pytest.approx(data["ib"]["phi1_deg"] * deg, rel=1e-15)
+        assert sc.ib.kappa == tuple(data["ib"]["kappa"])
+
+
+def test_paper_ib_start_is_the_papers_start():
+    # The paper's image-based experiment starts at (-0.55, -1.35, -35 deg): SPEC §10 A.
+    sc = load_scenario(FILES["ib"])
+    assert sc.robot.x0 == pytest.approx((-0.55, -1.35, math.radians(-35.0)), rel=1e-15)
+    assert sc.robot.x0[2] == pytest.approx(-0.6108652381980153, rel=1e-15)
+    assert sc.sensor.noise == pytest.approx(0.0034906585039886592, rel=1e-15)
+
+
+@pytest.mark.parametrize("scheme", ["ib", "pb"])
+def test_writer_round_trip(scheme, tmp_path):
+    # The TOML writer of these tests reproduces the paper scenarios exactly, so the
+    # failures below come from the one change each case makes.
+    assert load_scenario(write(tmp_path, raw(scheme))) == load_scenario(FILES[scheme])
+
+
+def test_scalar_gain_broadcasts_to_both_channels(tmp_path):
+    data = raw("ib")
+    data["ib"]["kappa"] = 0.3
+    assert load_scenario(write(tmp_path, data)).ib.kappa == (0.3, 0.3)
+
+
+# Validation: every error names its key
+
+
+def _set(table: str | None, key: str, value):
+    def change(data: dict) -> None:
+        (data if table is None else data[table])[key] = value
+
+    return change
+
+
+def _delete(table: str | None, key: str):
+    def change(data: dict) -> None:
+        del (data if table is None else data[table])[key]
+
+    return change
+
+
+NAN, INF = float("nan"), float("inf")
+
+INVALID = [
+    # (id, scheme, change, key the message must name)
+    ("unknown-top-level", "ib", _set(None, "colour", "red"), "colour"),
+    ("unknown-in-table", "ib", _set("robot", "wheel_m", 0.05), "robot.wheel_m"),
+    ("unknown-table", "pb", _set(None, "mpc", {"horizon": 10}), "mpc"),
+    ("string-for-number", "ib", _set("robot", "v_max_mps", "fast"), "robot.v_max_mps"),
+    ("string-in-pose", "ib", _set("robot", "x0", [-0.55, "a", -35.0]), "robot.x0"),
+    ("bool-for-number", "pb", _set("pb", "Ts_s", True), "pb.Ts_s"),
+    ("float-for-integer", "ib", _set("scene", "count", 2.5), "scene.count"),
+    ("string-for-integer", "ib", _set(None, "seed", "zero"), "seed"),
+    ("nan", "ib", _set("sensor", "noise_deg", NAN), "sensor.noise_deg"),
+    ("nan-in-pose", "pb", _set("robot", "x0", [NAN, -1.8, 0.0]), "robot.x0"),
+    ("nan-in-pair", "ib", _set("ib", "lambda", [2.0, NAN]), "ib.lambda"),
+    ("inf", "ib", _set("ib", "tau_s", INF), "ib.tau_s"),
+    ("negative-kappa", "ib", _set("ib", "kappa", [-0.1, 0.1]), "ib.kappa"),
+    ("negative-k_v", "ib", _set("ib", "k_v_mps", -0.1), "ib.k_v_mps"),
+    ("zero-lambda", "ib", _set("ib", "lambda", [2.0, 0.0]), "ib.lambda"),
+    ("negative-pb-k", "pb", _set("pb", "k", [0.4, -0.4]), "pb.k"),
+    ("negative-noise", "pb", _set("sensor", "noise_deg", -0.2), "sensor.noise_deg"),
+    ("short-pose", "ib", _set("robot", "x0", [-0.55, -1.35]), "robot.x0"),
+    (
+        "long-pose",
+        "pb",
+        _set("pb", "prior_pose", [0.0, -1.8, 0.0, 1.0]),
+        "pb.prior_pose",
+    ),
+    ("long-pair", "ib", _set("ib", "kappa", [0.1, 0.1, 0.1]), "ib.kappa"),
+    ("bad-scheme", "ib", _set(None, "scheme", "mpc"), "scheme"),
+    ("bad-switching", "ib", _set("ib", "switching", "tanh"), "ib.switching"),
+    ("bad-decoupling", "ib", _set("ib", "decoupling", "C"), "ib.decoupling"),
+    ("bad-sensor-mode", "pb", _set("sensor", "mode", "exact"), "sensor.mode"),
+    ("bad-filter", "pb", _set("pb", "filter", "pf"), "pb.filter"),
+    ("pb-k-Ts-equals-2", "pb", _set("pb", "k", [4.0, 0.4]), "pb.k"),
+    ("pb-k-Ts-above-2", "pb", _set("pb", "k", [0.4, 10.0]), "pb.k"),
+    ("pb-ell-zero", "pb", _set("robot", "ell_m", 0.0), "robot.ell_m"),
+    ("missing-x0", "ib", _delete("robot", "x0"), "robot.x0"),
+    ("missing-scheme", "pb", _delete(None, "scheme"), "scheme"),
+    ("missing-robot", "pb", _delete(None, "robot"), "robot"),
+    (
+        "camera1-pose-without-pose",
+        "ib",
+        _set("scene", "camera1", "pose"),
+        "camera1_pose",
+    ),
+    ("radii-reversed", "ib", _set("scene", "radius_min_m", 6.0), "scene.radius_min_m"),
+]
+
+
+@pytest.mark.parametrize(
+    ("scheme", "change", "key"),
+    [pytest.param(s, c, k, id=i) for i, s, c, k in INVALID],
+)
+def test_invalid_scenario_raises_value_error_naming_the_key(
+    scheme, change, key, tmp_path
+):
+    data = copy.deepcopy(raw(scheme))
+    change(data)
+    path = write(tmp_path, data)
+    with pytest.raises(ValueError, match=re.escape(key)) as info:
+        load_scenario(path)
+    message = str(info.value)
+    assert str(path) in message  # the file, then the key
+    # The key is named in the statement itself, not only in a list of expected keys.
+    assert key in message.split(";")[0]
+    assert "\n" not in message  # one line
+    # parse_scenario on the same data names the key without the file.
+    with pytest.raises(ValueError, match=re.escape(key)):
+        parse_scenario(tomllib.loads(path.read_text()))
+
+
+def test_pb_k_ts_just_below_two_is_accepted(tmp_path):
+    data = raw("pb")
+    data["pb"]["k"] = [3.99, 0.4]  # k Ts = 1.995 < 2
+    assert load_scenario(write(tmp_path, data)).pb.k == (3.99, 0.4)
+
+
+def test_missing_file_names_the_file(tmp_path):
+    path = tmp_path / "no_such_scenario.toml"
+    with pytest.raises(ValueError, match=re.escape(str(path))):
+        load_scenario(path)
+    with pytest.raises(ValueError, match="no such scenario file"):
+        load_scenario(tmp_path)  # a directory is not a scenario file either
+
+
+def test_invalid_toml_names_the_file(tmp_path):
+    path = tmp_path / "broken.toml"
+    path.write_text('scheme = "ib"\nduration_s = \n[robot\n')
+    with pytest.raises(ValueError, match=re.escape(str(path))) as info:
+        load_scenario(path)
+    assert "TOML" in str(info.value)
+
+
+# Overrides
+
+
+def test_with_overrides_returns_new_frozen_scenario_and_keeps_original():
+    sc = load_scenario(FILES["ib"])
+    pristine = load_scenario(FILES["ib"])
+    new = sc.with_overrides(
+        seed=7,
+        sensor__noise=0.0,
+        robot__x0=(0.3, -1.2, 0.5),
+        robot__ell=0.05,
+        ib__switching="saturation",
+    )
+    assert new is not sc and new != sc
+    assert new.seed == 7
+    assert new.sensor.noise == 0.0
+    assert new.robot.x0 == (0.3, -1.2, 0.5)  # SI units and radians, not degrees
+    assert new.robot.ell == 0.05
+    assert new.ib.switching == "saturation"
+    # Everything not overridden is carried over.
+    assert new.robot.v_max == sc.robot.v_max
+    assert new.sensor.mode == sc.sensor.mode
+    assert new.pb == sc.pb and new.scene == sc.scene
+    # The original is untouched.
+    assert sc == pristine
+    assert sc.seed == 0
+    assert sc.robot.x0 == pytest.approx((-0.55, -1.35, math.radians(-35.0)))
+    assert sc.ib.switching == "sign"
+    # Both are frozen, at the top and in the tables.
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        new.seed = 1
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        new.robot.x0 = (0.0, 0.0, 0.0)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        sc.sensor.noise = 1.0
+
+
+def test_with_overrides_without_changes_is_equal():
+    sc = load_scenario(FILES["pb"])
+    assert sc.with_overrides() == sc
+    assert hash(sc.with_overrides()) == hash(sc)
