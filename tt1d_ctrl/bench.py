@@ -60,9 +60,13 @@ def _scenario(scheme: str, steps: int):
     path = _SIMS / name
     if not path.is_file():
         raise ValueError(f"benchmark scenario {path} not found (run from a checkout)")
-    sc = load_scenario(path)
-    period = 1.0 / sc.ib.rate if scheme == "ib" else sc.pb.Ts
-    return sc.with_overrides(duration=steps * period, scene__count=20)
+    sc = load_scenario(path).with_overrides(scene__count=20)
+    # 400 steps of motion, not of waiting at the target: IB at its 10 Hz with the
+    # first step over 3/4 of the run; PB at Ts = 0.1 s over its 40 s task.
+    if scheme == "ib":
+        duration = steps / sc.ib.rate
+        return sc.with_overrides(duration=duration, ib__tau=0.75 * duration)
+    return sc.with_overrides(duration=steps * 0.1, pb__Ts=0.1, pb__tau=steps * 0.1)
 
 
 def run_benchmark(*, quick: bool = False, seed: int = 0) -> dict[str, float | None]:

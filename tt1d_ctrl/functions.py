@@ -63,8 +63,9 @@ class Evaluator:
 
     Parameters
     ----------
-    name : str
-        One of :data:`NAMES`.
+    name : str or casadi.Function
+        One of :data:`NAMES`, or a function composed from them (dense inputs and
+        outputs), e.g. the fused EKF steps of :mod:`tt1d_ctrl.fused_ekf`.
 
     Attributes
     ----------
@@ -86,8 +87,8 @@ class Evaluator:
 
     __slots__ = ("_buf", "_eval", "_flat_in", "function", "inputs", "outputs")
 
-    def __init__(self, name: str) -> None:
-        f = casadi_function(name)
+    def __init__(self, name: str | ca.Function) -> None:
+        f = casadi_function(name) if isinstance(name, str) else name
         self.function = f
         self._flat_in = [np.zeros(f.nnz_in(i)) for i in range(f.n_in())]
         flat_out = [np.zeros(f.nnz_out(i)) for i in range(f.n_out())]

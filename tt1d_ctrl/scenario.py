@@ -191,8 +191,10 @@ class PBParams:
     (s); ``k`` gains of law (13) (1/s; 0 < k Ts < 2 required, SPEC E11);
     ``path_exponent`` p of the reference path ``x = x0 (y / y0)^p`` (2: the paper's
     parabola; 3: zero curvature at the target, no heading lag); ``filter``
-    "ekf" or "ukf"; ``prior_pose`` the stated prior of the start pose (m, m, rad), or
-    None for "the robot is told its nominal start ``robot.x0``" (the paper measured
+    "ekf" (filterpy), "ukf" (filterpy) or "ekf_fused" (the same EKF as one fused
+    CasADi function per step, several times faster); ``prior_pose`` the stated prior
+    of the start pose (m, m, rad), or None for "the robot is told its nominal start
+    ``robot.x0``" (the paper measured
     it); ``prior_sigma`` its standard deviations (m, m, rad); ``process_sigma`` per-step
     process noise std (m, m, rad); ``measurement_sigma`` std of each normalised
     measured element.
@@ -207,7 +209,8 @@ class PBParams:
         default=2.0, metadata=_key("path_exponent", None, ge=2)
     )
     filter: str = field(
-        default="ekf", metadata=_key("filter", None, choices=("ekf", "ukf"))
+        default="ekf",
+        metadata=_key("filter", None, choices=("ekf", "ukf", "ekf_fused")),
     )
     prior_pose: tuple[float, float, float] | None = field(
         default=None, metadata=_pose_meta("prior_pose")

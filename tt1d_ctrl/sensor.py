@@ -57,11 +57,16 @@ class BearingSensor:
         self.landmarks = np.asarray(landmarks, dtype=float)
         self.params = params
         self._rng = rng
+        self._xy = self.landmarks[:, :2].copy()
+        bearings(camera1, self._xy)  # validates the landmarks and camera 1 once
         self.theta1 = self._view(camera1)
         self.theta3 = self._view(_TARGET)
 
     def _view(self, pose: NDArray[np.float64]) -> NDArray[np.float64]:
-        theta = bearings(pose, self.landmarks)
+        # The convention of conventions.bearings, without its per-call validation.
+        c, s = np.cos(pose[2]), np.sin(pose[2])
+        dx, dy = self._xy[:, 0] - pose[0], self._xy[:, 1] - pose[1]
+        theta = np.arctan2(c * dx + s * dy, c * dy - s * dx)
         if self.params.noise > 0:
             theta = theta + self.params.noise * self._rng.standard_normal(theta.shape)
         return wrap_angle(theta)

@@ -189,6 +189,7 @@ def _pb_stepper(
     sc: Scenario, res: SimulationResult, camera1: NDArray[np.float64], robot: Robot
 ):
     from tt1d_ctrl.ekf import FilterParams, TensorEKF
+    from tt1d_ctrl.fused_ekf import FusedEKF
     from tt1d_ctrl.io_linearizing import IOLinearizingController
 
     p = sc.pb
@@ -201,9 +202,10 @@ def _pb_stepper(
         c1=c1_hat,
         Q=np.diag(np.square(p.process_sigma)),
         R=np.eye(3) * p.measurement_sigma**2,
-        kind=p.filter,
+        kind="ukf" if p.filter == "ukf" else "ekf",
     )
-    ekf = TensorEKF(params, prior, np.diag(np.square(p.prior_sigma)))
+    filter_class = FusedEKF if p.filter == "ekf_fused" else TensorEKF
+    ekf = filter_class(params, prior, np.diag(np.square(p.prior_sigma)))
     ctrl = IOLinearizingController(p, sc.robot.ell)
     ctrl.start(0.0, prior)
 

@@ -1,0 +1,126 @@
+"""An EKF whose predict and update steps are each one fused CasADi function.
+
+The filter of the position-based scheme is :class:`tt1d_ctrl.ekf.TensorEKF`, built
+on filterpy. Its per-step cost (about 50 µs for predict + update, mostly NumPy and
+Python overhead on 3x3 matrices) dominates the control loop. :class:`FusedEKF` runs
+the same equations — predict with the generated eq. (2) and F, update with the
+generated normalised measurement and H_n, Joseph-form covariance — composed once into
+two CasADi functions evaluated through preallocated buffers (a few µs per step).
+It is tested against TensorEKF to round-off, so filterpy stays the reference.
+"""
+
+from __future__ import annotations
+
+from functools import cache
+
+import casadi as ca
+import numpy as np
+from numpy.typing import ArrayLike
+
+from tt1d_ctrl.conventions import wrap_angle
+from tt1d_ctrl.ekf import Belief, FilterParams, _array, _covariance
+from tt1d_ctrl.functions import Evaluator, casadi_function
+
+__all__ = ["FusedEKF", "fused_functions"]
+
+_LOG_2PI = float(np.log(2.0 * np.pi))
+
+
+@cache
+def fused_functions() -> tuple[ca.Function, ca.Function]:
+    """``(ekf_predict, ekf_update)`` composed from the generated model functions.
+
+    ``ekf_predict(x, P, u, Q, Ts, ell) -> (x_pred, P_pred)`` and
+    ``ekf_update(x, P, z, R, c1) -> (x_post, P_post, y, S, nis, logdet_S)``.
+    """
+    f = casadi_function("discrete_model")
+    h = casadi_function("measurement")
+    x, u, z, c1 = (
+        ca.SX.sym(n, k) for n, k in (("x", 3), ("u", 2), ("z", 3), ("c1", 3))
+    )
+    P, Q, R = (ca.SX.sym(n, 3, 3) for n in ("P", "Q", "R"))
+    Ts, ell = ca.SX.sym("Ts"), ca.SX.sym("ell")
+    xp, F, _ = f(x, u, Ts, ell)
+    Pp = F @ P @ F.T + Q
+    predict = ca.Function(
+        "ekf_predict", [x, P, u, Q, Ts, ell], [xp, ca.densify(Pp)],
+        ["x", "P", "u", "Q", "Ts", "ell"], ["x_pred", "P_pred"],
+    )  # fmt: skip
+    zh, H = h(x, c1)
+    y = z - zh
+    S = H @ P @ H.T + R
+    K = ca.solve(S, H @ P).T  # P H^T S^-1, with S and P symmetric
+    ikh = ca.SX.eye(3) - K @ H
+    Pu = ikh @ P @ ikh.T + K @ R @ K.T  # Joseph form
+    nis = y.T @ ca.solve(S, y)
+    update = ca.Function(
+        "ekf_update", [x, P, z, R, c1],
+        [x + K @ y, ca.densify(Pu), y, ca.densify(S), nis, ca.log(ca.det(S))],
+        ["x", "P", "z", "R", "c1"], ["x_post", "P_post", "y", "S", "nis", "logdet_S"],
+    )  # fmt: skip
+    return predict, update
+
+
+class FusedEKF:
+    """The EKF of :class:`~tt1d_ctrl.ekf.TensorEKF` (normalised measurement), fused.
+
+    Parameters
+    ----------
+    params : FilterParams
+        ``kind`` must be ``"ekf"`` and ``metric`` False.
+    x0 : array_like, shape (3,)
+        Initial mean (m, m, rad).
+    P0 : array_like, shape (3, 3)
+        Initial covariance, symmetric positive definite.
+    """
+
+    def __init__(self, params: FilterParams, x0: ArrayLike, P0: ArrayLike) -> None:
+        if params.kind != "ekf" or params.metric:
+            raise ValueError("FusedEKF implements the normalised EKF (kind='ekf') only")
+        self.params = params
+        predict, update = fused_functions()
+        self._p, self._u = Evaluator(predict), Evaluator(update)
+        self._p.inputs[3][...] = params.Q
+        self._p.inputs[4][...], self._p.inputs[5][...] = params.Ts, params.ell
+        self._u.inputs[3][...] = params.R
+        self._u.inputs[4][...] = params.c1
+        self.x = np.array(_array("x0", x0, (3,)))
+        self.x[2] = wrap_angle(self.x[2])
+        self.P = np.array(_covariance("P0", P0, definite=True))
+        self._belief = Belief(self.x.copy(), self.P.copy())
+
+    @property
+    def belief(self) -> Belief:
+        """The belief after the last step (or the initial one)."""
+        return self._belief
+
+    def predict(self, u: ArrayLike) -> Belief:
+        """Propagate through eq. (2) for one period with command ``u`` (m/s, rad/s)."""
+        ev = self._p
+        ev.inputs[0][...], ev.inputs[1][...], ev.inputs[2][...] = self.x, self.P, u
+        x, P = ev.run()
+        self.x[...] = x
+        self.x[2] = wrap_angle(x[2])
+        self.P[...] = P
+        self._belief = Belief(self.x.copy(), self.P.copy())
+        return self._belief
+
+    def update(self, z: ArrayLike | None) -> Belief:
+        """Correct with ``z = (T122, T211, T111) / T121``; None means no measurement."""
+        if z is None:
+            return self._belief
+        ev = self._u
+        ev.inputs[0][...], ev.inputs[1][...], ev.inputs[2][...] = self.x, self.P, z
+        x, P, y, S, nis, logdet = ev.run()
+        nis_f = float(nis[0])
+        gate = self.params.gate_nis
+        updated = gate is None or nis_f <= gate
+        if updated:
+            self.x[...] = x
+            self.x[2] = wrap_angle(x[2])
+            self.P[...] = P
+        ll = -0.5 * (nis_f + float(logdet[0]) + 3 * _LOG_2PI)
+        self._belief = Belief(
+            self.x.copy(), self.P.copy(), y.copy(), S.copy(), nis_f, ll, updated
+        )
+        return self._belief
