@@ -104,13 +104,17 @@ class TensorMeasurement:
 
     ``N`` (8,) normalised tensor (``T / T121``); ``determined``: the estimate has a
     one-dimensional null space (``gap >= min_gap``); ``gap``: ratio of the two smallest
-    singular values; ``n_used``: triplets used (inliers for RANSAC).
+    singular values; ``n_used``: triplets used (inliers for RANSAC);
+    ``t121_crossed``: the normalising element has changed sign since the first
+    determined measurement, so ``N`` has jumped through infinity (SPEC §2: the
+    normalisation breaks down where T121 = 0).
     """
 
     N: NDArray[np.float64]
     determined: bool
     gap: float
     n_used: int
+    t121_crossed: bool = False
 
 
 class TensorMeter:
@@ -134,6 +138,23 @@ class TensorMeter:
         self._rng = np.random.default_rng(seed)
         self._analytic = Evaluator("tensor_from_poses")
         self._analytic.inputs[0][...] = camera1
+        self._last: NDArray[np.float64] | None = None  # last determined T, sign-tracked
+        self._sign = 0.0  # sign of T121 in the first determined measurement
+
+    def _crossed(self, T: NDArray[np.float64]) -> bool:
+        """Track the sign of T121 along the run; True once it differs from the start.
+
+        An estimate's overall sign is arbitrary; consecutive estimates are aligned
+        with each other (their dot product is positive when the pose moves little
+        between steps), so the sign of the aligned T121 follows the metric one.
+        """
+        unit = T / np.linalg.norm(T)
+        if self._last is None:
+            self._sign = np.sign(unit[I121]) or 1.0
+        elif unit @ self._last < 0:
+            unit = -unit
+        self._last = unit
+        return bool(np.sign(unit[I121]) == -self._sign)
 
     def analytic(self, pose: NDArray[np.float64]) -> TensorMeasurement:
         """The exact normalised tensor of the true ``pose`` (analysis only)."""
@@ -141,7 +162,7 @@ class TensorMeter:
         (T,) = self._analytic.run()
         if abs(T[I121]) < 1e-12 * max(1.0, float(np.abs(T).max())):
             raise DegenerateGeometryError("T121 = 0: the normalisation is undefined")
-        return TensorMeasurement(T / T[I121], True, np.inf, 0)
+        return TensorMeasurement(T / T[I121], True, np.inf, 0, self._crossed(T))
 
     def estimate(
         self,
@@ -172,4 +193,6 @@ class TensorMeter:
             if determined:
                 raise DegenerateGeometryError("estimated T121 = 0: cannot normalise")
             return TensorMeasurement(np.zeros(8), False, gap, int(est.inliers.sum()))
-        return TensorMeasurement(T / T[I121], determined, gap, int(est.inliers.sum()))
+        crossed = self._crossed(T) if determined else False
+        n_used = int(est.inliers.sum())
+        return TensorMeasurement(T / T[I121], determined, gap, n_used, crossed)

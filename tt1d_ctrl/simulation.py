@@ -18,12 +18,13 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 from numpy.typing import NDArray
 
 from tt1d_ctrl.conventions import I111, I122, I211, wrap_angle
+from tt1d_ctrl.errors import DegenerateGeometryError, TrackingLostError
 from tt1d_ctrl.metrics import chattering, pose_error
 from tt1d_ctrl.robot import Robot
 from tt1d_ctrl.scenario import Scenario
@@ -69,7 +70,18 @@ class SimulationResult:
     nis: NDArray[np.float64] | None = None
     nees: NDArray[np.float64] | None = None
     events: dict[str, float | None] = field(default_factory=dict)
+    stopped: str | None = None
     summary: dict = field(default_factory=dict)
+
+    def truncate(self, steps: int) -> None:
+        """Keep the first ``steps`` control steps (after a stop)."""
+        n = self.u.shape[0]
+        for f in fields(self):
+            a = getattr(self, f.name)
+            if isinstance(a, np.ndarray):
+                setattr(
+                    self, f.name, a[: steps + 1] if a.shape[0] == n + 1 else a[:steps]
+                )
 
 
 def _allocate(sc: Scenario, n: int) -> SimulationResult:
@@ -145,10 +157,19 @@ def simulate(
         step, belief = _pb_stepper(sc, res, camera1, robot)
     for k in range(n):
         t = k * period
-        m = measure(robot.x)
+        try:
+            m = measure(robot.x)
+            u = step(k, t, m)
+        except (DegenerateGeometryError, TrackingLostError) as exc:
+            # A stop, not a crash: the loop cannot go on without driving on garbage.
+            if k == 0:
+                raise
+            res.stopped = f"stopped at t = {t:.2f} s: {exc}"
+            res.truncate(k)
+            n = k
+            break
         res.N[k] = m.N
         res.determined[k] = m.determined
-        u = step(k, t, m)
         if belief is not None:
             _log_belief(res, k, belief(False))
         robot.command(u)
@@ -169,6 +190,12 @@ def _ib_stepper(sc: Scenario, res: SimulationResult):
     res.events.update(loop_closed_s=None)
 
     def step(k: int, t: float, m: TensorMeasurement) -> NDArray[np.float64]:
+        if m.t121_crossed:
+            raise DegenerateGeometryError(
+                "the normalising element T121 changed sign (the robot crossed "
+                "T121 = 0, SPEC §2): the normalised outputs xi jumped through "
+                "infinity and the image-based law cannot continue"
+            )
         if ctrl.t0 is None:
             if not m.determined:
                 res.phase[k] = Phase.BOOTSTRAP
@@ -251,8 +278,11 @@ def summarize(res: SimulationResult, period: float) -> dict:
         "position_error_m": pos_err,
         "orientation_error_deg": math.degrees(ang_err),
         "converged": bool(
-            pos_err <= sc.tolerances.position and ang_err <= sc.tolerances.orientation
+            res.stopped is None
+            and pos_err <= sc.tolerances.position
+            and ang_err <= sc.tolerances.orientation
         ),
+        "stopped": res.stopped,
         "duration_s": dur,
         "control_rate_hz": 1.0 / period,
         "actuation_rate_hz": sc.robot.actuation_rate,

@@ -18,6 +18,8 @@ Run a closed-loop scenario (a TOML file, see sims/) and write into the output fo
   arrays.npz       every time-major array of the run (SI units, radians)
   scenario.json    the effective scenario after overrides (SI units, radians)
 Angles are in degrees in summary.json and trajectory.csv (names ending _deg).
+A run that cannot go on (the IB normalisation crossing T121 = 0, too few tracked
+features) stops with a message, writes what it has, and exits with status 1.
 
 examples:
   tt1d simulate sims/paper_ib.toml --out runs/ib
@@ -114,6 +116,9 @@ def run(args: argparse.Namespace) -> int:
     if bar is not None:
         bar.close()
     write_run(res, args.out)
+    if res.stopped is not None:
+        print(f"tt1d simulate: {res.stopped}; wrote {args.out}/", file=sys.stderr)
+        return 1
     if not args.quiet:
         s = res.summary
         verdict = "converged" if s["converged"] else "did NOT converge"
