@@ -66,7 +66,9 @@ def test_failure_is_recorded_and_reproduces_alone(tmp_path):
     # Rerun through the printed command line: same final error.
     args = failure["rerun"].split()[1:]
     out = tmp_path / "rerun"
-    assert main([*args, "--out", str(out), "--quiet"]) == 0
+    # Exit 1: the run stops (T121 crosses zero, see tests/test_stops.py), as recorded.
+    assert failure["stopped"] is not None
+    assert main([*args, "--out", str(out), "--quiet"]) == 1
     alone = json.loads((out / "summary.json").read_text())
     assert alone["position_error_m"] == pytest.approx(
         failure["position_error_m"], rel=1e-9, abs=1e-12

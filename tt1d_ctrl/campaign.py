@@ -136,6 +136,7 @@ def _one_run(args: tuple[Scenario, dict]) -> dict:
     return {
         **run,
         "converged": s["converged"],
+        "stopped": s["stopped"],
         "position_error_m": s["position_error_m"],
         "orientation_error_deg": s["orientation_error_deg"],
         "convergence_time_s": float(res.t[k]) if k < res.t.shape[0] else None,
@@ -209,6 +210,7 @@ def summarize_campaign(results: list[dict], scenario_path: str) -> dict:
         "runs": len(results),
         "success_rate": sum(r["converged"] for r in results) / max(1, len(results)),
         "errors": sum("error" in r for r in results),
+        "stopped": sum(bool(r.get("stopped")) for r in results),
         "position_error_m": _percentiles([r["position_error_m"] for r in ok]),
         "orientation_error_deg": _percentiles([r["orientation_error_deg"] for r in ok]),
         "convergence_time_s": _percentiles(times),
