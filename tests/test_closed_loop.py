@@ -261,14 +261,19 @@ def test_pb_tracking_error_decays_at_designed_rate():
     )
 
 
-def test_pb_paper_tracking_error_is_the_forced_response_of_the_reference_defect():
-    # In the paper scenario the error starts at 0 and grows to about 4.4 mm: it is the
-    # response of xi_{k+1} = (1 - k Ts) xi_k + d_k to the reference defect d_k
-    # (max 0.69 mm; steady state ~ d / (k Ts)), because law (13) feeds forward the
-    # reference's derivative, not its increment over Ts. Measured residual of that
-    # recursion: 0.33 mm, the Euler-vs-exact-flow mismatch over one 0.5 s step
-    # (~ Ts^2 / 2 |v omega| + filter corrections).
-    sc = PB.with_overrides(sensor__mode="analytic", sensor__noise=0.0)
+@pytest.mark.parametrize("feedforward", ["increment", "derivative"])
+def test_pb_paper_tracking_error_is_the_forced_response_of_the_reference_defect(
+    feedforward,
+):
+    # In the paper scenario the error starts at 0. With the paper's feed-forward (the
+    # reference's derivative) it is the response of xi_{k+1} = (1 - k Ts) xi_k + d_k
+    # to the reference defect d_k = x_d,k + Ts x_d',k - x_d,k+1 (steady state about
+    # d / (k Ts)); feeding forward the increment over Ts (the default) makes d_k = 0.
+    # What remains in both is the Euler-vs-exact-flow mismatch over one 0.5 s step
+    # (~ Ts^2 / 2 |v omega|, plus the filter's corrections): measured 0.33 mm.
+    sc = PB.with_overrides(
+        sensor__mode="analytic", sensor__noise=0.0, pb__feedforward=feedforward
+    )
     res = run(sc)
     p, xi = sc.pb, res.s
     t = res.t[:-1]
@@ -277,10 +282,23 @@ def test_pb_paper_tracking_error_is_the_forced_response_of_the_reference_defect(
     xd_rate = np.array([r for _, r in ref])
     np.testing.assert_allclose(xd, res.refs, rtol=0, atol=1e-12)
     np.testing.assert_allclose(xi[0], 0.0, rtol=0, atol=1e-12)
-    d = xd[:-1] + p.Ts * xd_rate[:-1] - xd[1:]
+    if feedforward == "derivative":
+        d = xd[:-1] + p.Ts * xd_rate[:-1] - xd[1:]
+        assert np.abs(d).max() > 2e-4  # the defect is real, not round-off
+    else:
+        d = 0.0
     residual = xi[1:] - (1.0 - np.asarray(p.k) * p.Ts) * xi[:-1] - d
     assert np.abs(residual).max() <= 0.5e-3
-    assert np.linalg.norm(xi, axis=1).max() > 5 * np.abs(residual).max()
+
+
+def test_pb_increment_feedforward_halves_the_tracking_error():
+    # Measured max |xi|: 2.3 mm (increment) against 5.1 mm (derivative).
+    base = PB.with_overrides(sensor__mode="analytic", sensor__noise=0.0)
+    inc = run(base.with_overrides(pb__feedforward="increment"))
+    der = run(base.with_overrides(pb__feedforward="derivative"))
+    e_inc = np.linalg.norm(inc.s, axis=1).max()
+    e_der = np.linalg.norm(der.s, axis=1).max()
+    assert e_inc < 0.6 * e_der
 
 
 # 5. EKF consistency in the loop

@@ -5,6 +5,9 @@ With ``M(phi) = [[-s, -ell c], [c, -ell s]]`` (``det M = ell``), eq. (12) reads
 y_d)`` (called xi in the paper; a different quantity from the IB outputs, E14). The
 law (13), ``u = M^-1 nu`` with ``nu = -k xi + xd'``, gives ``xi_{k+1} = (1 - k Ts)
 xi_k``: exponentially stable iff ``0 < k Ts < 2`` (E11), monotone for ``k Ts <= 1``.
+With the feed-forward taken as the reference's increment over one period,
+``(x_d(t + Ts) - x_d(t)) / Ts`` (the default), that recursion is exact for the
+discrete model (2); the paper's derivative ``x_d'(t)`` leaves a small error.
 The heading is the zero dynamics; the path reference arrives tangent to the y axis
 so that it ends near 0 (see :func:`tt1d_ctrl.references.path_reference`).
 """
@@ -84,6 +87,8 @@ class IOLinearizingController:
             Reference position (m).
         """
         ref, ref_rate = self.reference(t)
+        if self.params.feedforward == "increment":
+            ref_rate = (self.reference(t + self.params.Ts)[0] - ref) / self.params.Ts
         err = x_hat[:2] - ref
         nu = -self._k * err + ref_rate
         self._io.inputs[0][...] = x_hat[2]

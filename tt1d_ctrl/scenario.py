@@ -190,7 +190,10 @@ class PBParams:
     ``Ts`` sampling period (s); ``tau`` time at which the references reach the target
     (s); ``k`` gains of law (13) (1/s; 0 < k Ts < 2 required, SPEC E11);
     ``path_exponent`` p of the reference path ``x = x0 (y / y0)^p`` (2: the paper's
-    parabola; 3: zero curvature at the target, no heading lag); ``filter``
+    parabola; 3: zero curvature at the target, no heading lag); ``feedforward``:
+    "increment" ``(x_d(t + Ts) - x_d(t)) / Ts``, which makes ``xi_{k+1} = (1 - k Ts)
+    xi_k`` exact for eq. (2), or "derivative" ``x_d'(t)`` as printed in the paper
+    (leaves an O(Ts^2 x_d'') tracking error); ``filter``
     "ekf" (filterpy), "ukf" (filterpy) or "ekf_fused" (the same EKF as one fused
     CasADi function per step, several times faster); ``prior_pose`` the stated prior
     of the start pose (m, m, rad), or None for "the robot is told its nominal start
@@ -207,6 +210,10 @@ class PBParams:
     )
     path_exponent: float = field(
         default=2.0, metadata=_key("path_exponent", None, ge=2)
+    )
+    feedforward: str = field(
+        default="increment",
+        metadata=_key("feedforward", None, choices=("increment", "derivative")),
     )
     filter: str = field(
         default="ekf",
