@@ -28,6 +28,7 @@ __all__ = [
     "load_scenario",
     "parse_scenario",
     "scenario_from_dict",
+    "validate",
 ]
 
 _DEG = math.pi / 180.0
@@ -38,8 +39,8 @@ def _key(name: str, unit: str | None = None, *, scale: float = 1.0, **check: Any
     return {"key": name, "unit": unit, "scale": scale, **check}
 
 
-def _pose_meta(name: str) -> dict[str, Any]:
-    return _key(name, "[m, m, deg]", pose=True)
+def _pose_meta(name: str, **check: Any) -> dict[str, Any]:
+    return _key(name, "[m, m, deg]", pose=True, **check)
 
 
 @dataclass(frozen=True, slots=True)
@@ -223,10 +224,11 @@ class PBParams:
         default=None, metadata=_pose_meta("prior_pose")
     )
     prior_sigma: tuple[float, float, float] = field(
-        default=(0.05, 0.05, 2 * _DEG), metadata=_pose_meta("prior_sigma")
+        default=(0.05, 0.05, 2 * _DEG), metadata=_pose_meta("prior_sigma", gt=0)
     )
     process_sigma: tuple[float, float, float] = field(
-        default=(0.005, 0.005, 0.2 * _DEG), metadata=_pose_meta("process_sigma")
+        default=(0.005, 0.005, 0.2 * _DEG),
+        metadata=_pose_meta("process_sigma", gt=0),
     )
     measurement_sigma: float = field(
         default=0.01, metadata=_key("measurement_sigma", None, gt=0)
@@ -270,9 +272,15 @@ class Scenario:
                 nested.setdefault(table, {})[key] = value
             else:
                 top[name] = value
-        for table, values in nested.items():
-            top[table] = replace(getattr(self, table), **values)
-        return replace(self, **top)
+        try:
+            for table, values in nested.items():
+                if table not in _TABLES:
+                    raise TypeError(f"no table {table!r}")
+                top[table] = replace(getattr(self, table), **values)
+            new = replace(self, **top)
+        except TypeError as exc:
+            raise ValueError(f"bad override {sorted(changes)}: {exc}") from None
+        return validate(new)
 
 
 _TABLES = {
@@ -349,7 +357,9 @@ def _build(cls: type, table: dict[str, Any], prefix: str) -> Any:
     kwargs: dict[str, Any] = {}
     for key, value in table.items():
         where = f"{prefix}{key}"
-        if key in nested and isinstance(value, dict):
+        if key in nested:
+            if not isinstance(value, dict):
+                raise ValueError(f"{where} = {value!r}: expected a table [{key}]")
             kwargs[key] = _build(nested[key], value, f"{key}.")
         elif key in meta:
             f = meta[key]
@@ -367,9 +377,54 @@ def _build(cls: type, table: dict[str, Any], prefix: str) -> Any:
     return cls(**kwargs)
 
 
-def parse_scenario(data: dict[str, Any]) -> Scenario:
-    """Build a :class:`Scenario` from parsed TOML; ``ValueError`` names a bad key."""
-    sc: Scenario = _build(Scenario, data, "")
+def _check_values(obj: Any, prefix: str) -> None:
+    """Re-check every field of a table against its metadata (values in SI units)."""
+    for f in fields(obj):
+        meta, value = dict(f.metadata), getattr(obj, f.name)
+        if "key" not in meta or value is None:
+            continue
+        where = f"{prefix}{meta['key']}"
+        if "choices" in meta:
+            _convert(value, where, meta)
+        elif meta.get("integer"):
+            if isinstance(value, bool) or not isinstance(value, int):
+                raise ValueError(f"{where} = {value!r}: expected an integer")
+            _number(value, where, meta)
+        elif meta.get("points"):
+            for p in value:
+                for v in p:
+                    _number(v, where, {})
+        elif isinstance(value, tuple):
+            for v in value:
+                _number(v, where, meta)
+        else:  # shown in the key's unit; every bound is 0 or on a unitless key
+            _number(value / meta["scale"], where, meta)
+
+
+def validate(sc: Scenario) -> Scenario:
+    """Check a scenario's values and cross-field rules; return it or raise.
+
+    Raises
+    ------
+    ValueError
+        Naming the key (``pb.k``) and what is expected.
+    """
+    for name in _TABLES:
+        _check_values(getattr(sc, name), f"{name}.")
+    _check_values(sc, "")
+    if sc.scene.height[0] > sc.scene.height[1]:
+        raise ValueError("scene.height_m = [low, high]: low must not exceed high")
+    if abs(sc.ib.bootstrap_v) > sc.robot.v_max:
+        raise ValueError(
+            f"ib.bootstrap_v_mps = {sc.ib.bootstrap_v}: must not exceed "
+            f"robot.v_max_mps = {sc.robot.v_max}"
+        )
+    prior = sc.pb.prior_pose if sc.pb.prior_pose is not None else sc.robot.x0
+    if sc.scheme == "pb" and abs(prior[1]) < 1e-9:
+        raise ValueError(
+            "pb: the start (pb.prior_pose, or robot.x0) has y = 0, abeam of the "
+            "target: the reference path x = x0 (y / y0)^p needs y0 != 0"
+        )
     if sc.scene.camera1 == "pose" and sc.scene.camera1_pose is None:
         raise ValueError(
             "scene.camera1 = 'pose' needs scene.camera1_pose = [x_m, y_m, phi_deg]"
@@ -388,6 +443,11 @@ def parse_scenario(data: dict[str, Any]) -> Scenario:
             "(det M = ell); the position-based scheme needs a camera offset"
         )
     return sc
+
+
+def parse_scenario(data: dict[str, Any]) -> Scenario:
+    """Build a :class:`Scenario` from parsed TOML; ``ValueError`` names a bad key."""
+    return validate(_build(Scenario, data, ""))
 
 
 def load_scenario(path: str | Path) -> Scenario:
