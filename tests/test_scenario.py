@@ -263,3 +263,37 @@ def test_with_overrides_without_changes_is_equal():
     sc = load_scenario(FILES["pb"])
     assert sc.with_overrides() == sc
     assert hash(sc.with_overrides()) == hash(sc)
+
+
+# Validation of programmatic overrides and of the cross-field rules.
+
+
+@pytest.mark.parametrize(
+    ("changes", "key"),
+    [
+        ({"sensor__noise": -0.01}, "sensor.noise_deg"),
+        ({"scene__count": 3}, "scene.count"),
+        ({"ib__switching": "tanh"}, "ib.switching"),
+        ({"pb__prior_sigma": (0.0, 0.05, 0.03)}, "pb.prior_sigma"),
+        ({"ib__bootstrap_v": 2.0}, "ib.bootstrap_v_mps"),
+        ({"scene__height": (2.0, 1.0)}, "scene.height_m"),
+    ],
+)
+def test_with_overrides_validates(changes, key):
+    sc = load_scenario(SIMS / "paper_ib.toml")
+    with pytest.raises(ValueError, match=key.replace(".", r"\.")):
+        sc.with_overrides(**changes)
+
+
+def test_with_overrides_unknown_field_is_a_value_error():
+    sc = load_scenario(SIMS / "paper_ib.toml")
+    with pytest.raises(ValueError, match="robot__nope"):
+        sc.with_overrides(robot__nope=1.0)
+
+
+def test_pb_start_abeam_of_target_is_rejected():
+    sc = load_scenario(SIMS / "paper_pb.toml")
+    with pytest.raises(ValueError, match="y = 0"):
+        sc.with_overrides(robot__x0=(0.5, 0.0, 0.0))
+    with pytest.raises(ValueError, match="k \\* Ts"):
+        sc.with_overrides(pb__k=(4.0, 0.4))
