@@ -79,7 +79,7 @@ def test_paper_scenario_converges_noise_free(scheme):
                 raises=AssertionError,
                 reason="IB with 0.2 deg bearing noise, seeds 0-4: 1.02, 1.15, 2.07, "
                 "1.52, 1.29 cm (0.13, 0.05, 0.17, 0.14, 0.02 deg); seed 2 ends 2.07 cm "
-                "> 2 cm (over seeds 0-9 one of ten exceeds 2 cm)",
+                "> 2 cm (over seeds 0-39: 1 of 40 above 2 cm, median 0.98 cm)",
             ),
         ),
         "pb",
@@ -102,19 +102,19 @@ GRID = list(itertools.product([-0.8, -0.3, 0.3, 0.8], [-2.0, -1.2], [-30, 0, 30]
 # pairs (x, phi) -> (-x, -phi). Every one satisfies the sign condition of SPEC §4 at the
 # start; they fail because the heading sweeps through +-90 deg on the way, where
 # T121 = ty1 cos(phi2) + tx2 sin(phi1) changes sign and the normalised outputs flip
-# (T121 < 0 from 6-8 s on; for (-+0.8, -2, 0) min T121 = 0.11 at phi2 = -+87 deg and
-# the commutation never happens). The cosine references shrink xi1 and xi2 in
+# (T121 < 0 from 6-8 s on, where the run now stops with that message; for
+# (-+0.8, -2, 0) min T121 = 0.11 at phi2 = -+87 deg and the commutation never happens). The cosine references shrink xi1 and xi2 in
 # proportion, which keeps the target's bearing relative to the heading constant: an
 # equiangular spiral whose heading sweep grows with the initial bearing (here
 # |bearing| >= 21.8 deg fails, <= 21.5 deg converges). Neither phi1_hat = true phi1,
 # decoupling "B" nor tau = 20 s repairs them.
 _IB_GRID_MEASURED_FAILURES = {
     (-0.8, -2.0, 0): "2.59 cm, 0.08 deg (no commutation before tau)",
-    (-0.8, -2.0, 30): "94.6 cm, 165.9 deg (T121 < 0 from 7.5 s)",
-    (-0.8, -1.2, 0): "66.0 cm, 169.1 deg (T121 < 0 from 6.3 s)",
-    (-0.8, -1.2, 30): "139.2 cm, 154.1 deg (T121 < 0 from 6.0 s)",
-    (-0.3, -2.0, 30): "121.0 cm, 160.8 deg (T121 < 0 from 7.8 s)",
-    (-0.3, -1.2, 30): "170.1 cm, 151.0 deg (T121 < 0 from 6.8 s)",
+    (-0.8, -2.0, 30): "stopped at 7.5 s: T121 changed sign (30.8 cm away)",
+    (-0.8, -1.2, 0): "stopped at 6.3 s: T121 changed sign (11.0 cm away)",
+    (-0.8, -1.2, 30): "stopped at 6.0 s: T121 changed sign (42.6 cm away)",
+    (-0.3, -2.0, 30): "stopped at 7.8 s: T121 changed sign (17.0 cm away)",
+    (-0.3, -1.2, 30): "stopped at 6.8 s: T121 changed sign (25.4 cm away)",
 }
 IB_GRID_FAILURES = _IB_GRID_MEASURED_FAILURES | {
     (-x, y, -p): why for (x, y, p), why in _IB_GRID_MEASURED_FAILURES.items()
