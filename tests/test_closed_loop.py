@@ -103,8 +103,9 @@ GRID = list(itertools.product([-0.8, -0.3, 0.3, 0.8], [-2.0, -1.2], [-30, 0, 30]
 # start; they fail because the heading sweeps through +-90 deg on the way, where
 # T121 = ty1 cos(phi2) + tx2 sin(phi1) changes sign and the normalised outputs flip
 # (T121 < 0 from 6-8 s on, where the run now stops with that message; for
-# (-+0.8, -2, 0) min T121 = 0.11 at phi2 = -+87 deg and the commutation never happens). The cosine references shrink xi1 and xi2 in
-# proportion, which keeps the target's bearing relative to the heading constant: an
+# (-+0.8, -2, 0) min T121 = 0.11 at phi2 = -+87 deg and the commutation never
+# happens). The cosine references shrink xi1 and xi2 in proportion, which keeps the
+# target's bearing relative to the heading constant: an
 # equiangular spiral whose heading sweep grows with the initial bearing (here
 # |bearing| >= 21.8 deg fails, <= 21.5 deg converges). Neither phi1_hat = true phi1,
 # decoupling "B" nor tau = 20 s repairs them.
@@ -272,7 +273,11 @@ def test_pb_paper_tracking_error_is_the_forced_response_of_the_reference_defect(
     # What remains in both is the Euler-vs-exact-flow mismatch over one 0.5 s step
     # (~ Ts^2 / 2 |v omega|, plus the filter's corrections): measured 0.33 mm.
     sc = PB.with_overrides(
-        sensor__mode="analytic", sensor__noise=0.0, pb__feedforward=feedforward
+        sensor__mode="analytic",
+        sensor__noise=0.0,
+        pb__feedforward=feedforward,
+        pb__measurement_noise="fixed",  # no estimate to take R from in analytic mode
+        pb__measurement_sigma=0.01,
     )
     res = run(sc)
     p, xi = sc.pb, res.s
@@ -315,23 +320,34 @@ def test_pb_filter_nees_noise_free_is_small():
     assert np.nanmax(res.nees) <= 0.1
 
 
-def test_pb_filter_is_not_overconfident_once_tracking():
-    # From step 20 (10 s) on, the baseline to camera 1 is long and the measured
-    # elements' errors (std 0.0015-0.0023, measured against the exact tensor) are far
-    # below the filter's R (std 0.01): the filter can only be conservative. For a
-    # consistent filter the mean NEES over S independent runs at one step is
-    # chi2(3 S) / S; assert every step stays below its 99.5 % quantile (4.60 for
-    # S = 20). Measured: per-step means 0.06-0.36, overall 0.20.
-    # Not asserted, reported: over steps 5-20, just after the tensor becomes
-    # determined (short baseline; error std of T122 / T121 0.022 over steps 5-9 and
-    # 0.0064 over steps 10-19, against R's 0.01), the mean NEES is 5.6: overconfident.
-    # Over the whole run it is 1.21; per seed 0.12-6.36.
+def test_pb_filter_is_consistent_while_tracking():
+    # The paper scenario's filter takes R from the tensor estimate's own residuals
+    # (pb.measurement_noise = "estimated"), so it should be consistent: NEES ~ chi2(3).
+    # For S independent runs the mean NEES at one step is chi2(3 S) / S; with S = 20
+    # its 99 % band is [1.78, 4.60]. Over the tracking phase (steps 5-70: moving, the
+    # tensor determined) measured: grand mean 3.1, 95 % of the steps inside the band.
+    # Not asserted: steps 0-4 have NEES 0 (the prior is the true start, as the paper
+    # measured it) and from step 71 on the robot stands at the target, the tensor is
+    # undetermined there (SPEC §8), the filter only predicts and grows conservative.
     nees = np.array([run(PB.with_overrides(seed=s)).nees for s in NEES_SEEDS])
-    late = nees[:, 20:]
-    assert np.isfinite(late).all()
+    tracking = nees[:, 5:71]
+    assert np.isfinite(tracking).all()
     s = len(NEES_SEEDS)
-    upper = chi2.ppf(0.995, 3 * s) / s
-    assert np.all(late.mean(axis=0) <= upper)
+    low, high = chi2.ppf([0.005, 0.995], 3 * s) / s
+    per_step = tracking.mean(axis=0)
+    inside = np.mean((per_step >= low) & (per_step <= high))
+    assert inside >= 0.9
+    assert 2.5 <= tracking.mean() <= 3.6  # about 3, the consistent value
+
+
+def test_pb_fixed_r_filter_is_inconsistent_the_way_it_is_documented():
+    # With a fixed R = 0.01^2 I the filter is overconfident just after the tensor is
+    # determined (short baseline: error std of T122 / T121 ~0.02 > 0.01) and very
+    # conservative later (std ~0.002 << 0.01): measured mean NEES 3.7 over steps
+    # 5-20 and 0.19 after. This is why the scenario estimates R.
+    fixed = PB.with_overrides(pb__measurement_noise="fixed", pb__measurement_sigma=0.01)
+    nees = np.array([run(fixed.with_overrides(seed=s)).nees for s in NEES_SEEDS[:10]])
+    assert np.nanmean(nees[:, 25:71]) < 1.0
 
 
 # 6. Chattering: sign against the boundary layer at 10 Hz

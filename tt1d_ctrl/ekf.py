@@ -268,7 +268,7 @@ class TensorEKF:
         self._belief = Belief(x=self._x().copy(), P=np.array(self._kf.P))
         return self._belief
 
-    def update(self, z: ArrayLike | None) -> Belief:
+    def update(self, z: ArrayLike | None, R: ArrayLike | None = None) -> Belief:
         """Correct the belief with one measurement.
 
         Parameters
@@ -276,6 +276,9 @@ class TensorEKF:
         z : array_like, shape (3,), or None
             ``(T122, T211, T111) / T121`` (or the metric elements if
             ``params.metric``); None when no tensor was estimated this step.
+        R : array_like, shape (3, 3), optional
+            Measurement noise covariance of this z (e.g. estimated with the tensor);
+            ``params.R`` when omitted.
 
         Returns
         -------
@@ -289,11 +292,12 @@ class TensorEKF:
         z = _array("z", z, (3,))
         kf = self._kf
         x_prior, P_prior = kf.x.copy(), kf.P.copy()
+        Rz = None if R is None else np.array(_covariance("R", R, definite=True))
         if self.params.kind == "ekf":
             H, hx = partial(self._hz, i=1), lambda x: self._hz(x).reshape(3, 1)
-            kf.update(z.reshape(3, 1), H, hx, residual=np.subtract)
+            kf.update(z.reshape(3, 1), H, hx, R=Rz, residual=np.subtract)
         else:
-            kf.update(z)
+            kf.update(z, R=Rz)
         y = kf.y.ravel().copy()
         nis = float(y @ kf.SI @ y)
         logdet = float(np.linalg.slogdet(kf.S)[1])

@@ -46,6 +46,7 @@ __all__ = [
     "estimate_tensor",
     "estimate_tensor_from_points",
     "normalize_tensor",
+    "normalized_covariance",
     "transfer_errors",
 ]
 
@@ -376,3 +377,53 @@ def estimate_tensor_from_points(
     """
     x = _points((u, v, w), "u v w", False)
     return estimate_tensor(*np.arctan2(x[..., 0], x[..., 1]), **options)
+
+
+def normalized_covariance(
+    est: TensorEstimate, theta1: ArrayLike, theta2: ArrayLike, theta3: ArrayLike
+) -> NDArray[np.float64]:
+    """First-order covariance of ``est.normalized`` from the fit's own residuals.
+
+    The null vector ``z`` of the solved system ``M`` (``A Nk`` calibrated, ``A``
+    otherwise; inlier rows) moves, to first order in row noise of variance
+    ``s2``, with covariance ``s2 sum_i v_i v_i^T / s_i^2`` over the right singular
+    vectors other than ``z``. ``s2`` is estimated from the smallest singular value,
+    ``s_min^2 / (n - dof)``; the covariance is then mapped through ``T = Nk z`` and
+    ``N = T / T121``. Checked against Monte Carlo in the tests (within about 25 %).
+
+    Parameters
+    ----------
+    est : TensorEstimate
+        The estimate of the same bearings.
+    theta1, theta2, theta3 : array_like, shape (n,)
+        The bearings (rad) it was estimated from.
+
+    Returns
+    -------
+    ndarray, shape (8, 8)
+        Covariance of the normalised tensor (symmetric positive semidefinite).
+
+    Raises
+    ------
+    DegenerateGeometryError
+        If the estimate is not determined (solution space of dimension > 1) or has no
+        redundancy (as many inliers as unknowns), or T121 vanishes.
+    """
+    x = _points((theta1, theta2, theta3), _TH, True)[:, est.inliers]
+    basis = NULL_K if est.calibrated else np.eye(8)
+    dof = basis.shape[1] - 1
+    n = x.shape[1]
+    if est.null_space_dim > 1 or n <= dof:
+        raise DegenerateGeometryError(
+            f"no covariance: solution space of dimension {est.null_space_dim}, "
+            f"{n} inliers for {dof} unknowns"
+        )
+    _, s, vt = np.linalg.svd(_Design(x).A @ basis, full_matrices=False)
+    s2 = s[-1] ** 2 / (n - dof)
+    v = vt[:-1]
+    cov_z = (v.T * (s2 / s[:-1] ** 2)) @ v
+    T = basis @ vt[-1]
+    N = normalize_tensor(T)
+    J = (np.eye(8) - np.outer(N, np.eye(8)[I121])) / T[I121]
+    cov_T = basis @ cov_z @ basis.T
+    return J @ cov_T @ J.T

@@ -82,7 +82,6 @@ class FusedEKF:
         self._p, self._u = Evaluator(predict), Evaluator(update)
         self._p.inputs[3][...] = params.Q
         self._p.inputs[4][...], self._p.inputs[5][...] = params.Ts, params.ell
-        self._u.inputs[3][...] = params.R
         self._u.inputs[4][...] = params.c1
         self.x = np.array(_array("x0", x0, (3,)))
         self.x[2] = wrap_angle(self.x[2])
@@ -105,11 +104,16 @@ class FusedEKF:
         self._belief = Belief(self.x.copy(), self.P.copy())
         return self._belief
 
-    def update(self, z: ArrayLike | None) -> Belief:
-        """Correct with ``z = (T122, T211, T111) / T121``; None means no measurement."""
+    def update(self, z: ArrayLike | None, R: ArrayLike | None = None) -> Belief:
+        """Correct with ``z = (T122, T211, T111) / T121``; None means no measurement.
+
+        ``R`` (3, 3), if given, is this measurement's noise covariance instead of
+        ``params.R``.
+        """
         if z is None:
             return self._belief
         ev = self._u
+        ev.inputs[3][...] = self.params.R if R is None else R
         ev.inputs[0][...], ev.inputs[1][...], ev.inputs[2][...] = self.x, self.P, z
         x, P, y, S, nis, logdet = ev.run()
         nis_f = float(nis[0])

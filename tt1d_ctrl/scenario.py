@@ -200,7 +200,10 @@ class PBParams:
     of the start pose (m, m, rad), or None for "the robot is told its nominal start
     ``robot.x0``" (the paper measured
     it); ``prior_sigma`` its standard deviations (m, m, rad); ``process_sigma`` per-step
-    process noise std (m, m, rad); ``measurement_sigma`` std of each normalised
+    process noise std (m, m, rad); ``measurement_noise``: "fixed" (R =
+    measurement_sigma^2 I) or "estimated" (R = first-order covariance of the tensor
+    estimate from its residuals, plus measurement_sigma^2 I as a floor);
+    ``measurement_sigma`` std of each normalised
     measured element.
     """
 
@@ -229,6 +232,10 @@ class PBParams:
     process_sigma: tuple[float, float, float] = field(
         default=(0.005, 0.005, 0.2 * _DEG),
         metadata=_pose_meta("process_sigma", gt=0),
+    )
+    measurement_noise: str = field(
+        default="fixed",
+        metadata=_key("measurement_noise", None, choices=("fixed", "estimated")),
     )
     measurement_sigma: float = field(
         default=0.01, metadata=_key("measurement_sigma", None, gt=0)

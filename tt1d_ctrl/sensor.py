@@ -23,7 +23,7 @@ from numpy.typing import NDArray
 
 from tt1d_ctrl.conventions import I121, bearings, wrap_angle
 from tt1d_ctrl.errors import DegenerateGeometryError
-from tt1d_ctrl.estimation import estimate_tensor
+from tt1d_ctrl.estimation import estimate_tensor, normalized_covariance
 from tt1d_ctrl.functions import Evaluator
 from tt1d_ctrl.scenario import SensorParams
 
@@ -107,7 +107,8 @@ class TensorMeasurement:
     singular values; ``n_used``: triplets used (inliers for RANSAC);
     ``t121_crossed``: the normalising element has changed sign since the first
     determined measurement, so ``N`` has jumped through infinity (SPEC §2: the
-    normalisation breaks down where T121 = 0).
+    normalisation breaks down where T121 = 0); ``cov`` (8, 8): first-order covariance
+    of ``N`` from the fit's residuals, when the meter was asked for it.
     """
 
     N: NDArray[np.float64]
@@ -115,6 +116,7 @@ class TensorMeasurement:
     gap: float
     n_used: int
     t121_crossed: bool = False
+    cov: NDArray[np.float64] | None = None
 
 
 class TensorMeter:
@@ -129,12 +131,19 @@ class TensorMeter:
         analysis), never by the estimated mode.
     seed : int
         Seed of the RANSAC sampling.
+    covariance : bool
+        Also estimate the covariance of ``N`` (for the EKF's measurement noise).
     """
 
     def __init__(
-        self, params: SensorParams, camera1: NDArray[np.float64], seed: int = 0
+        self,
+        params: SensorParams,
+        camera1: NDArray[np.float64],
+        seed: int = 0,
+        covariance: bool = False,
     ) -> None:
         self.params = params
+        self.covariance = covariance
         self._rng = np.random.default_rng(seed)
         self._analytic = Evaluator("tensor_from_poses")
         self._analytic.inputs[0][...] = camera1
@@ -195,4 +204,7 @@ class TensorMeter:
             return TensorMeasurement(np.zeros(8), False, gap, int(est.inliers.sum()))
         crossed = self._crossed(T) if determined else False
         n_used = int(est.inliers.sum())
-        return TensorMeasurement(T / T[I121], determined, gap, n_used, crossed)
+        cov = None
+        if self.covariance and determined:
+            cov = normalized_covariance(est, theta1, theta2, theta3)
+        return TensorMeasurement(T / T[I121], determined, gap, n_used, crossed, cov)

@@ -110,7 +110,8 @@ class _Measure:
 
     def __init__(self, sc: Scenario, camera1: NDArray[np.float64], rng) -> None:
         self.sensor = BearingSensor(sc.scene.landmarks(), camera1, sc.sensor, rng)
-        self.meter = TensorMeter(sc.sensor, camera1, seed=sc.seed)
+        with_cov = sc.scheme == "pb" and sc.pb.measurement_noise == "estimated"
+        self.meter = TensorMeter(sc.sensor, camera1, seed=sc.seed, covariance=with_cov)
         self.analytic = sc.sensor.mode == "analytic"
 
     def __call__(self, pose: NDArray[np.float64]) -> TensorMeasurement:
@@ -232,6 +233,7 @@ def _pb_stepper(
         kind="ukf" if p.filter == "ukf" else "ekf",
     )
     filter_class = FusedEKF if p.filter == "ekf_fused" else TensorEKF
+    floor = np.eye(3) * p.measurement_sigma**2
     ekf = filter_class(params, prior, np.diag(np.square(p.prior_sigma)))
     ctrl = IOLinearizingController(p, sc.robot.ell)
     ctrl.start(0.0, prior)
@@ -240,7 +242,10 @@ def _pb_stepper(
         if k > 0:
             ekf.predict(robot.u_nominal)  # the command the robot executed (odometry)
         if m.determined:
-            b = ekf.update(m.N[MEASURED])
+            R = None
+            if m.cov is not None:
+                R = m.cov[np.ix_(MEASURED, MEASURED)] + floor
+            b = ekf.update(m.N[MEASURED], R)
             assert res.nis is not None
             res.nis[k] = np.nan if b.nis is None else b.nis
         b = ekf.belief
