@@ -18,12 +18,20 @@ C1 = np.array([-0.6, -1.8, 0.0])
 
 
 @pytest.mark.parametrize(
-    "c2", [(-0.3, -0.9, 0.2), (-0.55, -1.55, 0.1), (0.02, -0.03, 0.0)]
+    ("c2", "high"),
+    [
+        ((-0.3, -0.9, 0.2), 1.35),
+        ((-0.55, -1.55, 0.1), 1.35),
+        ((0.02, -0.03, 0.0), 1.55),
+    ],
 )
-def test_predicted_std_matches_monte_carlo(rng, c2):
+def test_predicted_std_matches_monte_carlo(rng, c2, high):
     # 400 trials: the Monte Carlo std of each element is known to about 3.5 %
     # (1/sqrt(2 * 400)); first-order theory plus the residual-based noise estimate
-    # agree to about 25 % here (measured worst 20 %), so assert a factor 1.35.
+    # agree within 25 % at well-conditioned poses (measured worst 20 %): factor 1.35.
+    # 3.6 cm from the target the system is nearly degenerate (SPEC §8) and the
+    # prediction is conservative for N211, N212, N221 (measured 1.24-1.39x): allow
+    # 1.55 above, never more than 1.35 below.
     pts = rng.uniform(-4.0, 4.0, (60, 2))
     truth = normalize_tensor(tensor_from_poses(C1, c2))
     sigma = np.radians(0.2)
