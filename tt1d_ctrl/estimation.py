@@ -94,6 +94,9 @@ class TensorEstimate:
         for another solution space of dimension > 1.
     iterations : int
         RANSAC hypotheses evaluated, 0 without RANSAC.
+    covariance : ndarray, shape (8, 8), or None
+        First-order covariance of :attr:`normalized` (see
+        :func:`normalized_covariance`) when asked for and the estimate is determined.
     """
 
     T: NDArray[np.float64]
@@ -104,6 +107,7 @@ class TensorEstimate:
     null_space_dim: int
     degeneracy: str | None
     iterations: int
+    covariance: NDArray[np.float64] | None = None
 
     @property
     def normalized(self) -> NDArray[np.float64]:
@@ -193,7 +197,26 @@ def _fit(A: NDArray, calibrated: bool, rank_tol: float) -> tuple:
             degeneracy = "camera2_at_target"
         else:
             degeneracy = "unknown"
-    return _fix_sign(T / np.linalg.norm(T)), s, dim, degeneracy
+    return _fix_sign(T / np.linalg.norm(T)), s, dim, degeneracy, vt
+
+
+def _covariance(fit: tuple, n: int, calibrated: bool) -> NDArray[np.float64]:
+    """First-order covariance (8, 8) of ``T / T121`` from a fit of ``n`` rows."""
+    T, s, dim, _, vt = fit
+    basis = NULL_K if calibrated else np.eye(8)
+    dof = basis.shape[1] - 1
+    if dim > 1 or n <= dof:
+        raise DegenerateGeometryError(
+            f"no covariance: solution space of dimension {dim}, "
+            f"{n} inliers for {dof} unknowns"
+        )
+    s2 = s[-1] ** 2 / (n - dof)
+    v = vt[:-1]
+    cov_z = (v.T * (s2 / s[:-1] ** 2)) @ v
+    N = normalize_tensor(T)
+    J = (np.eye(8) - np.outer(N, np.eye(8)[I121])) / T[I121]
+    cov_T = basis @ cov_z @ basis.T
+    return J @ cov_T @ J.T
 
 
 def _ransac(d: _Design, o: _Options, rng: np.random.Generator) -> tuple[NDArray, int]:
@@ -232,6 +255,7 @@ class _Options(NamedTuple):  # a NamedTuple: cheaper to build than a dataclass
     error: str
     strict: bool
     rank_tol: float
+    covariance: bool = False
 
     def check(self, n: int) -> None:
         k = 5 if self.calibrated else 7
@@ -277,16 +301,20 @@ def _estimate(x: NDArray, o: _Options, rng: Any) -> TensorEstimate:
 def _result(
     fit: tuple, inliers: NDArray, residuals: NDArray, o: _Options, iterations: int
 ) -> TensorEstimate:
-    T, s, dim, degeneracy = fit
+    T, s, dim, degeneracy, _ = fit
     if o.strict and dim > 1:
         raise DegenerateGeometryError(
             f"tensor not determined: solution space of dimension {dim} "
             f"({degeneracy}); last singular values {s[-dim - 1 :].tolist()}"
         )
+    cov = None
+    if o.covariance and dim == 1:
+        cov = _covariance(fit, int(inliers.sum()), o.calibrated)
+        cov.setflags(write=False)
     for a in (T, s, inliers, residuals):
         a.setflags(write=False)
     return TensorEstimate(
-        T, s, inliers, residuals, o.calibrated, dim, degeneracy, iterations
+        T, s, inliers, residuals, o.calibrated, dim, degeneracy, iterations, cov
     )
 
 
@@ -304,6 +332,7 @@ def estimate_tensor(
     error: Literal["sampson", "transfer"] = "sampson",
     strict: bool = False,
     rank_tol: float = 1e-10,
+    covariance: bool = False,
 ) -> TensorEstimate:
     """Estimate the 1D trifocal tensor from bearing triplets (SPEC §8).
 
@@ -336,6 +365,9 @@ def estimate_tensor(
         Raise instead of returning when the solution space has dimension > 1.
     rank_tol : float
         Relative singular-value bound of the dimension test (module docstring).
+    covariance : bool
+        Also compute the first-order covariance of the normalised tensor (from the
+        same SVD; ``None`` in the result when the estimate is not determined).
 
     Returns
     -------
@@ -351,7 +383,7 @@ def estimate_tensor(
     """
     x = _points((theta1, theta2, theta3), _TH, True)
     opts = (calibrated, ransac, threshold, confidence, max_iterations, error)
-    return _estimate(x, _Options(*opts, strict, rank_tol), rng)
+    return _estimate(x, _Options(*opts, strict, rank_tol, covariance), rng)
 
 
 def estimate_tensor_from_points(
@@ -409,21 +441,11 @@ def normalized_covariance(
         If the estimate is not determined (solution space of dimension > 1) or has no
         redundancy (as many inliers as unknowns), or T121 vanishes.
     """
+    if est.covariance is not None:
+        return est.covariance
     x = _points((theta1, theta2, theta3), _TH, True)[:, est.inliers]
     basis = NULL_K if est.calibrated else np.eye(8)
-    dof = basis.shape[1] - 1
-    n = x.shape[1]
-    if est.null_space_dim > 1 or n <= dof:
-        raise DegenerateGeometryError(
-            f"no covariance: solution space of dimension {est.null_space_dim}, "
-            f"{n} inliers for {dof} unknowns"
-        )
-    _, s, vt = np.linalg.svd(_Design(x).A @ basis, full_matrices=False)
-    s2 = s[-1] ** 2 / (n - dof)
-    v = vt[:-1]
-    cov_z = (v.T * (s2 / s[:-1] ** 2)) @ v
-    T = basis @ vt[-1]
-    N = normalize_tensor(T)
-    J = (np.eye(8) - np.outer(N, np.eye(8)[I121])) / T[I121]
-    cov_T = basis @ cov_z @ basis.T
-    return J @ cov_T @ J.T
+    s_, vt = _null_vectors(_Design(x).A @ basis)
+    T = _fix_sign(basis @ vt[-1])
+    fit = (T, s_, est.null_space_dim, est.degeneracy, vt)
+    return _covariance(fit, x.shape[1], est.calibrated)

@@ -23,7 +23,7 @@ from numpy.typing import NDArray
 
 from tt1d_ctrl.conventions import I121, bearings, wrap_angle
 from tt1d_ctrl.errors import DegenerateGeometryError
-from tt1d_ctrl.estimation import estimate_tensor, normalized_covariance
+from tt1d_ctrl.estimation import estimate_tensor
 from tt1d_ctrl.functions import Evaluator
 from tt1d_ctrl.scenario import SensorParams
 
@@ -193,6 +193,7 @@ class TensorMeter:
             ransac=p.outlier_fraction > 0,
             threshold=p.ransac_threshold,
             rng=self._rng,
+            covariance=self.covariance,
         )
         sv = est.singular_values
         gap = float(sv[-2] / max(sv[-1], 1e-15 * sv[0]))
@@ -204,7 +205,5 @@ class TensorMeter:
             return TensorMeasurement(np.zeros(8), False, gap, int(est.inliers.sum()))
         crossed = self._crossed(T) if determined else False
         n_used = int(est.inliers.sum())
-        cov = None
-        if self.covariance and determined:
-            cov = normalized_covariance(est, theta1, theta2, theta3)
+        cov = est.covariance if determined else None
         return TensorMeasurement(T / T[I121], determined, gap, n_used, crossed, cov)
