@@ -21,6 +21,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "estimate": ("estimate", "estimate the 1D trifocal tensor from bearing triplets"),
     "simulate": ("simulate", "run a closed-loop scenario and write its results"),
     "sweep": ("sweep", "run a Monte Carlo campaign over a scenario's [sweep] table"),
+    "report": ("report", "build the report (verdicts, figures) of a run or scenario"),
     "bench": ("bench", "time the per-step control path and closed loops"),
 }
 

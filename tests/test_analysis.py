@@ -1,0 +1,301 @@
+"""Tests of the analysis: verdicts pass on the paper runs and fail where theory says.
+
+The paper scenarios are simulated once per module. Tolerances are stated where used:
+exact algebra 1e-12; measured decay rates against their design values within the
+verdicts' own tolerances.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import control as ct
+import numpy as np
+import pytest
+
+from tt1d_ctrl.analysis import analyze, estimation_verdict
+from tt1d_ctrl.chattering import command_spectrum, high_frequency_share
+from tt1d_ctrl.functions import evaluate
+from tt1d_ctrl.observability import observability_rank, singular_cases
+from tt1d_ctrl.run_record import RunRecord
+from tt1d_ctrl.scenario import load_scenario
+from tt1d_ctrl.simulation import simulate
+from tt1d_ctrl.stability_ib import ib_stability, robust_std
+from tt1d_ctrl.stability_pb import (
+    error_dynamics_verdict,
+    pb_error_system,
+    pb_step_experiment,
+)
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def run(name: str, **overrides) -> RunRecord:
+    sc = load_scenario(ROOT / "sims" / f"{name}.toml")
+    if overrides:
+        sc = sc.with_overrides(**overrides)
+    return RunRecord.from_result(simulate(sc), name=name)
+
+
+@pytest.fixture(scope="module")
+def ib():
+    return analyze(run("paper_ib"))
+
+
+@pytest.fixture(scope="module")
+def pb():
+    return analyze(run("paper_pb"))
+
+
+# ----------------------------------------------------------------------------------
+# the paper runs pass every verdict
+
+
+def test_paper_ib_passes_every_verdict(ib):
+    failed = {v.key: v.numbers for v in ib.verdicts if not v.passed}
+    assert not failed, failed
+    keys = {v.key for v in ib.verdicts}
+    assert keys == {
+        "run.regulation",
+        "ib.reaching",
+        "ib.lyapunov",
+        "ib.commutation",
+        "ib.orientation_decay",
+        "obs.trajectory",
+        "obs.singular_cases",
+        "chattering.ranking",
+        "counterexample.E2",
+    }
+
+
+def test_paper_pb_passes_every_verdict(pb):
+    failed = {v.key: v.numbers for v in pb.verdicts if not v.passed}
+    assert not failed, failed
+    keys = {v.key for v in pb.verdicts}
+    assert keys == {
+        "run.regulation",
+        "pb.error_dynamics",
+        "pb.zero_dynamics",
+        "pb.estimation",
+        "obs.trajectory",
+        "obs.singular_cases",
+        "counterexample.E11",
+    }
+
+
+def test_ib_second_step_decays_at_lambda_omega(ib):
+    v = ib.verdict("ib.orientation_decay").numbers
+    lam, dt = 1.0, 0.1  # sims/paper_ib.toml: lambda_omega, 1 / control_rate_hz
+    assert v["design_rate_per_s"] == pytest.approx(-math.log(1 - lam * dt) / dt)
+    # The fit covers most of step 2 (9.4 s to 14 s) and is a clean exponential.
+    assert v["samples"] >= 20 and v["fit_r2"] > 0.98
+    assert v["measured_rate_per_s"] == pytest.approx(v["design_rate_per_s"], rel=0.25)
+
+
+def test_ib_commutes_near_the_target(ib):
+    v = ib.verdict("ib.commutation").numbers
+    assert v["switch_time_s"] < 9.4  # before tau
+    assert v["abs_det_at_switch"] < v["threshold"]
+    assert v["distance_to_target_at_switch_m"] < 0.05
+    assert v["max_abs_omega_bounded_radps"] <= 0.3 + 1e-12  # k_omega
+
+
+def test_ib_surfaces_stay_near_the_band(ib):
+    v = ib.verdict("ib.reaching").numbers
+    # The noise of xi (0.2 deg bearings, 60 points) is a few 1e-3; the band is the
+    # sampled law's kappa*dt = 0.01 plus 3 sigma.
+    for i in (1, 2):
+        assert 0 < v[f"sigma_xi_{i}"] < 0.01
+        assert v[f"band_{i}"] == pytest.approx(0.01 + 3 * v[f"sigma_xi_{i}"])
+        assert v[f"net_change_in_band_units_{i}"] < 0
+
+
+def test_pb_zero_dynamics_stable_while_moving(pb):
+    v = pb.verdict("pb.zero_dynamics").numbers
+    assert 0 < v["eigenvalue_min"] <= v["eigenvalue_max"] < 1
+    assert v["eigenvalue_at_rest"] == pytest.approx(1.0, abs=1e-6)  # not driven
+    # Linearisation: eigenvalue 1 - Ts V / ell, with V the reference speed.
+    zd = pb.series["zero"]
+    sc = pb.record.scenario
+    refs = pb.record.get("refs")
+    speed = np.hypot(*np.gradient(refs, sc.pb.Ts, axis=0).T)
+    k = int(np.argmin(zd["eigenvalue"]))
+    assert zd["eigenvalue"][k] == pytest.approx(
+        1 - sc.pb.Ts * speed[k] / sc.robot.ell, abs=0.03
+    )
+
+
+def test_pb_estimation_is_not_overconfident(pb):
+    v, bands = estimation_verdict(pb.record)
+    assert v.passed
+    assert v.numbers["mean_nees"] < v.numbers["mean_nees_band_high"]
+    lo, hi = bands["nees_band"]
+    assert lo == pytest.approx(0.2158, abs=1e-4) and hi == pytest.approx(
+        9.348, abs=1e-3
+    )
+
+
+# ----------------------------------------------------------------------------------
+# deliberately unstable configurations fail
+
+
+def test_printed_d21_with_true_phi1_fails():
+    rec = run("paper_ib", ib__decoupling="paper", ib__phi1=math.radians(-35.0))
+    a = analyze(rec, compare_variants=False, counterexample=False)
+    assert not a.passed
+    failed = {v.key for v in a.verdicts if not v.passed}
+    assert {"run.regulation", "ib.reaching", "ib.lyapunov"} <= failed
+    # SPEC E2: the printed sign ends 0.19-0.82 m from the target.
+    assert 15 < a.verdict("run.regulation").numbers["position_error_cm"] < 85
+    assert a.verdict("ib.lyapunov").numbers["net_change_in_V_band_units"] > 10
+
+
+def test_ib_counterexample_reported_in_paper_analysis(ib):
+    v = ib.verdict("counterexample.E2")
+    assert v.passed  # the printed D21 fails, the corrected one converges
+    assert v.numbers["position_error_cm"] > 15
+    assert v.numbers["corrected_position_error_cm"] < 2
+
+
+@pytest.mark.parametrize("kTs", [0.2, 1.0, 1.9])
+def test_pb_error_dynamics_stable_gains(kTs):
+    sc = load_scenario(ROOT / "sims" / "paper_pb.toml")
+    k = np.full(2, kTs / sc.pb.Ts)
+    poles = pb_error_system(k, sc.pb.Ts).poles()
+    np.testing.assert_allclose(np.sort(poles.real), [1 - kTs] * 2, rtol=0, atol=1e-12)
+    assert error_dynamics_verdict(sc, k).passed
+    step = pb_step_experiment(sc, k)
+    # The true plant (exact flow, not Euler) follows the eigenvalue to 0.02 a step.
+    np.testing.assert_allclose(step["ratio"], 1 - kTs, rtol=0, atol=0.02)
+
+
+@pytest.mark.parametrize("kTs", [2.0, 2.1, 3.0])
+def test_pb_error_dynamics_unstable_gains_fail(kTs):
+    sc = load_scenario(ROOT / "sims" / "paper_pb.toml")
+    k = np.full(2, kTs / sc.pb.Ts)
+    v = error_dynamics_verdict(sc, k)
+    assert not v.passed
+    assert v.numbers["max_abs_pole"] == pytest.approx(abs(1 - kTs), abs=1e-12)
+    if kTs > 2:
+        assert np.all(np.abs(pb_step_experiment(sc, k)["ratio"]) > 1)
+
+
+def test_pb_counterexample_in_paper_analysis(pb):
+    v = pb.verdict("counterexample.E11")
+    assert v.passed  # k Ts = 2.1 is reported unstable
+    assert v.numbers["pole_1"] == pytest.approx(-1.1, abs=1e-12)
+    assert v.numbers["measured_ratio_1"] < -1
+
+
+# ----------------------------------------------------------------------------------
+# observability
+
+
+def test_generated_observability_equals_control_obsv(rng):
+    for _ in range(20):
+        x = np.array([*rng.uniform(-2, 2, 2), rng.uniform(-np.pi, np.pi)])
+        u = rng.uniform(-0.5, 0.5, 2)
+        c1 = np.array([*rng.uniform(-3, 3, 2), rng.uniform(-1, 1)])
+        O_gen, _ = evaluate("observability", x, u, c1, 0.5, 0.1)
+        _, F, _ = evaluate("discrete_model", x, u, 0.5, 0.1)
+        _, H = evaluate("measurement", x, c1)
+        np.testing.assert_allclose(ct.obsv(F, H), O_gen, rtol=1e-12, atol=1e-12)
+
+
+def test_observability_drops_where_spec_says():
+    rows = {r["name"]: r for r in singular_cases()}
+    assert all(r["ok"] for r in rows.values()), rows
+    assert rows["y1 = 0, stationary"]["rank"] == 2
+    assert rows["ty1 = 0, stationary"]["rank"] == 2
+    assert rows["ty1 = 0, stationary"]["rank_metric"] == 3
+    assert rows["cos φ2 = 0, stationary"]["rank_metric"] == 2
+    assert rows["cos φ2 = 0, moving v = 0.2 m/s"]["rank_metric"] == 3
+
+
+def test_observability_drop_at_random_states(rng):
+    """SPEC §6 as a property: stationary, y1 = 0 or cos phi1 = 0 gives rank 2, and
+    moving camera 1 off that set restores rank 3."""
+    for _ in range(20):
+        x = np.array([*rng.uniform(-1.5, -0.2, 2), rng.uniform(-1, 1)])
+        for c1, off in (
+            (
+                np.array([rng.uniform(-3, -0.5), 0.0, rng.uniform(0.2, 1.0)]),  # y1 = 0
+                np.array([0.0, -1.0, 0.0]),
+            ),
+            (
+                np.array([*rng.uniform(-3, -0.5, 2), math.pi / 2]),  # cos phi1 = 0
+                np.array([0.0, 0.0, -0.5]),
+            ),
+        ):
+            O_n, O_m = evaluate("observability", x, np.zeros(2), c1, 0.5, 0.1)
+            assert observability_rank(O_n)[0] == 2
+            assert observability_rank(O_m)[0] == 2
+            O_n, O_m = evaluate("observability", x, np.zeros(2), c1 + off, 0.5, 0.1)
+            assert observability_rank(O_n)[0] == 3
+            assert observability_rank(O_m)[0] == 3
+
+
+def test_paper_trajectories_are_observable(ib, pb):
+    for a in (ib, pb):
+        v = a.verdict("obs.trajectory").numbers
+        assert v["min_rank"] == 3 and v["min_rank_metric"] == 3
+        assert v["min_sigma_min"] > 0.1 and v["max_cond"] < 100
+        assert v["obsv_max_diff"] < 1e-12
+
+
+# ----------------------------------------------------------------------------------
+# chattering
+
+
+def test_chattering_ranks_the_variants(ib):
+    rows = ib.details["chattering"]["rows"]
+    assert len(rows) == 12  # 3 variants x 2 rates x (scenario noise, noise-free)
+    groups: dict = {}
+    for r in rows:
+        groups.setdefault((r["rate_hz"], r["noise_deg"]), {})[r["variant"]] = r
+    for g in groups.values():
+        tv = {k: r["omega_total_variation"] for k, r in g.items()}
+        hf = {k: r["omega_hf_share"] for k, r in g.items()}
+        assert tv["sign"] > tv["super_twisting"] > tv["saturation"], tv
+        assert hf["sign"] > max(hf["saturation"], hf["super_twisting"]), hf
+        # The discontinuous law switches v at almost every sample in step 2.
+        assert g["sign"]["v_total_variation"] > 3 * g["saturation"]["v_total_variation"]
+    # Its chattering frequency follows the control rate.
+    s10 = groups[(10.0, 0.0)]["sign"]["v_sign_changes_per_s"]
+    s50 = groups[(50.0, 0.0)]["sign"]["v_sign_changes_per_s"]
+    assert s50 > 3 * s10
+
+
+def test_high_frequency_share_of_known_signals():
+    dt = 0.1
+    t = np.arange(200) * dt
+    assert high_frequency_share(np.ones(200), dt) == 0.0
+    slow = np.sin(2 * np.pi * 0.25 * t)  # 0.25 Hz, held at 10 Hz
+    assert high_frequency_share(slow, dt) < 0.01
+    alternating = np.where(np.arange(200) % 2 == 0, 1.0, -1.0)  # 5 Hz square
+    assert high_frequency_share(alternating, dt) > 0.99
+    f, P = command_spectrum(slow, dt)
+    assert f[np.argmax(P)] == pytest.approx(0.25, abs=0.05)
+
+
+def test_robust_std_ignores_outliers(rng):
+    a = rng.normal(0.0, 0.3, (2000, 2))
+    a[:50] = 40.0  # 2.5% gross outliers
+    np.testing.assert_allclose(robust_std(a), 0.3, rtol=0.1, atol=0)
+
+
+def test_ib_stability_on_a_run_from_its_folder(tmp_path):
+    """The analysis reads a run folder exactly as the fresh result."""
+    from tt1d_ctrl.outputs import write_run
+
+    sc = load_scenario(ROOT / "sims" / "paper_ib.toml")
+    res = simulate(sc)
+    write_run(res, tmp_path)
+    fresh = ib_stability(RunRecord.from_result(res))[0]
+    loaded = ib_stability(RunRecord.from_folder(tmp_path))[0]
+    for a, b in zip(fresh, loaded, strict=True):
+        assert a.passed == b.passed
+        for key, value in a.numbers.items():
+            if isinstance(value, float):
+                assert b.numbers[key] == pytest.approx(value, rel=1e-12, abs=1e-15)

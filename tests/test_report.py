@@ -1,0 +1,227 @@
+"""Tests of ``tt1d report``: both paper reports build, with every figure and verdict.
+
+Each report is built once per module, through the command line: the IB one from a
+run folder written by ``tt1d simulate``, the PB one from its scenario file.
+"""
+
+from __future__ import annotations
+
+import base64
+import json
+import math
+import re
+from pathlib import Path
+
+import pytest
+
+from tt1d_ctrl.cli import main
+from tt1d_ctrl.report import DERIVATIONS, build_report
+from tt1d_ctrl.report_content import ERRATA, FIGURES
+from tt1d_ctrl.run_record import RunRecord
+from tt1d_ctrl.scenario import load_scenario
+from tt1d_ctrl.simulation import simulate
+
+ROOT = Path(__file__).resolve().parents[1]
+
+EXPECTED_FIGURES = {
+    "ib": {
+        "paths.png",
+        "velocities.png",
+        "outputs.png",
+        "tensor.png",
+        "image_points.png",
+        "surfaces.png",
+        "stability.png",
+        "observability.png",
+        "chattering.png",
+        "counterexample.png",
+    },
+    "pb": {
+        "paths.png",
+        "velocities.png",
+        "outputs.png",
+        "tensor.png",
+        "image_points.png",
+        "error_dynamics.png",
+        "ekf.png",
+        "nees.png",
+        "observability.png",
+    },
+}
+EXPECTED_VERDICTS = {
+    "ib": {
+        "run.regulation",
+        "ib.reaching",
+        "ib.lyapunov",
+        "ib.commutation",
+        "ib.orientation_decay",
+        "obs.trajectory",
+        "obs.singular_cases",
+        "chattering.ranking",
+        "counterexample.E2",
+    },
+    "pb": {
+        "run.regulation",
+        "pb.error_dynamics",
+        "pb.zero_dynamics",
+        "pb.estimation",
+        "obs.trajectory",
+        "obs.singular_cases",
+        "counterexample.E11",
+    },
+}
+
+
+@pytest.fixture(scope="module")
+def reports(tmp_path_factory) -> dict[str, Path]:
+    base = tmp_path_factory.mktemp("reports")
+    run_dir = base / "run_ib"
+    args = ["simulate", str(ROOT / "sims/paper_ib.toml"), "--out", str(run_dir)]
+    assert main([*args, "--quiet"]) == 0
+    assert main(["report", str(run_dir), "--quiet"]) == 0  # -> run_ib/report
+    pb = base / "pb"
+    args = ["report", str(ROOT / "sims/paper_pb.toml"), "--out", str(pb), "--quiet"]
+    assert main(args) == 0
+    return {"ib": run_dir / "report", "pb": pb}
+
+
+@pytest.mark.parametrize("scheme", ["ib", "pb"])
+def test_report_has_every_figure_and_verdict(reports, scheme):
+    out = reports[scheme]
+    data = json.loads((out / "analysis.json").read_text())
+    assert data["scheme"] == scheme and data["passed"] is True
+    assert {v["key"] for v in data["verdicts"]} == EXPECTED_VERDICTS[scheme]
+    for v in data["verdicts"]:
+        assert v["passed"] is True, v
+        assert v["criterion"] and v["numbers"], v["key"]
+    files = {f["file"] for f in data["figures"]}
+    assert files == EXPECTED_FIGURES[scheme]
+    assert {p.name for p in out.glob("*.png")} == files
+    md = (out / "report.md").read_text()
+    for f in files:
+        png = (out / f).read_bytes()
+        assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10_000, f
+        assert f"]({f})" in md, f
+    for v in data["verdicts"]:
+        assert f"`{v['key']}`" in md
+    assert md.count("**FAIL**") == 0
+
+
+@pytest.mark.parametrize("scheme", ["ib", "pb"])
+def test_html_is_self_contained(reports, scheme):
+    out = reports[scheme]
+    page = (out / "report.html").read_text()
+    assert "<script" not in page
+    assert not re.search(r'(src|href)="(?!data:)', page)  # nothing to fetch
+    images = re.findall(r'src="data:image/png;base64,([A-Za-z0-9+/=]+)"', page)
+    assert len(images) == len(EXPECTED_FIGURES[scheme])
+    embedded = {base64.b64decode(b) for b in images}
+    assert embedded == {(out / f).read_bytes() for f in EXPECTED_FIGURES[scheme]}
+    assert page.count('class="pass">PASS') >= len(EXPECTED_VERDICTS[scheme])
+
+
+@pytest.mark.parametrize("scheme", ["ib", "pb"])
+def test_report_holds_derivations_and_errata(reports, scheme):
+    md = (reports[scheme] / "report.md").read_text()
+    derivations = DERIVATIONS.read_text()
+    for name in re.findall(r"^### `(\w+)`", derivations, flags=re.M):
+        assert f"##### `{name}`" in md, name  # shifted two levels down
+    assert derivations.count("$$") == md.count("$$")
+    assert [e[0] for e in ERRATA] == [f"E{i}" for i in range(1, 16)]
+    for e in ERRATA:
+        assert f"| {e[0]} |" in md
+    page = (reports[scheme] / "report.html").read_text()
+    assert page.count('<pre class="math">') == derivations.count("$$") // 2
+
+
+def test_ib_report_chattering_table(reports):
+    data = json.loads((reports["ib"] / "analysis.json").read_text())
+    rows = data["chattering"]["rows"]
+    assert {(r["variant"], r["rate_hz"]) for r in rows} == {
+        (v, r) for v in ("sign", "saturation", "super_twisting") for r in (10.0, 50.0)
+    }
+    md = (reports["ib"] / "report.md").read_text()
+    table = [line for line in md.splitlines() if line.startswith("| `")]
+    assert (
+        len(
+            [
+                t
+                for t in table
+                if t.split("|")[1].strip()
+                in ("`sign`", "`saturation`", "`super_twisting`")
+            ]
+        )
+        == 12
+    )
+
+
+def test_report_numbers_match_the_run(reports):
+    """analysis.json restates the run's own summary and tolerances."""
+    out = reports["ib"]
+    data = json.loads((out / "analysis.json").read_text())
+    summary = json.loads((out.parent / "summary.json").read_text())
+    reg = next(v for v in data["verdicts"] if v["key"] == "run.regulation")
+    assert reg["numbers"]["position_error_cm"] == pytest.approx(
+        100 * summary["position_error_m"], rel=1e-5
+    )
+    assert data["summary"]["switch_time_s"] == pytest.approx(summary["switch_time_s"])
+
+
+def test_force_semantics(reports, tmp_path, capsys):
+    out = reports["pb"]
+    run_dir = out / "run"  # the run the PB report kept
+    assert (run_dir / "arrays.npz").is_file()
+    target = tmp_path / "again"
+    target.mkdir()
+    (target / "stale.png").write_bytes(b"old")
+    (target / "notes.txt").write_text("mine")
+    args = ["report", str(run_dir), "--out", str(target), "--quiet", "--no-variants"]
+    assert main(args) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "pass --force" in err[0]
+    assert main([*args, "--force"]) == 0
+    assert not (target / "stale.png").exists()  # an old figure does not survive
+    assert (target / "notes.txt").read_text() == "mine"  # nothing else is touched
+    assert (target / "report.html").is_file()
+
+
+def test_bad_sources(tmp_path, capsys, monkeypatch):
+    bad = tmp_path / "x.csv"
+    bad.write_text("a,b\n")
+    for args in (
+        ["report", str(tmp_path / "missing")],
+        ["report", str(bad)],
+        ["report", str(tmp_path)],  # a folder that is not a run
+        ["report"],
+    ):
+        assert main(args) == 2, args
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and err[0].startswith("tt1d report: error:"), err
+    monkeypatch.chdir(tmp_path)  # no sims/ here
+    assert main(["report", "--publish"]) == 2
+    assert "repository root" in capsys.readouterr().err
+
+
+def test_figure_specs_cover_both_schemes():
+    names = [f.file for f in FIGURES]
+    assert len(names) == len(set(names))
+    for scheme, expected in EXPECTED_FIGURES.items():
+        assert {f.file for f in FIGURES if scheme in f.schemes} == expected
+
+
+def test_unstable_run_is_reported_as_failing(tmp_path):
+    """The printed D21 with phi1_hat = phi1 (erratum E2): the report says FAIL."""
+    sc = load_scenario(ROOT / "sims/paper_ib.toml").with_overrides(
+        ib__decoupling="paper", ib__phi1=math.radians(-35.0)
+    )
+    rec = RunRecord.from_result(simulate(sc), name="ib_printed_d21")
+    build_report(rec, tmp_path, compare_variants=False, counterexample=False)
+    data = json.loads((tmp_path / "analysis.json").read_text())
+    assert data["passed"] is False
+    failed = {v["key"] for v in data["verdicts"] if not v["passed"]}
+    assert {"run.regulation", "ib.reaching", "ib.lyapunov"} <= failed
+    md = (tmp_path / "report.md").read_text()
+    assert md.splitlines()[2].startswith("Source: `ib_printed_d21`. **FAIL**")
+    assert md.count("**FAIL**") >= 2 * len(failed)  # overview table and sections
+    page = (tmp_path / "report.html").read_text()
+    assert 'class="fail">FAIL' in page

@@ -1,0 +1,176 @@
+"""``tt1d report``: the report of a finished run, or of a scenario run first."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+HELP = """\
+Build the report of a run: every verdict (stability, observability, chattering,
+estimation) with the numbers behind it, the figures, the errata and the derived
+expressions. SOURCE is either a run folder written by 'tt1d simulate' or a scenario
+file (SCENARIO.toml), which is simulated first (its run is kept in OUT/run/).
+Writes into the output folder:
+  report.md       the report (figures linked, maths as LaTeX)
+  report.html     the same in one self-contained file (figures embedded)
+  analysis.json   every verdict and figure of merit, and the list of figures
+  *.png           the figures
+A non-empty output folder is overwritten only with --force. --publish regenerates
+the published reports reports/paper_ib and reports/paper_pb from sims/ (run it from
+the repository root; it overwrites them).
+
+examples:
+  tt1d report runs/paper_ib                       # writes runs/paper_ib/report/
+  tt1d report sims/paper_pb.toml --out runs/pb_report --force
+  tt1d report --publish
+"""
+
+#: The published reports: scenario file -> report folder (relative to the repo root).
+PUBLISHED = {
+    "sims/paper_ib.toml": "reports/paper_ib",
+    "sims/paper_pb.toml": "reports/paper_pb",
+}
+_OWN_FILES = ("report.md", "report.html", "analysis.json")
+
+
+def add_parser(sub: argparse._SubParsersAction, name: str, help_text: str) -> None:
+    """Register the ``report`` subcommand."""
+    p = sub.add_parser(
+        name,
+        help=help_text,
+        description=HELP,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument(
+        "source",
+        type=Path,
+        nargs="?",
+        metavar="RUN_DIR|SCENARIO.toml",
+        help="a run folder of 'tt1d simulate', or a scenario file to run first",
+    )
+    p.add_argument(
+        "--out",
+        type=Path,
+        help="output folder (default: RUN_DIR/report, or runs/<scenario>_report)",
+    )
+    p.add_argument("--force", action="store_true", help="overwrite the output folder")
+    p.add_argument(
+        "--publish",
+        action="store_true",
+        help="regenerate reports/paper_ib and reports/paper_pb from sims/",
+    )
+    p.add_argument(
+        "--no-variants",
+        action="store_true",
+        help="skip the comparison of switching functions (IB; 12 short runs)",
+    )
+    p.add_argument("--quiet", action="store_true", help="no progress messages")
+    p.set_defaults(run=run)
+
+
+def _prepare_out(out: Path, force: bool) -> None:
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"--out {out} exists and is not a folder")
+    if out.is_dir() and any(out.iterdir()):
+        if not force:
+            raise ValueError(
+                f"output folder {out} is not empty; pass --force to overwrite"
+            )
+        # Remove what an earlier report wrote (never anything else), so that no
+        # stale figure survives.
+        for f in [*out.glob("*.png"), *(out / n for n in _OWN_FILES)]:
+            if f.is_file():
+                f.unlink()
+    out.mkdir(parents=True, exist_ok=True)
+
+
+def _say(args: argparse.Namespace, msg: str) -> None:
+    if not args.quiet:
+        print(f"tt1d report: {msg}", file=sys.stderr)
+
+
+def _simulate(args: argparse.Namespace, scenario: Path, out: Path):
+    """Run a scenario, keep its run folder in ``out/run``; return (record, stopped)."""
+    from tt1d_ctrl.outputs import write_run
+    from tt1d_ctrl.run_record import RunRecord
+    from tt1d_ctrl.scenario import load_scenario
+    from tt1d_ctrl.simulation import simulate
+
+    sc = load_scenario(scenario)
+    bar = None
+    if not args.quiet:
+        from tqdm import tqdm
+
+        bar = tqdm(
+            total=1, unit="step", desc=f"{sc.scheme} closed loop", file=sys.stderr
+        )
+
+    def progress(k: int, n: int) -> None:
+        if bar is not None:
+            bar.total = n
+            bar.update(k - bar.n)
+
+    res = simulate(sc, progress=progress)
+    if bar is not None:
+        bar.close()
+    (out / "run").mkdir(exist_ok=True)
+    write_run(res, out / "run")
+    return RunRecord.from_result(res, name=scenario.stem), res.stopped
+
+
+def _one(args: argparse.Namespace, source: Path, out: Path | None) -> int:
+    from tt1d_ctrl.report import build_report
+    from tt1d_ctrl.run_record import RunRecord
+
+    if source.is_dir():
+        out = out or source / "report"
+        rec = RunRecord.from_folder(source)
+        stopped = rec.summary.get("stopped")
+        _prepare_out(out, args.force)
+    elif source.is_file() and source.suffix == ".toml":
+        out = out or Path("runs") / f"{source.stem}_report"
+        _prepare_out(out, args.force)
+        rec, stopped = _simulate(args, source, out)
+    elif source.exists():
+        raise ValueError(f"{source}: expected a run folder or a .toml scenario file")
+    else:
+        raise ValueError(f"{source}: no such run folder or scenario file")
+    t0 = time.perf_counter()
+    a = build_report(
+        rec,
+        out,
+        source=source.as_posix(),
+        compare_variants=not args.no_variants,
+        progress=lambda m: _say(args, m),
+    )
+    failed = [v.key for v in a.verdicts if not v.passed]
+    verdict = "PASS" if not failed else f"FAIL ({', '.join(failed)})"
+    print(
+        f"{rec.scheme.upper()} report {verdict}: {len(a.verdicts) - len(failed)}/"
+        f"{len(a.verdicts)} verdicts hold; wrote {out}/report.html "
+        f"in {time.perf_counter() - t0:.1f} s"
+    )
+    if stopped:
+        print(f"tt1d report: the run {stopped}", file=sys.stderr)
+        return 1
+    return 0
+
+
+def run(args: argparse.Namespace) -> int:
+    """Build one report, or with ``--publish`` the published ones; the exit code."""
+    if args.publish:
+        if args.source is not None or args.out is not None:
+            raise ValueError("--publish takes no SOURCE and no --out")
+        missing = [s for s in PUBLISHED if not Path(s).is_file()]
+        if missing:
+            raise ValueError(
+                f"--publish needs {', '.join(missing)}: run it from the repository root"
+            )
+        args.force = True
+        codes = [_one(args, Path(s), Path(o)) for s, o in PUBLISHED.items()]
+        return max(codes)
+    if args.source is None:
+        raise ValueError("give a run folder or a scenario file (or --publish)")
+    return _one(args, args.source, args.out)
