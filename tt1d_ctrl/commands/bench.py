@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 import json
 
+from tt1d_ctrl.commands import new_parser
+
 HELP = """\
 Measure, with repetitions and medians, on one thread: tensor estimation from 20
 bearing triplets (calibrated, and RANSAC with 30 % outliers), one image-based
@@ -20,12 +22,7 @@ TARGETS = {"pb_loop_400_ms": 15.0, "render_frame_ms": 1.5, "track_frame_ms": 1.5
 
 def add_parser(sub: argparse._SubParsersAction, name: str, help_text: str) -> None:
     """Register the ``bench`` subcommand."""
-    p = sub.add_parser(
-        name,
-        help=help_text,
-        description=HELP,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
+    p = new_parser(sub, name, help_text, HELP)
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
     p.add_argument("--quick", action="store_true", help="few repetitions")
     p.add_argument("--seed", type=int, default=0, help="seed of the synthetic data")

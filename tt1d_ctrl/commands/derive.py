@@ -6,6 +6,8 @@ import argparse
 import sys
 from pathlib import Path
 
+from tt1d_ctrl.commands import new_parser
+
 HELP = """\
 Run the symbolic derivations in derivations/ (sympy), check every identity they
 claim (calibration constraints, decoupling determinants, Jacobians, ...), and write
@@ -18,12 +20,7 @@ or not regenerated after a change to a derivation.
 
 def add_parser(sub: argparse._SubParsersAction, name: str, help_text: str) -> None:
     """Register the ``derive`` subcommand."""
-    p = sub.add_parser(
-        name,
-        help=help_text,
-        description=HELP,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
+    p = new_parser(sub, name, help_text, HELP)
     p.add_argument(
         "--check",
         action="store_true",

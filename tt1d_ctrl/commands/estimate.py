@@ -8,6 +8,8 @@ import json
 import math
 from pathlib import Path
 
+from tt1d_ctrl.commands import new_parser
+
 HELP = """\
 Read bearing triplets from a CSV file with a header row naming the columns
 theta1,theta2,theta3 (cameras 1, 2, 3 = auxiliary, current, target view; radians,
@@ -27,12 +29,7 @@ COLUMNS = ("theta1", "theta2", "theta3")
 
 def add_parser(sub: argparse._SubParsersAction, name: str, help_text: str) -> None:
     """Register the ``estimate`` subcommand."""
-    p = sub.add_parser(
-        name,
-        help=help_text,
-        description=HELP,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
+    p = new_parser(sub, name, help_text, HELP)
     p.add_argument("file", type=Path, metavar="FILE.csv", help="bearing triplets")
     p.add_argument("--deg", action="store_true", help="bearings are in degrees")
     p.add_argument(

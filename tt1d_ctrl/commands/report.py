@@ -7,6 +7,8 @@ import sys
 import time
 from pathlib import Path
 
+from tt1d_ctrl.commands import new_parser
+
 HELP = """\
 Build the report of a run: every verdict (stability, observability, chattering,
 estimation) with the numbers behind it, the figures, the errata and the derived
@@ -37,12 +39,7 @@ _OWN_FILES = ("report.md", "report.html", "analysis.json")
 
 def add_parser(sub: argparse._SubParsersAction, name: str, help_text: str) -> None:
     """Register the ``report`` subcommand."""
-    p = sub.add_parser(
-        name,
-        help=help_text,
-        description=HELP,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
+    p = new_parser(sub, name, help_text, HELP)
     p.add_argument(
         "source",
         type=Path,

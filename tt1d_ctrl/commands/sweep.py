@@ -8,6 +8,8 @@ import os
 import sys
 from pathlib import Path
 
+from tt1d_ctrl.commands import new_parser
+
 HELP = """\
 Run many closed loops of a scenario, varying what its [sweep] table says (start
 pose, bearing noise, outlier fraction; uniform draws or a grid), in parallel, and
@@ -26,12 +28,7 @@ example:
 
 def add_parser(sub: argparse._SubParsersAction, name: str, help_text: str) -> None:
     """Register the ``sweep`` subcommand."""
-    p = sub.add_parser(
-        name,
-        help=help_text,
-        description=HELP,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
+    p = new_parser(sub, name, help_text, HELP)
     p.add_argument("scenario", type=Path, metavar="SCENARIO.toml")
     p.add_argument("--runs", type=int, default=100, help="number of runs (100)")
     p.add_argument(
