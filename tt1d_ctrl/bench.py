@@ -6,9 +6,12 @@ resolution does not matter), on one thread. Figures (keys of :func:`run_benchmar
 * ``tensor_estimate_us``: calibrated 5-point estimate from 20 bearing triplets;
 * ``ransac_estimate_us``: RANSAC estimate from 20 triplets, 30 % of them outliers;
 * ``ib_step_us``: one image-based control step (sliding-mode law on a tensor);
-* ``pb_step_us``: one position-based step (EKF predict + update and law (13));
+* ``pb_step_us``: one position-based step (EKF predict + update and law (13)), with
+  the fused EKF (:mod:`tt1d_ctrl.fused_ekf`); ``pb_step_filterpy_us`` the same with
+  the filterpy EKF it is tested against;
 * ``ib_loop_400_ms``, ``pb_loop_400_ms``: 400-step ideal-sensor closed loops, 20
-  landmarks, bearing noise, tensor estimated every step;
+  landmarks, bearing noise, tensor (and for PB its covariance) estimated every step,
+  the PB loop with the fused EKF;
 * ``render_frame_ms``, ``track_frame_ms``: one 800x600 rendered frame and one
   tracked frame, when the rendered camera is available (else None).
 """
@@ -66,7 +69,9 @@ def _scenario(scheme: str, steps: int):
     if scheme == "ib":
         duration = steps / sc.ib.rate
         return sc.with_overrides(duration=duration, ib__tau=0.75 * duration)
-    return sc.with_overrides(duration=steps * 0.1, pb__Ts=0.1, pb__tau=steps * 0.1)
+    return sc.with_overrides(
+        duration=steps * 0.1, pb__Ts=0.1, pb__tau=steps * 0.1, pb__filter="ekf_fused"
+    )
 
 
 def run_benchmark(*, quick: bool = False, seed: int = 0) -> dict[str, float | None]:
@@ -79,6 +84,7 @@ def run_benchmark(*, quick: bool = False, seed: int = 0) -> dict[str, float | No
     """
     from tt1d_ctrl.ekf import FilterParams, TensorEKF
     from tt1d_ctrl.estimation import estimate_tensor
+    from tt1d_ctrl.fused_ekf import FusedEKF
     from tt1d_ctrl.geometry import tensor_from_poses
     from tt1d_ctrl.io_linearizing import IOLinearizingController
     from tt1d_ctrl.simulation import simulate
@@ -112,19 +118,20 @@ def run_benchmark(*, quick: bool = False, seed: int = 0) -> dict[str, float | No
         Q=np.diag(np.square(p.process_sigma)),
         R=np.eye(3) * p.measurement_sigma**2,
     )
-    ekf = TensorEKF(params, x0, np.diag(np.square(p.prior_sigma)))
     law = IOLinearizingController(p, sc_pb.robot.ell)
     law.start(0.0, x0)
     Tp = tensor_from_poses(x0, [-0.5, -1.5, 0.1])
     z = (Tp / Tp[2])[[3, 4, 0]]
     u = np.array([0.05, 0.01])
+    for key, cls in (("pb_step_us", FusedEKF), ("pb_step_filterpy_us", TensorEKF)):
+        ekf = cls(params, x0, np.diag(np.square(p.prior_sigma)))
 
-    def pb_step() -> None:
-        ekf.predict(u)
-        b = ekf.update(z)
-        law(1.0, b.x)
+        def pb_step(ekf=ekf) -> None:
+            ekf.predict(u)
+            b = ekf.update(z)
+            law(1.0, b.x)
 
-    out["pb_step_us"] = 1e6 * _median_time(pb_step, number, reps)
+        out[key] = 1e6 * _median_time(pb_step, number, reps)
     loop_reps = 3 if quick else 7
     out["ib_loop_400_ms"] = 1e3 * _median_time(lambda: simulate(sc_ib), 1, loop_reps)
     out["pb_loop_400_ms"] = 1e3 * _median_time(lambda: simulate(sc_pb), 1, loop_reps)
