@@ -1,0 +1,471 @@
+"""Rendering landmarks as textured markers into 8-bit camera images.
+
+Each landmark is a square planar marker of side ``marker_size``, vertical, centred at
+the landmark's position and height, facing the target (its normal points
+horizontally towards the origin), with a random pattern of its own (seeded). It is
+drawn where a camera at a given pose would see its *front* (posters have blank
+backs), in far-to-near order.
+
+Speed. A frame is composited, not ray-cast: a precomputed background (the mirror's
+annulus for :class:`~tt1d_ctrl.camera.OmniCamera`), then each marker through
+``cv2.remap`` of its texture into its own bounding box only. The remap table is
+exact: the ray of every fourth pixel of the box is intersected with the marker's
+plane (vectorised over all markers at once) and the texture coordinates are
+interpolated bilinearly in between (``cv2.resize``), which is accurate to
+~0.01 px for markers of tens of pixels. (A homography through the four projected
+corners is not: the unified model bends the marker's rows into arcs, errors up to
+2 px.) The texture is chosen from a mipmap so that minification stays below 2x.
+Image noise is added from a precomputed noise field at a random offset (saturating
+``cv2.add``/``cv2.subtract`` of its positive and negative parts), blur is applied
+to the markers' boxes only.
+
+Occlusion. ``occluder_width`` is an opaque wedge fixed to the robot (a mast, a
+person walking along), centred on ``occluder_bearing``, present from
+``occluder_start`` (frame count times ``period``, in s). ``occlusion_fraction`` hides
+markers at random: each is hidden in episodes whose mean length is
+``occlusion_frames`` frames, and hidden that share of the time.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from tt1d_ctrl.camera import Camera, OmniCamera, local_coordinates
+
+__all__ = ["Frame", "RenderParams", "Renderer", "marker_textures"]
+
+_TEXTURE = 64  # px, side of the finest texture level
+_CELLS = ((28, 8), (64, 12), (np.inf, 16))  # box size (px) -> exact grid points
+
+
+def _cells(size: NDArray) -> NDArray[np.int_]:
+    """Grid points per side of the exact texture map of boxes of ``size`` px."""
+    out = np.full(np.shape(size), _CELLS[-1][1])
+    for limit, cells in reversed(_CELLS[:-1]):
+        out = np.where(size <= limit, cells, out)
+    return out
+
+
+_BACKGROUND, _BLIND, _OCCLUDER = 118, 40, 25  # grey levels
+
+
+@dataclass(frozen=True, slots=True)
+class RenderParams:
+    """How the world looks.
+
+    Attributes
+    ----------
+    marker_size : float
+        Side of each square marker (m).
+    noise : float
+        Standard deviation of the additive image noise (grey levels).
+    blur : float
+        Standard deviation of a Gaussian blur (px); 0 for none.
+    occluder_width, occluder_bearing : float
+        Width and centre of an opaque wedge fixed to the robot (rad, SPEC §1 bearing).
+    occluder_start : float
+        Time from which the wedge is there (s).
+    occlusion_fraction : float
+        Share of the time each marker is hidden at random, in [0, 1).
+    occlusion_frames : float
+        Mean length of a random occlusion (frames), >= 1.
+    period : float
+        Time between frames (s), to time the occluder.
+    max_marker_px : float
+        Markers seen larger than this (px) are not drawn (too close to be features).
+    seed : int
+        Seed of the patterns, of the noise and of the random occlusions.
+    """
+
+    marker_size: float = 0.4
+    noise: float = 2.0
+    blur: float = 0.0
+    occluder_width: float = 0.0
+    occluder_bearing: float = 0.0
+    occluder_start: float = 0.0
+    occlusion_fraction: float = 0.0
+    occlusion_frames: float = 10.0
+    period: float = 0.1
+    max_marker_px: float = 120.0
+    seed: int = 0
+
+
+def marker_textures(n: int, rng: np.random.Generator) -> list[NDArray[np.uint8]]:
+    """Random marker patterns: a black frame around 5x5 cells of random grey.
+
+    Parameters
+    ----------
+    n : int
+        Number of markers.
+    rng : numpy.random.Generator
+        Source of the patterns.
+
+    Returns
+    -------
+    list of ndarray of uint8, shape (64, 64)
+        One pattern per marker; row 0 is the marker's top, column 0 its left edge
+        seen from the front.
+    """
+    levels = np.array([15, 70, 130, 190, 245], np.uint8)
+    out = []
+    for _ in range(n):
+        tex = np.full((_TEXTURE, _TEXTURE), 235, np.uint8)
+        tex[3:-3, 3:-3] = 10
+        cells = levels[rng.integers(0, len(levels), (5, 5))]
+        tex[9:-10, 9:-10] = np.kron(cells, np.ones((9, 9), np.uint8))
+        out.append(tex)
+    return out
+
+
+def _mipmap(tex: NDArray[np.uint8]) -> list[NDArray[np.uint8]]:
+    levels = [tex]
+    while levels[-1].shape[0] > 8:
+        levels.append(cv2.pyrDown(levels[-1]))
+    return levels
+
+
+@dataclass(slots=True, eq=False)
+class Frame:
+    """One rendered image and what ground truth needs to interpret it.
+
+    Attributes
+    ----------
+    image : ndarray of uint8, shape (height, width)
+    pose : ndarray, shape (3,)
+        True camera pose (m, m, rad).
+    drawn : ndarray of int, shape (m,)
+        Markers drawn (at least partly visible), far to near.
+    boxes : ndarray of int, shape (m, 4)
+        Their bounding boxes ``(x0, y0, x1, y1)`` (px, exclusive ends).
+    """
+
+    image: NDArray[np.uint8]
+    pose: NDArray[np.float64]
+    drawn: NDArray[np.int_]
+    boxes: NDArray[np.int_]
+
+
+class Renderer:
+    """Draws the markers of a set of landmarks as a camera on the robot sees them.
+
+    Parameters
+    ----------
+    camera : Camera
+        :class:`~tt1d_ctrl.camera.OmniCamera` or
+        :class:`~tt1d_ctrl.camera.PerspectiveCamera`.
+    landmarks : array_like, shape (n, 3)
+        Marker centres (m): planar position and height above the ground.
+    params : RenderParams
+        Appearance, noise and occlusion.
+    """
+
+    def __init__(
+        self, camera: Camera, landmarks: ArrayLike, params: RenderParams
+    ) -> None:
+        self.camera, self.params = camera, params
+        L = np.asarray(landmarks, dtype=float)
+        if L.ndim != 2 or L.shape[1] != 3 or not np.isfinite(L).all():
+            raise ValueError(f"landmarks must be finite, shape (n, 3), got {L.shape}")
+        r = np.hypot(L[:, 0], L[:, 1])
+        if np.any(r < 1e-9):
+            raise ValueError("a marker at the origin has no direction to face")
+        self.landmarks = L
+        normal = np.column_stack((-L[:, 0] / r, -L[:, 1] / r, np.zeros(len(L))))
+        self.normal = normal  # towards the target, horizontal
+        self.axis_s = np.column_stack((-normal[:, 1], normal[:, 0], np.zeros(len(L))))
+        self._rng = np.random.default_rng(params.seed)
+        self.textures = [_mipmap(t) for t in marker_textures(len(L), self._rng)]
+        w, h = camera.image_size
+        self._mask = camera.view_mask()
+        self.background = np.where(self._mask > 0, _BACKGROUND, 0).astype(np.uint8)
+        if isinstance(camera, OmniCamera):
+            blind = np.zeros_like(self._mask)
+            c = (round(camera.center[0]), round(camera.center[1]))
+            cv2.circle(blind, c, int(np.ceil(camera.blind_radius)), 255, -1)
+            self.background[blind > 0] = _BLIND
+        pad = 64
+        field = self._rng.normal(0.0, max(params.noise, 0.0), (h + pad, w + pad))
+        field = np.rint(field)
+        self._noise_pos = np.clip(field, 0, 255).astype(np.uint8)
+        self._noise_neg = np.clip(-field, 0, 255).astype(np.uint8)
+        self._hidden = np.zeros(len(L), dtype=bool)
+        if isinstance(camera, OmniCamera):
+            self._radii = (camera.blind_radius, camera.rim_radius)
+        else:  # no rim: "crossing" means leaving the image, handled by clipping
+            self._radii = (-np.inf, np.inf)
+        self.frames_rendered = 0
+
+    # -- geometry -------------------------------------------------------------------
+    def _local_planes(self, pose: NDArray[np.float64]):
+        """Marker centres, normals and s axes in the camera's local frame."""
+        c, s = math.cos(pose[2]), math.sin(pose[2])
+        Rt = np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])
+        centre = local_coordinates(pose, self.landmarks, self.camera.height)
+        return centre, self.normal @ Rt.T, self.axis_s @ Rt.T
+
+    def texture_coordinates(
+        self, pose: NDArray[np.float64], uv: ArrayLike, markers: ArrayLike
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Where pixels' rays meet markers' planes.
+
+        Parameters
+        ----------
+        pose : ndarray, shape (3,)
+            Camera pose (m, m, rad).
+        uv : array_like, shape (n, 2)
+            Pixels.
+        markers : array_like of int, shape (n,)
+            The marker each pixel is intersected with.
+
+        Returns
+        -------
+        st : ndarray, shape (n, 2)
+            ``(s, t)`` (m) on the marker, from its centre: s to the right seen from
+            the front, t up; nan where the ray does not meet the plane in front.
+        depth : ndarray, shape (n,)
+            Distance (m) along the ray.
+        """
+        idx = np.asarray(markers, dtype=int)
+        centre, normal, axis_s = self._local_planes(pose)
+        # normals and s axes are horizontal: per marker, c.n, c.s and c_z, then a
+        # few scalar products per ray (much cheaper than (n, 3) reductions)
+        cn = np.einsum("ij,ij->i", centre, normal)[idx]
+        cs = np.einsum("ij,ij->i", centre, axis_s)[idx]
+        rx, ry, rz = self.camera.rays(uv).T
+        den = rx * normal[idx, 0] + ry * normal[idx, 1]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            lam = cn / den
+        lam = np.where((lam > 0) & np.isfinite(lam), lam, np.nan)
+        s = lam * (rx * axis_s[idx, 0] + ry * axis_s[idx, 1]) - cs
+        t = lam * rz - centre[idx, 2]
+        return np.column_stack((s, t)), lam
+
+    def world_points(self, markers: ArrayLike, st: ArrayLike) -> NDArray[np.float64]:
+        """World points (n, 3) (m) at marker coordinates ``st`` (n, 2) (m)."""
+        idx = np.asarray(markers, dtype=int)
+        st = np.atleast_2d(np.asarray(st, dtype=float))
+        P = self.landmarks[idx] + st[:, :1] * self.axis_s[idx]
+        P[:, 2] += st[:, 1]
+        return P
+
+    def ground_truth(
+        self, frame: Frame, uv: ArrayLike
+    ) -> tuple[NDArray[np.int_], NDArray[np.float64]]:
+        """The marker and world point imaged at each pixel of a rendered frame.
+
+        Parameters
+        ----------
+        frame : Frame
+            A frame from :meth:`render`.
+        uv : array_like, shape (n, 2)
+            Pixels (e.g. detected keypoints).
+
+        Returns
+        -------
+        marker : ndarray of int, shape (n,)
+            Index of the nearest drawn marker whose square contains the pixel's ray,
+            -1 where none does (background).
+        points : ndarray, shape (n, 3)
+            The world point (m) seen there; nan where ``marker`` is -1.
+        """
+        p = np.atleast_2d(np.asarray(uv, dtype=float))
+        n, m = len(p), len(frame.drawn)
+        marker = np.full(n, -1)
+        points = np.full((n, 3), np.nan)
+        if n == 0 or m == 0:
+            return marker, points
+        pi, mi = np.meshgrid(np.arange(n), np.arange(m), indexing="ij")
+        b = frame.boxes[mi]
+        near = (p[pi, 0] >= b[..., 0] - 1) & (p[pi, 0] <= b[..., 2])
+        near &= (p[pi, 1] >= b[..., 1] - 1) & (p[pi, 1] <= b[..., 3])
+        pi, mi = pi[near], frame.drawn[mi[near]]
+        st, depth = self.texture_coordinates(frame.pose, p[pi], mi)
+        half = self.params.marker_size / 2
+        with np.errstate(invalid="ignore"):
+            inside = np.all(np.abs(st) <= half, axis=1) & np.isfinite(depth)
+        best = np.full(n, np.inf)
+        for k in np.flatnonzero(inside):  # nearest marker along each ray
+            if depth[k] < best[pi[k]]:
+                best[pi[k]], marker[pi[k]] = depth[k], mi[k]
+                points[pi[k]] = self.world_points([mi[k]], st[k])[0]
+        return marker, points
+
+    # -- drawing --------------------------------------------------------------------
+    def _visible_markers(self, pose: NDArray[np.float64]):
+        """Markers facing the camera with all four corners in view, and corners."""
+        centre, normal, axis_s = self._local_planes(pose)
+        half = self.params.marker_size / 2
+        facing = (centre * normal).sum(1) < 0  # the camera is on the front side
+        signs = np.array([[-1, 1], [1, 1], [1, -1], [-1, -1]], float) * half
+        corners = (
+            centre[:, None, :]
+            + signs[None, :, :1] * axis_s[:, None, :]
+            + signs[None, :, 1:] * np.array([0.0, 0.0, 1.0])
+        )
+        uv, vis = self.camera.project_local(corners.reshape(-1, 3))
+        uv, vis = uv.reshape(-1, 4, 2), vis.reshape(-1, 4).all(1) & facing
+        vis &= ~self._hidden
+        dist = np.linalg.norm(centre, axis=1)
+        order = np.argsort(-dist)
+        return [i for i in order if vis[i]], uv
+
+    def texture(self, i: int, size: float) -> NDArray[np.uint8]:
+        """Marker i's mipmap level for a box of ``size`` px: minified at most 2x."""
+        levels = self.textures[i]
+        lvl = 0
+        while lvl + 1 < len(levels) and levels[lvl + 1].shape[0] >= size:
+            lvl += 1
+        return levels[lvl]
+
+    def _update_occlusions(self) -> None:
+        p = self.params
+        if p.occlusion_fraction <= 0:
+            return
+        leave = 1.0 / p.occlusion_frames  # probability a hidden marker reappears
+        enter = leave * p.occlusion_fraction / (1.0 - p.occlusion_fraction)
+        u = self._rng.random(len(self._hidden))
+        self._hidden = np.where(self._hidden, u >= leave, u < enter)
+
+    def render(self, pose: ArrayLike) -> Frame:
+        """Render the view from ``pose``.
+
+        Parameters
+        ----------
+        pose : array_like, shape (3,)
+            True camera pose (m, m, rad).
+
+        Returns
+        -------
+        Frame
+            The 8-bit image and the markers drawn.
+        """
+        pose = np.asarray(pose, dtype=float)
+        p = self.params
+        self._update_occlusions()
+        img = self.background.copy()
+        h, w = img.shape
+        idx, boxes = self._layout(pose)
+        if len(idx):
+            self._draw_all(img, pose, idx, boxes)
+        t = self.frames_rendered * p.period
+        if p.occluder_width > 0 and t >= p.occluder_start - 1e-9:
+            self._draw_occluder(img)
+        if p.noise > 0:
+            dy, dx = self._rng.integers(0, 64, 2)
+            cv2.add(img, self._noise_pos[dy : dy + h, dx : dx + w], dst=img)
+            cv2.subtract(img, self._noise_neg[dy : dy + h, dx : dx + w], dst=img)
+        self.frames_rendered += 1
+        clipped = boxes.copy()
+        clipped[:, [0, 2]] = np.clip(boxes[:, [0, 2]], 0, w)
+        clipped[:, [1, 3]] = np.clip(boxes[:, [1, 3]], 0, h)
+        return Frame(img, pose.copy(), idx, clipped)
+
+    def _layout(self, pose: NDArray[np.float64]) -> tuple[NDArray, NDArray]:
+        """Markers to draw (far to near) and their boxes ``(x0, y0, x1, y1)`` (px).
+
+        A box is the corners' bounding box widened so that the outermost points of
+        its C x C grid of exact texture coordinates lie beyond the marker
+        (``cv2.resize`` clamps half a cell at the edges). C grows with the size
+        (:data:`_CELLS`) so that the interpolated map stays within ~0.05 px.
+        """
+        drawn, uv = self._visible_markers(pose)
+        if not drawn:
+            return np.zeros(0, int), np.zeros((0, 4), int)
+        idx = np.array(drawn)
+        lo, hi = uv[idx].min(1), uv[idx].max(1)
+        size = hi - lo
+        ok = (size.max(1) <= self.params.max_marker_px) & (size.min(1) >= 2)
+        idx, lo, hi, size = idx[ok], lo[ok], hi[ok], size[ok]
+        cells = _cells(size.max(1))
+        box = np.ceil((size + 3) * (cells / (cells - 1))[:, None]).astype(int)
+        x0 = np.floor((lo + hi) / 2 - box / 2).astype(int)
+        return idx, np.column_stack((x0, x0 + box))
+
+    def _draw_all(self, img: NDArray[np.uint8], pose, idx, boxes) -> None:
+        """Exact texture coordinates on each box's grid, then remap (module doc)."""
+        x0, y0 = boxes[:, 0:1], boxes[:, 1:2]
+        W, H = boxes[:, 2:3] - x0, boxes[:, 3:4] - y0
+        n_px = np.maximum(W, H)[:, 0]
+        cells = _cells(n_px)
+        grids: list[NDArray[np.float32]] = [np.empty(0, np.float32)] * len(idx)
+        a = self.params.marker_size
+        for C in np.unique(cells).tolist():  # one vectorised batch per grid size
+            sel = np.flatnonzero(cells == C)
+            k = np.arange(C) + 0.5
+            gx = x0[sel] + k * W[sel] / C - 0.5  # where cv2.resize puts grid points
+            gy = y0[sel] + k * H[sel] / C - 0.5
+            pix = np.stack(
+                np.broadcast_arrays(gx[:, None, :], gy[:, :, None]), axis=-1
+            ).reshape(-1, 2)
+            st, _ = self.texture_coordinates(pose, pix, np.repeat(idx[sel], C * C))
+            g = np.empty((len(pix), 2), np.float32)
+            g[:, 0] = st[:, 0] / a + 0.5
+            g[:, 1] = 0.5 - st[:, 1] / a
+            g = np.nan_to_num(g, nan=-1e3).reshape(len(sel), C, C, 2)
+            for j, row in zip(sel.tolist(), g, strict=True):
+                grids[j] = row
+        hgt, wid = img.shape
+        r0, r1 = self._radii
+        c = self.camera.center
+        # distance from the projection centre to the nearest and farthest box point
+        near = np.hypot(
+            np.maximum.reduce([boxes[:, 0] - c[0], c[0] - boxes[:, 2], 0 * n_px]),
+            np.maximum.reduce([boxes[:, 1] - c[1], c[1] - boxes[:, 3], 0 * n_px]),
+        )
+        far = np.hypot(
+            np.maximum(np.abs(boxes[:, 0] - c[0]), np.abs(boxes[:, 2] - c[0])),
+            np.maximum(np.abs(boxes[:, 1] - c[1]), np.abs(boxes[:, 3] - c[1])),
+        )
+        cross = (near < r0 + 1) | (far > r1 - 1)
+        blur = self.params.blur
+        for j, (i, b, size, crosses) in enumerate(
+            zip(
+                idx.tolist(), boxes.tolist(), n_px.tolist(), cross.tolist(), strict=True
+            )
+        ):
+            tex = self.texture(i, size)
+            bx0, by0, bx1, by1 = b
+            full = cv2.resize(
+                grids[j] * tex.shape[0] - 0.5,
+                (bx1 - bx0, by1 - by0),
+                interpolation=cv2.INTER_LINEAR,
+            )
+            cx0, cy0, cx1, cy1 = max(bx0, 0), max(by0, 0), min(bx1, wid), min(by1, hgt)
+            if cx1 - cx0 < 2 or cy1 - cy0 < 2:
+                continue
+            roi = img[cy0:cy1, cx0:cx1]
+            cv2.remap(
+                tex,
+                full[cy0 - by0 : cy1 - by0, cx0 - bx0 : cx1 - bx0],
+                None,
+                cv2.INTER_LINEAR,
+                dst=roi,
+                borderMode=cv2.BORDER_TRANSPARENT,
+            )
+            if blur > 0:
+                cv2.GaussianBlur(roi, (0, 0), blur, dst=roi)
+            if crosses:  # the box may reach beyond the rim or into the blind disc
+                mask = self._mask[cy0:cy1, cx0:cx1]
+                np.copyto(roi, self.background[cy0:cy1, cx0:cx1], where=mask == 0)
+
+    def _draw_occluder(self, img: NDArray[np.uint8]) -> None:
+        p, cam = self.params, self.camera
+        lo = p.occluder_bearing - p.occluder_width / 2
+        hi = p.occluder_bearing + p.occluder_width / 2
+        if isinstance(cam, OmniCamera):
+            sign = -1.0 if cam.mirrored else 1.0
+            a0, a1 = sorted(np.degrees(cam.forward + sign * np.array([lo, hi])))
+            c = (round(cam.center[0]), round(cam.center[1]))
+            r = int(cam.rim_radius) + 2
+            cv2.ellipse(img, c, (r, r), 0.0, a0, a1, _OCCLUDER, -1)
+            cv2.circle(img, c, int(np.ceil(cam.blind_radius)), _BLIND, -1)
+        else:
+            fx, cx = cam.K[0, 0], cam.K[0, 2]
+            lo_u = int(np.floor(cx + fx * math.tan(max(lo, -1.5))))
+            hi_u = int(np.ceil(cx + fx * math.tan(min(hi, 1.5))))
+            img[:, max(lo_u, 0) : max(hi_u, 0)] = _OCCLUDER
