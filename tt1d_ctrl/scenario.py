@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 
 __all__ = [
+    "CameraParams",
     "IBParams",
     "PBParams",
     "RobotParams",
@@ -138,6 +139,98 @@ class SensorParams:
         metadata=_key("ransac_threshold_deg", "deg", scale=_DEG, gt=0),
     )
     min_gap: float = field(default=2.5, metadata=_key("min_gap", None, gt=1))
+
+
+@dataclass(frozen=True, slots=True)
+class CameraParams:
+    """Where the bearings come from: the ideal sensor, or rendered camera images.
+
+    ``mode``: ``"ideal"`` (bearings of the landmarks with the ``[sensor]`` errors) or
+    ``"rendered"`` (markers rendered into 8-bit images, matched, tracked and turned
+    into bearings with the projection centre only; ``sensor.noise_deg``,
+    ``outlier_fraction`` and ``dropout_fraction`` are then unused: the errors are
+    those of the image chain). ``model``: ``"omni"`` (unified sphere model,
+    ``cv2.omnidir`` conventions) or ``"perspective"`` (pinhole looking forward).
+    ``calibration``: a ``cv2.omnidir.calibrate`` result (``.yml``/``.xml``/``.npz``,
+    path relative to the working folder) that replaces ``focal``, ``center``, ``xi``,
+    ``distortion`` and ``image_size``. ``image_size`` (px), ``center`` projection
+    centre (px), ``focal`` (px; None: 130 omni, 400 perspective), ``xi``,
+    ``distortion`` (k1, k2, p1, p2), ``height`` of the viewpoint above the ground (m),
+    ``mirrored`` (a camera looking up into the mirror: the image is a mirror image of
+    a top view), ``forward`` image angle of the heading (rad, from +u towards +v),
+    ``rim_radius``/``blind_radius`` of the mirror's annulus (px). Rendering:
+    ``marker_size`` (m), ``noise`` (grey levels), ``blur`` (px); an ``occluder_width``
+    wedge (rad) fixed to the robot at ``occluder_bearing`` (rad) from
+    ``occluder_start`` (s); random occlusions of ``occlusion_fraction`` of the time,
+    ``occlusion_frames`` long on average. Tracking: ``detector``, ``max_tracks``,
+    ``min_tracks`` (fewer verified tracks stop the run), ``redetect_every`` (frames),
+    ``ransac_threshold`` (rad) of the per-step verification (the image chain's
+    bearings are accurate to ~0.1 deg; ``sensor.ransac_threshold_deg`` suits the
+    ideal sensor's noise).
+    """
+
+    mode: str = field(
+        default="ideal", metadata=_key("mode", None, choices=("ideal", "rendered"))
+    )
+    model: str = field(
+        default="omni", metadata=_key("model", None, choices=("omni", "perspective"))
+    )
+    calibration: str = field(default="", metadata=_key("calibration", None, text=True))
+    image_size: tuple[float, float] = field(
+        default=(800.0, 600.0), metadata=_key("image_size_px", "px", length=2, gt=0)
+    )
+    center: tuple[float, float] = field(
+        default=(404.0, 316.0), metadata=_key("center_px", "px", length=2)
+    )
+    focal: tuple[float, float] | None = field(
+        default=None, metadata=_key("focal_px", "px", length=2, gt=0)
+    )
+    xi: float = field(default=0.9, metadata=_key("xi", None, ge=0))
+    distortion: tuple[float, float, float, float] = field(
+        default=(0.0, 0.0, 0.0, 0.0), metadata=_key("distortion", None, length=4)
+    )
+    height: float = field(default=1.0, metadata=_key("height_m", "m"))
+    mirrored: bool = field(default=True, metadata=_key("mirrored", None, boolean=True))
+    forward: float = field(
+        default=-math.pi / 2, metadata=_key("forward_deg", "deg", scale=_DEG)
+    )
+    rim_radius: float = field(default=280.0, metadata=_key("rim_px", "px", gt=0))
+    blind_radius: float = field(default=30.0, metadata=_key("blind_px", "px", ge=0))
+    marker_size: float = field(default=0.4, metadata=_key("marker_size_m", "m", gt=0))
+    noise: float = field(default=2.0, metadata=_key("noise_grey", "grey", ge=0))
+    blur: float = field(default=0.0, metadata=_key("blur_px", "px", ge=0))
+    occluder_width: float = field(
+        default=0.0, metadata=_key("occluder_deg", "deg", scale=_DEG, ge=0)
+    )
+    occluder_bearing: float = field(
+        default=0.0, metadata=_key("occluder_bearing_deg", "deg", scale=_DEG)
+    )
+    occluder_start: float = field(
+        default=0.0, metadata=_key("occluder_start_s", "s", ge=0)
+    )
+    occlusion_fraction: float = field(
+        default=0.0, metadata=_key("occlusion_fraction", None, ge=0, lt=1)
+    )
+    occlusion_frames: float = field(
+        default=10.0, metadata=_key("occlusion_frames", None, ge=1)
+    )
+    detector: str = field(
+        default="sift",
+        metadata=_key("detector", None, choices=("sift", "orb", "akaze")),
+    )
+    max_tracks: int = field(
+        default=100, metadata=_key("max_tracks", None, integer=True, ge=5)
+    )
+    min_tracks: int = field(
+        default=8, metadata=_key("min_tracks", None, integer=True, ge=5)
+    )
+    redetect_every: int = field(
+        default=10, metadata=_key("redetect_every", None, integer=True, ge=1)
+    )
+    ransac_threshold: float = field(
+        default=0.5 * _DEG,
+        metadata=_key("ransac_threshold_deg", "deg", scale=_DEG, gt=0),
+    )
 
 
 @dataclass(frozen=True, slots=True)
@@ -265,6 +358,7 @@ class Scenario:
     seed: int = field(default=0, metadata=_key("seed", None, integer=True, ge=0))
     scene: SceneParams = field(default_factory=SceneParams)
     sensor: SensorParams = field(default_factory=SensorParams)
+    camera: CameraParams = field(default_factory=CameraParams)
     ib: IBParams = field(default_factory=IBParams)
     pb: PBParams = field(default_factory=PBParams)
     tolerances: Tolerances = field(default_factory=Tolerances)
@@ -294,6 +388,7 @@ _TABLES = {
     "robot": RobotParams,
     "scene": SceneParams,
     "sensor": SensorParams,
+    "camera": CameraParams,
     "ib": IBParams,
     "pb": PBParams,
     "tolerances": Tolerances,
@@ -320,6 +415,14 @@ def _number(value: Any, where: str, meta: dict[str, Any]) -> float:
 
 
 def _convert(value: Any, where: str, meta: dict[str, Any]) -> Any:
+    if meta.get("boolean"):
+        if not isinstance(value, bool):
+            raise ValueError(f"{where} = {value!r}: expected true or false")
+        return value
+    if meta.get("text"):
+        if not isinstance(value, str):
+            raise ValueError(f"{where} = {value!r}: expected a string")
+        return value
     if "choices" in meta:
         if value not in meta["choices"]:
             options = ", ".join(repr(c) for c in meta["choices"])
@@ -391,7 +494,7 @@ def _check_values(obj: Any, prefix: str) -> None:
         if "key" not in meta or value is None:
             continue
         where = f"{prefix}{meta['key']}"
-        if "choices" in meta:
+        if "choices" in meta or meta.get("boolean") or meta.get("text"):
             _convert(value, where, meta)
         elif meta.get("integer"):
             if isinstance(value, bool) or not isinstance(value, int):
@@ -438,6 +541,13 @@ def validate(sc: Scenario) -> Scenario:
         )
     if sc.scene.radius_min >= sc.scene.radius_max:
         raise ValueError("scene.radius_min_m must be smaller than scene.radius_max_m")
+    cam = sc.camera
+    if any(v != round(v) for v in cam.image_size):
+        raise ValueError(f"camera.image_size_px = {list(cam.image_size)}: whole pixels")
+    if cam.blind_radius >= cam.rim_radius:
+        raise ValueError("camera.blind_px must be smaller than camera.rim_px")
+    if cam.min_tracks > cam.max_tracks:
+        raise ValueError("camera.min_tracks must not exceed camera.max_tracks")
     for i, k in enumerate(sc.pb.k):
         if sc.scheme == "pb" and not 0 < k * sc.pb.Ts < 2:
             raise ValueError(

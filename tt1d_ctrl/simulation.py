@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field, fields, replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -51,7 +51,8 @@ class SimulationResult:
     tracking errors.  det : (n,) det of the IB decoupling matrix.  phase : (n,) int.
     x_hat : (n + 1, 3) and sigma : (n + 1, 3) PB estimate and its standard deviations
     (None for IB).  nees, nis : (n,) PB filter consistency (nan before updates).
-    summary : dict, the run's figures (see :func:`summarize`).
+    tracking : dict, figures of the rendered camera's image chain (empty for the
+    ideal sensor).  summary : dict, the run's figures (see :func:`summarize`).
     """
 
     scenario: Scenario
@@ -70,6 +71,7 @@ class SimulationResult:
     nis: NDArray[np.float64] | None = None
     nees: NDArray[np.float64] | None = None
     events: dict[str, float | None] = field(default_factory=dict)
+    tracking: dict = field(default_factory=dict)
     stopped: str | None = None
     summary: dict = field(default_factory=dict)
 
@@ -108,8 +110,29 @@ def _allocate(sc: Scenario, n: int) -> SimulationResult:
 class _Measure:
     """Sensor + tensor meter, in the mode the scenario asks for."""
 
-    def __init__(self, sc: Scenario, camera1: NDArray[np.float64], rng) -> None:
-        self.sensor = BearingSensor(sc.scene.landmarks(), camera1, sc.sensor, rng)
+    def __init__(
+        self,
+        sc: Scenario,
+        camera1: NDArray[np.float64],
+        rng,
+        period: float,
+        frames: Callable[[int, NDArray[np.uint8]], None] | None = None,
+    ) -> None:
+        if sc.camera.mode == "rendered":  # images -> features -> bearings
+            from tt1d_ctrl.rendered_sensor import RenderedSensor
+
+            self.sensor: BearingSensor | RenderedSensor = RenderedSensor(
+                sc.scene.landmarks(),
+                camera1,
+                sc.camera,
+                sc.sensor,
+                start=np.array(sc.robot.x0),
+                seed=sc.seed,
+                period=period,
+                frames=frames,
+            )
+        else:
+            self.sensor = BearingSensor(sc.scene.landmarks(), camera1, sc.sensor, rng)
         with_cov = sc.scheme == "pb" and sc.pb.measurement_noise == "estimated"
         self.meter = TensorMeter(sc.sensor, camera1, seed=sc.seed, covariance=with_cov)
         self.analytic = sc.sensor.mode == "analytic"
@@ -118,7 +141,17 @@ class _Measure:
         if self.analytic:
             return self.meter.analytic(pose)
         th1, th2, th3, _ = self.sensor.measure(pose)
-        return self.meter.estimate(th1, th2, th3)
+        m = self.meter.estimate(th1, th2, th3)
+        if m.determined and not getattr(self.sensor, "determined", True):
+            # the rendered sensor also checks s[-2] against its noise floor: at
+            # camera 1 its current image copies the initial one (SPEC §8, E13)
+            m = replace(m, determined=False)
+        return m
+
+    def figures(self) -> dict:
+        """Tracking figures of a rendered camera; empty for the ideal sensor."""
+        figures = getattr(self.sensor, "figures", None)
+        return figures() if figures is not None else {}
 
 
 def _camera1(sc: Scenario) -> NDArray[np.float64]:
@@ -128,7 +161,10 @@ def _camera1(sc: Scenario) -> NDArray[np.float64]:
 
 
 def simulate(
-    sc: Scenario, *, progress: Callable[[int, int], None] | None = None
+    sc: Scenario,
+    *,
+    progress: Callable[[int, int], None] | None = None,
+    frames: Callable[[int, NDArray[np.uint8]], None] | None = None,
 ) -> SimulationResult:
     """Run the closed loop of a scenario.
 
@@ -138,6 +174,9 @@ def simulate(
         All parameters (see :mod:`tt1d_ctrl.scenario`).
     progress : callable, optional
         Called as ``progress(step, total)`` after every step (for progress bars).
+    frames : callable, optional
+        With ``camera.mode = "rendered"``: called as ``frames(step, image)`` with each
+        current view (BGR, tracks drawn) for ``--save-frames`` and ``--video``.
 
     Returns
     -------
@@ -149,7 +188,7 @@ def simulate(
     rng = np.random.default_rng(sc.seed)
     robot = Robot(sc.robot, rng)
     camera1 = _camera1(sc)
-    measure = _Measure(sc, camera1, rng)
+    measure = _Measure(sc, camera1, rng, period, frames)
     res = _allocate(sc, n)
     res.x[0] = robot.x
     if sc.scheme == "ib":
@@ -182,6 +221,7 @@ def simulate(
             progress(k + 1, n)
     if belief is not None:
         _log_belief(res, n, belief(True))
+    res.tracking = measure.figures()
     res.summary = summarize(res, period)
     return res
 
@@ -296,6 +336,7 @@ def summarize(res: SimulationResult, period: float) -> dict:
         "max_abs_omega": float(np.abs(res.u[:, 1]).max()),
         "chattering": chattering(res.u, dur),
         "sensor_mode": sc.sensor.mode,
+        "camera_mode": sc.camera.mode,
         "undetermined_steps": int((~res.determined).sum()),
     }
     if sc.scheme == "ib":
@@ -309,4 +350,5 @@ def summarize(res: SimulationResult, period: float) -> dict:
         out["estimation_error_deg"] = math.degrees(abs(float(wrap_angle(e[2]))))
         assert res.nees is not None
         out["mean_nees"] = float(np.nanmean(res.nees))
+    out.update(res.tracking)
     return out

@@ -20,11 +20,17 @@ Run a closed-loop scenario (a TOML file, see sims/) and write into the output fo
 Angles are in degrees in summary.json and trajectory.csv (names ending _deg).
 A run that cannot go on (the IB normalisation crossing T121 = 0, too few tracked
 features) stops with a message, writes what it has, and exits with status 1.
+With --camera rendered (or camera.mode = "rendered" in the file) the bearings come
+from rendered images (matched, tracked and verified features; summary.json adds the
+tracking figures); --save-frames writes frames/frame_NNNN.png into the output folder
+and --video FILE (.mp4 or .avi) a video of the camera's view with the tracks drawn.
 
 examples:
   tt1d simulate sims/paper_ib.toml --out runs/ib
   tt1d simulate sims/paper_pb.toml --x0 -0.4 -1.5 10 --noise-deg 0.5 --seed 3 \\
       --out runs/pb_noisy --force
+  tt1d simulate sims/paper_ib.toml --camera rendered --video runs/ib.mp4 \
+      --out runs/ib_rendered
 """
 
 
@@ -45,7 +51,24 @@ def add_parser(sub: argparse._SubParsersAction, name: str, help_text: str) -> No
         help="true start pose of the camera (m, m, degrees), instead of robot.x0",
     )
     p.add_argument("--seed", type=int, help="seed of every random draw")
-    p.add_argument("--noise-deg", type=float, help="bearing noise std (degrees)")
+    p.add_argument(
+        "--noise-deg",
+        type=float,
+        help="bearing noise std (degrees) of the ideal sensor",
+    )
+    p.add_argument(
+        "--camera",
+        choices=("ideal", "rendered"),
+        help="bearings from the ideal sensor or from rendered images (camera.mode)",
+    )
+    p.add_argument(
+        "--save-frames",
+        action="store_true",
+        help="write the rendered views with their tracks to OUT/frames/",
+    )
+    p.add_argument(
+        "--video", type=Path, metavar="FILE", help="write them as a video (.mp4/.avi)"
+    )
     p.add_argument("--duration", type=float, help="simulated time (s)")
     p.add_argument(
         "--out", type=Path, default=Path("runs/latest"), help="output folder"
@@ -74,6 +97,8 @@ def _overrides(args: argparse.Namespace) -> dict:
         if not (math.isfinite(args.duration) and args.duration > 0):
             raise ValueError(f"--duration must be positive (s), got {args.duration}")
         changes["duration"] = args.duration
+    if args.camera is not None:
+        changes["camera__mode"] = args.camera
     return changes
 
 
@@ -94,7 +119,18 @@ def run(args: argparse.Namespace) -> int:
     changes = _overrides(args)
     if changes:
         sc = sc.with_overrides(**changes)
+    if (args.save_frames or args.video) and sc.camera.mode != "rendered":
+        raise ValueError(
+            "--save-frames and --video need rendered images: pass --camera rendered"
+        )
     prepare_out(args.out, args.force)
+    writer = None
+    if args.save_frames or args.video:
+        from tt1d_ctrl.rendered_sensor import FrameWriter
+
+        period = 1.0 / sc.ib.rate if sc.scheme == "ib" else sc.pb.Ts
+        folder = args.out / "frames" if args.save_frames else None
+        writer = FrameWriter(folder, args.video, fps=1.0 / period)
 
     from tt1d_ctrl.outputs import write_run
     from tt1d_ctrl.simulation import simulate
@@ -112,7 +148,11 @@ def run(args: argparse.Namespace) -> int:
             bar.total = n
             bar.update(k - bar.n)
 
-    res = simulate(sc, progress=progress)
+    try:
+        res = simulate(sc, progress=progress, frames=writer)
+    finally:
+        if writer is not None:
+            writer.close()
     if bar is not None:
         bar.close()
     write_run(res, args.out)

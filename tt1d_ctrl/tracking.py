@@ -1,0 +1,552 @@
+"""Feature correspondences across the three views and tracking of the current one.
+
+1. **Matching** (:func:`match_views`). The target image (camera 3) and the initial
+   image (camera 1) are matched with SIFT keypoints and descriptors: nearest
+   neighbours in both directions (mutual) that pass Lowe's ratio test. SIFT is the
+   default because the markers are small (10-40 px) and appear at other scales and
+   rotations in the two views (an omnidirectional image rotates them with the
+   robot's heading and their azimuth); on the paper's scenes it gives about twice the
+   correct matches of ORB, with 90 % of matches correct against 40 % (ORB) at ratio
+   0.7, and AKAZE finds too few keypoints on markers this small (measured numbers in
+   ``tests/test_tracking.py``). Its cost (~80 ms an image) is paid only when matching
+   and re-detecting, not per frame. ORB and AKAZE remain selectable.
+2. **Verification.** With camera 1 the initial view, camera 2 starts *at* camera 1,
+   where the 1D trifocal tensor has a two-dimensional solution space (SPEC §8) and
+   two 1D views have no constraint at all: a wrong match cannot be detected before
+   the robot has moved. From then on every step runs RANSAC on the tensor
+   (``estimate_tensor(..., ransac=True)``) over the live triplets; a track that is
+   an outlier of a *determined* estimate ``patience`` steps in a row is rejected for
+   good. Only RANSAC inliers are returned.
+3. **Tracking.** The current image is tracked frame to frame with pyramidal
+   Lucas-Kanade (``cv2.calcOpticalFlowPyrLK``). A track is lost when LK fails, its
+   matching error exceeds ``max_lk_error``, or it leaves the detection mask (the
+   mirror's annulus, or the image for a pinhole).
+4. **Recovery.** Every ``redetect_every`` frames while tracks are lost (at once when
+   fewer than ``min_tracks`` are left), the current image is re-detected and the
+   target descriptors of the correspondences are re-matched to it; a match counts
+   only if its bearing triplet fits the last determined tensor (Sampson error below
+   the RANSAC threshold). Lost correspondences come back; live ones within
+   ``anchor_radius`` of their match move onto it, which resets the drift that
+   frame-to-frame tracking accumulates. Correspondences beyond ``max_tracks`` are
+   kept in reserve and can be recovered the same way.
+5. **Stop.** Fewer than ``min_tracks`` verified triplets after recovery raise
+   :class:`~tt1d_ctrl.errors.TrackingLostError`.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+from numpy.typing import NDArray
+
+from tt1d_ctrl.camera import Camera, OmniCamera
+from tt1d_ctrl.errors import TrackingLostError
+from tt1d_ctrl.estimation import estimate_tensor, transfer_errors
+
+__all__ = ["FeatureTracker", "TrackerParams", "detect", "detection_mask", "match"]
+
+
+@dataclass(frozen=True, slots=True)
+class TrackerParams:
+    """Matching, tracking and recovery settings.
+
+    Attributes
+    ----------
+    detector : {"sift", "orb", "akaze"}
+        Keypoints and descriptors used for matching and re-detection.
+    ratio : float
+        Lowe's ratio test bound, in (0, 1).
+    max_tracks : int
+        Correspondences tracked at once (the rest is a reserve for recovery).
+    min_tracks : int
+        Fewest verified triplets with which the loop goes on (>= 5).
+    window : int
+        Side of the LK window (px, odd).
+    levels : int
+        Pyramid levels of LK above the image (3 follows 30 px per frame).
+    max_lk_error : float
+        Largest mean absolute grey-level difference of a tracked window.
+    ransac_threshold : float
+        Inlier bound on the Sampson bearing error (rad).
+    min_gap : float
+        The estimate counts as determined when ``s[-2] / s[-1] >= min_gap``, and
+        ``s[-2]`` is also ``min_gap`` times above the smallest singular value that
+        bearing errors of ``noise_floor`` give (below).
+    noise_floor : float
+        Bearing accuracy (rad) assumed of tracked features. With unit 1D points the
+        smallest singular value is about ``0.6 sigma sqrt(m)`` for m triplets of
+        bearing noise sigma (measured); at camera 1 the current image is a copy of
+        the initial one, both smallest singular values vanish and their ratio alone
+        says nothing, so the floor decides.
+    derotate : bool
+        Omnidirectional camera: estimate the image rotation between frames from
+        angular intensity profiles and rotate the previous image by it before LK.
+        Translational LK on a rotating window is biased by the rotation times the
+        offset of the point from its window's gradient centroid (0.13 px per 0.05
+        rad, growing with the net rotation); derotation leaves only the residual.
+    derotate_min : float
+        Smaller image rotations (rad) are not compensated (saves a 0.5 ms warp; the
+        re-anchoring at re-detections removes the little drift they leave).
+    patience : int
+        Consecutive determined outlier verdicts before a track is rejected.
+    redetect_every : int
+        Frames between recovery attempts while tracks are lost.
+    mask_margin : int
+        Detection and tracking keep this far (px) from the mask's edges.
+    anchor_radius : float
+        At a re-detection, a live track moves onto its re-detected keypoint when
+        that lies within this distance (px).
+    """
+
+    detector: str = "sift"
+    ratio: float = 0.7
+    max_tracks: int = 100
+    min_tracks: int = 8
+    window: int = 11
+    levels: int = 3
+    max_lk_error: float = 25.0
+    ransac_threshold: float = np.radians(0.5)
+    min_gap: float = 2.5
+    noise_floor: float = np.radians(0.1)
+    derotate: bool = True
+    derotate_min: float = np.radians(0.25)
+    patience: int = 3
+    redetect_every: int = 10
+    mask_margin: int = 8
+    anchor_radius: float = 3.0
+
+    def __post_init__(self) -> None:
+        if self.detector not in ("sift", "orb", "akaze"):
+            raise ValueError(f"detector must be sift, orb or akaze: {self.detector!r}")
+        if not 0 < self.ratio < 1:
+            raise ValueError(f"ratio must lie in (0, 1), got {self.ratio}")
+        if self.min_tracks < 5 or self.max_tracks < self.min_tracks:
+            raise ValueError("need 5 <= min_tracks <= max_tracks")
+        if self.window < 5 or self.window % 2 == 0 or self.levels < 0:
+            raise ValueError("window must be odd and >= 5, levels >= 0")
+
+
+def _detector(name: str) -> tuple[cv2.Feature2D, int]:
+    if name == "sift":
+        return cv2.SIFT_create(), cv2.NORM_L2
+    if name == "orb":
+        return cv2.ORB_create(2000, edgeThreshold=15, patchSize=15), cv2.NORM_HAMMING
+    return cv2.xfeatures2d.AKAZE_create(threshold=0.0005), cv2.NORM_HAMMING
+
+
+def detection_mask(camera: Camera, margin: int) -> NDArray[np.uint8]:
+    """The camera's view mask shrunk by ``margin`` px (also from the image border)."""
+    m = camera.view_mask().copy()
+    if margin > 0:
+        m = cv2.erode(m, np.ones((2 * margin + 1, 2 * margin + 1), np.uint8))
+        m[:margin], m[-margin:], m[:, :margin], m[:, -margin:] = 0, 0, 0, 0
+    return m
+
+
+def detect(
+    image: NDArray[np.uint8], mask: NDArray[np.uint8], detector: str
+) -> tuple[NDArray[np.float32], NDArray, int]:
+    """Keypoints and descriptors of an 8-bit image.
+
+    Returns
+    -------
+    points : ndarray of float32, shape (n, 2)
+        Keypoint positions (px).
+    descriptors : ndarray, shape (n, d)
+        float32 (SIFT) or uint8 (ORB, AKAZE) descriptors; (0, d) when none.
+    norm : int
+        The OpenCV norm to compare them with.
+    """
+    det, norm = _detector(detector)
+    x, y, w, h = cv2.boundingRect(mask)  # detect in the mask's box only (speed)
+    kp, desc = det.detectAndCompute(
+        image[y : y + h, x : x + w], mask[y : y + h, x : x + w]
+    )
+    pts = np.array([k.pt for k in kp], np.float32).reshape(-1, 2) + np.float32((x, y))
+    if desc is None:
+        dtype = np.float32 if norm == cv2.NORM_L2 else np.uint8
+        desc = np.zeros((0, det.descriptorSize()), dtype)
+    return pts, desc, norm
+
+
+def match(a: NDArray, b: NDArray, norm: int, ratio: float) -> NDArray[np.int_]:
+    """Mutual nearest neighbours of two descriptor sets that pass the ratio test.
+
+    Returns
+    -------
+    ndarray of int, shape (m, 2)
+        Index pairs ``(i in a, j in b)``.
+    """
+    if len(a) < 2 or len(b) < 2:
+        return np.zeros((0, 2), int)
+    bf = cv2.BFMatcher(norm)
+    back = {m.queryIdx: m.trainIdx for m in bf.match(b, a)}
+    pairs = [
+        (m.queryIdx, m.trainIdx)
+        for m, n in bf.knnMatch(a, b, k=2)
+        if m.distance < ratio * n.distance and back.get(m.trainIdx) == m.queryIdx
+    ]
+    return np.array(pairs, int).reshape(-1, 2)
+
+
+class _ImageMotion:
+    """Global image motion between frames from 1D intensity profiles (~0.1 ms).
+
+    Omnidirectional camera: the mean grey level along 1024 rays of the annulus; a
+    rotation of the robot turns the image about the projection centre and shifts this
+    profile circularly. Pinhole: the column means, shifted by a rotation's horizontal
+    image motion. The shift is the peak of the cross-correlation within 0.6 rad or
+    80 px, refined to a fraction of a bin by a parabola.
+    """
+
+    def __init__(self, camera: Camera, shape: tuple[int, ...]) -> None:
+        self.omni = isinstance(camera, OmniCamera)
+        h, w = shape[:2]
+        self.center = np.asarray(camera.center, dtype=float)
+        if self.omni:
+            assert isinstance(camera, OmniCamera)
+            self.bins = 1024
+            a = np.arange(self.bins) * (2 * np.pi / self.bins)
+            r = np.linspace(camera.blind_radius + 10, camera.rim_radius - 10, 24)
+            u = np.clip(np.rint(self.center[0] + np.cos(a)[:, None] * r), 0, w - 1)
+            v = np.clip(np.rint(self.center[1] + np.sin(a)[:, None] * r), 0, h - 1)
+            self._flat = (v * w + u).astype(np.intp).ravel()
+        n = self.bins if self.omni else 2 * w
+        lag = np.minimum(np.arange(n), n - np.arange(n))  # |shift| of each lag
+        limit = self.bins * 0.6 / (2 * np.pi) if self.omni else 80  # 0.6 rad, 80 px
+        self._far = lag > limit
+
+    def profile(self, image: NDArray[np.uint8]) -> NDArray[np.float64]:
+        """The 1D profile of an image, mean removed."""
+        if self.omni:
+            prof = image.ravel()[self._flat].reshape(self.bins, -1).mean(1)
+        else:
+            prof = image.mean(0)
+        return prof - prof.mean()
+
+    def shift(self, a: NDArray[np.float64], b: NDArray[np.float64]) -> float:
+        """Motion from profile ``a`` to ``b``: rad of image angle, or px."""
+        n = len(a) if self.omni else 2 * len(a)  # zero-padded: no wrap for columns
+        c = np.fft.irfft(np.fft.rfft(b, n) * np.conj(np.fft.rfft(a, n)), n)
+        c[self._far[: len(c)]] = -np.inf  # a frame's motion is bounded
+        k = int(np.argmax(c))
+        y0, y1, y2 = c[k - 1], c[k], c[(k + 1) % n]
+        den = y0 - 2 * y1 + y2
+        frac = 0.5 * (y0 - y2) / den if den < 0 else 0.0
+        s = k + frac
+        s = s - n if s > n / 2 else s
+        return s * 2 * np.pi / self.bins if self.omni else s
+
+    def rotation(self, angle: float) -> NDArray[np.float64]:
+        """2x3 affine map turning the image by ``angle`` (rad of image angle)."""
+        c, s = np.cos(angle), np.sin(angle)
+        R = np.array([[c, -s], [s, c]])
+        return np.column_stack((R, self.center - R @ self.center))
+
+
+class FeatureTracker:
+    """Correspondences between the three views, tracked in the current one.
+
+    Parameters
+    ----------
+    camera : Camera
+        Gives the bearings of pixels (weak calibration) and the view mask.
+    params : TrackerParams
+    target, initial : ndarray of uint8, shape (height, width)
+        Images of camera 3 (target) and camera 1 (auxiliary view).
+    start : ndarray of uint8, optional
+        The current image before the first step when it differs from ``initial``
+        (camera 1 not at the start); it is matched to the target like camera 1.
+    rng : numpy.random.Generator
+        RANSAC samples.
+
+    Attributes
+    ----------
+    target_px, initial_px, current_px : ndarray, shape (n, 2)
+        Positions of the n correspondences in the three views (px); ``current_px``
+        is the last tracked position.
+    theta1, theta3 : ndarray, shape (n,)
+        Their bearings in cameras 1 and 3 (rad).
+    alive, rejected : ndarray of bool, shape (n,)
+        Tracked now; rejected as an outlier for good.
+    """
+
+    def __init__(
+        self,
+        camera: Camera,
+        params: TrackerParams,
+        target: NDArray[np.uint8],
+        initial: NDArray[np.uint8],
+        rng: np.random.Generator,
+        start: NDArray[np.uint8] | None = None,
+    ) -> None:
+        self.camera, self.params, self._rng = camera, params, rng
+        self.mask = detection_mask(camera, params.mask_margin)
+        pt, dt, self._norm = detect(target, self.mask, params.detector)
+        pi, di, _ = detect(initial, self.mask, params.detector)
+        pairs = match(dt, di, self._norm, params.ratio)
+        if len(pairs) < params.min_tracks:
+            raise TrackingLostError(
+                f"only {len(pairs)} features of the target image match the initial "
+                f"image (at least {params.min_tracks} needed)"
+            )
+        self.target_px = pt[pairs[:, 0]].astype(float)
+        self.initial_px = pi[pairs[:, 1]].astype(float)
+        self.descriptors = dt[pairs[:, 0]]
+        self.theta1 = camera.bearing(self.initial_px)
+        self.theta3 = camera.bearing(self.target_px)
+        n = len(pairs)
+        self.current_px = self.initial_px.copy()
+        self.alive = np.zeros(n, bool)
+        self.alive[self._spread(np.arange(n), params.max_tracks)] = True
+        self.rejected = np.zeros(n, bool)
+        self._outlier_runs = np.zeros(n, int)
+        self.lost = self.recovered = self.redetections = self.rejections = 0
+        self.anchored = 0
+        if start is not None:
+            self.alive[:] = False
+            self._rematch(start, np.arange(n), tensor=None)
+            self._prev = start
+        else:
+            self._prev = initial
+        self._motion = _ImageMotion(camera, self._prev.shape)
+        self._prev_profile = self._motion.profile(self._prev)
+        self._last_T: NDArray[np.float64] | None = None
+        self.determined = False
+        self._since_redetect = 0
+        self.frames = 0
+        self.times = {"track": 0.0, "verify": 0.0, "recover": 0.0}
+
+    @property
+    def n_alive(self) -> int:
+        """Correspondences tracked now."""
+        return int(self.alive.sum())
+
+    def _spread(self, idx: NDArray[np.int_], k: int) -> NDArray[np.int_]:
+        """At most k of the given correspondences, spread over the target image."""
+        if len(idx) <= k:
+            return idx
+        order = self._rng.permutation(idx)
+        cells = np.floor(self.target_px[order] / 8.0).astype(int)
+        _, first = np.unique(cells, axis=0, return_index=True)  # one per 8 px cell
+        chosen = order[np.sort(first)]
+        rest = np.setdiff1d(order, chosen, assume_unique=True)
+        return np.concatenate((chosen, rest))[:k]
+
+    def _track(self, image: NDArray[np.uint8]) -> None:
+        p = self.params
+        idx = np.flatnonzero(self.alive)
+        prev, guess, flags = self._prev, None, 0
+        if len(idx):
+            p0 = self.current_px[idx].astype(np.float32)
+            shift = self._motion.shift(self._prev_profile, self._motion.profile(image))
+            if self._motion.omni and p.derotate and abs(shift) > p.derotate_min:
+                M = self._motion.rotation(shift)
+                prev = cv2.warpAffine(self._prev, M, image.shape[::-1])
+                p0 = p0 @ M[:, :2].T.astype(np.float32) + M[:, 2].astype(np.float32)
+            elif not self._motion.omni:
+                guess = (p0 + np.float32((shift, 0.0))).reshape(-1, 1, 2)
+                flags = cv2.OPTFLOW_USE_INITIAL_FLOW
+            crit = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 20, 0.01)
+            p1, status, err = cv2.calcOpticalFlowPyrLK(
+                prev,
+                image,
+                p0.reshape(-1, 1, 2),
+                guess,
+                winSize=(p.window, p.window),
+                maxLevel=p.levels,
+                criteria=crit,
+                flags=flags,
+            )
+            p1 = p1.reshape(-1, 2)
+            ok = (status.ravel() == 1) & (err.ravel() < p.max_lk_error)
+            ok &= np.isfinite(p1).all(1)
+            h, w = image.shape
+            ui = np.clip(np.rint(p1[:, 0]), 0, w - 1).astype(int)
+            vi = np.clip(np.rint(p1[:, 1]), 0, h - 1).astype(int)
+            ok &= self.mask[vi, ui] > 0
+            self.current_px[idx[ok]] = p1[ok]
+            self.alive[idx[~ok]] = False
+            self.lost += int((~ok).sum())
+        self._prev = image
+        self._prev_profile = self._motion.profile(image)
+
+    def _rematch(
+        self,
+        image: NDArray[np.uint8],
+        pool: NDArray[np.int_],
+        tensor: NDArray[np.float64] | None,
+    ) -> int:
+        """Re-detect ``image``; re-anchor live tracks and revive lost ones.
+
+        The target descriptors of the correspondences in ``pool`` are matched to the
+        image's keypoints. A match that does not fit ``tensor`` (Sampson error above
+        the RANSAC threshold) is ignored. A live track whose match lies within
+        ``anchor_radius`` of it moves onto the keypoint: this resets the drift of
+        frame-to-frame tracking. A lost one whose match is not on a live track comes
+        back. Returns the number revived.
+        """
+        p = self.params
+        pts, desc, _ = detect(image, self.mask, p.detector)
+        pairs = match(self.descriptors[pool], desc, self._norm, p.ratio)
+        if not len(pairs):
+            return 0
+        ids, uv = pool[pairs[:, 0]], pts[pairs[:, 1]].astype(float)
+        if tensor is not None:
+            th2 = self.camera.bearing(uv)
+            err = transfer_errors(
+                tensor, self.theta1[ids], th2, self.theta3[ids], kind="sampson"
+            )
+            ids, uv = ids[err < p.ransac_threshold], uv[err < p.ransac_threshold]
+        live = self.alive[ids]
+        near = np.linalg.norm(uv - self.current_px[ids], axis=1) <= p.anchor_radius
+        anchor = live & near
+        self.current_px[ids[anchor]] = uv[anchor]
+        self.anchored += int(anchor.sum())
+        ids, uv = ids[~live], uv[~live]
+        alive = np.flatnonzero(self.alive)
+        if len(alive) and len(ids):  # not on top of a live track (one point twice)
+            d = np.linalg.norm(uv[:, None] - self.current_px[alive][None], axis=2)
+            ids, uv = ids[d.min(1) > 2.0], uv[d.min(1) > 2.0]
+        order = {int(i): k for k, i in enumerate(ids)}
+        keep = self._spread(ids, max(p.max_tracks - self.n_alive, 0))
+        uv = uv[[order[int(i)] for i in keep]]
+        self.alive[keep] = True
+        self.current_px[keep] = uv
+        self._outlier_runs[keep] = 0
+        return len(keep)
+
+    def _recover(self, image: NDArray[np.uint8], force: bool) -> None:
+        self._since_redetect += 1
+        lost = np.flatnonzero(~self.alive & ~self.rejected)
+        if not len(lost) or self.n_alive >= self.params.max_tracks:
+            return
+        if not force and self._since_redetect < self.params.redetect_every:
+            return
+        self._since_redetect = 0
+        self.redetections += 1
+        pool = np.flatnonzero(~self.rejected)
+        self.recovered += self._rematch(image, pool, self._last_T)
+
+    def step(
+        self, image: NDArray[np.uint8]
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray]:
+        """Track into a new current image and return the verified triplets.
+
+        Parameters
+        ----------
+        image : ndarray of uint8, shape (height, width)
+            The current view.
+
+        Returns
+        -------
+        theta1, theta2, theta3 : ndarray, shape (m,)
+            Bearings (rad) of the RANSAC inliers in cameras 1, 2 and 3.
+        index : ndarray of int, shape (m,)
+            Which correspondences they are.
+
+        Raises
+        ------
+        TrackingLostError
+            Fewer than ``min_tracks`` verified triplets survive recovery.
+        """
+        p = self.params
+        t0 = time.perf_counter()
+        self._track(image)
+        t1 = time.perf_counter()
+        self._recover(image, force=self.n_alive < p.min_tracks)
+        t2 = time.perf_counter()
+        self.times["track"] += t1 - t0
+        self.times["recover"] += t2 - t1
+        self.frames += 1
+        idx = np.flatnonzero(self.alive)
+        if len(idx) < p.min_tracks:
+            raise TrackingLostError(self._lost_message(len(idx)))
+        th2 = self.camera.bearing(self.current_px[idx])
+        est = estimate_tensor(
+            self.theta1[idx],
+            th2,
+            self.theta3[idx],
+            ransac=True,
+            threshold=p.ransac_threshold,
+            rng=self._rng,
+        )
+        inl = est.inliers
+        sv = est.singular_values
+        floor = 0.6 * p.noise_floor * np.sqrt(inl.sum())
+        self.determined = bool(sv[-2] >= p.min_gap * max(sv[-1], floor))
+        if self.determined:
+            self._last_T = est.T
+            runs = self._outlier_runs
+            runs[idx[inl]] = 0
+            runs[idx[~inl]] += 1
+            bad = idx[runs[idx] >= p.patience]
+            self.rejected[bad], self.alive[bad] = True, False
+            self.rejections += len(bad)
+        self.times["verify"] += time.perf_counter() - t2
+        if inl.sum() < p.min_tracks:
+            raise TrackingLostError(self._lost_message(int(inl.sum())))
+        return self.theta1[idx[inl]], th2[inl], self.theta3[idx[inl]], idx[inl]
+
+    def _lost_message(self, n: int) -> str:
+        return (
+            f"tracking lost: only {n} verified feature tracks survive (at least "
+            f"{self.params.min_tracks} needed; {self.n_alive} tracked, "
+            f"{int(self.rejected.sum())} rejected as outliers, "
+            f"{self.redetections} re-detections)"
+        )
+
+    def annotate(self, image: NDArray[np.uint8], text: str = "") -> NDArray[np.uint8]:
+        """A colour copy of ``image`` with the correspondences drawn.
+
+        Target positions as blue circles, initial positions as grey dots, live tracks
+        as green crosses joined to their target position (like the paper's Fig. 4a),
+        rejected ones in red where they were last seen; ``text`` at the top left.
+        """
+        out = cv2.cvtColor(image, cv2.COLOR_GRAY2BGR)
+        alive = np.flatnonzero(self.alive)
+        for i in alive:
+            a = tuple(np.rint(self.target_px[i]).astype(int))
+            b = tuple(np.rint(self.current_px[i]).astype(int))
+            cv2.line(out, a, b, (60, 160, 60), 1, cv2.LINE_AA)
+        for i in range(len(self.alive)):
+            cv2.circle(
+                out,
+                tuple(np.rint(self.initial_px[i]).astype(int)),
+                1,
+                (170, 170, 170),
+                -1,
+            )
+            cv2.circle(
+                out,
+                tuple(np.rint(self.target_px[i]).astype(int)),
+                3,
+                (255, 120, 0),
+                1,
+                cv2.LINE_AA,
+            )
+        for i in np.flatnonzero(self.alive | self.rejected):
+            colour = (0, 0, 255) if self.rejected[i] else (0, 230, 0)
+            cv2.drawMarker(
+                out,
+                tuple(np.rint(self.current_px[i]).astype(int)),
+                colour,
+                cv2.MARKER_CROSS,
+                7,
+                1,
+            )
+        if text:
+            cv2.putText(
+                out,
+                text,
+                (8, 20),
+                cv2.FONT_HERSHEY_SIMPLEX,
+                0.5,
+                (255, 255, 255),
+                1,
+                cv2.LINE_AA,
+            )
+        return out
