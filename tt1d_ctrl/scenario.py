@@ -604,15 +604,21 @@ def scenario_from_dict(data: dict[str, Any]) -> Scenario:
     """Rebuild a :class:`Scenario` from ``dataclasses.asdict`` output (SI, radians).
 
     This is the inverse of what ``scenario.json`` in a run folder holds; lists become
-    tuples again. Use :func:`load_scenario` for user-written TOML files.
+    tuples again. A table missing from ``data`` (a run folder written before that
+    table existed) takes its defaults. Use :func:`load_scenario` for user-written TOML.
     """
 
     def tup(v: Any) -> Any:
         return tuple(tup(x) for x in v) if isinstance(v, list) else v
 
     tables = {
-        name: cls(**{k: tup(v) for k, v in data[name].items()})
+        name: cls(**{k: tup(v) for k, v in data.get(name, {}).items()})
         for name, cls in _TABLES.items()
     }
     top = {k: v for k, v in data.items() if k not in _TABLES}
-    return Scenario(**top, **tables)
+    try:
+        return validate(Scenario(**top, **tables))
+    except TypeError as exc:
+        raise ValueError(
+            f"scenario.json does not describe a scenario ({exc})"
+        ) from None
