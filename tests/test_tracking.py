@@ -15,17 +15,11 @@ from tt1d_ctrl.camera import OmniCamera, PerspectiveCamera
 from tt1d_ctrl.conventions import bearings, wrap_angle
 from tt1d_ctrl.errors import TrackingLostError
 from tt1d_ctrl.estimation import estimate_tensor
+from tt1d_ctrl.features import ImageMotion, detect, detection_mask, match
 from tt1d_ctrl.geometry import tensor_from_poses
 from tt1d_ctrl.render import Renderer, RenderParams
 from tt1d_ctrl.scenario import SceneParams
-from tt1d_ctrl.tracking import (
-    FeatureTracker,
-    TrackerParams,
-    _ImageMotion,
-    detect,
-    detection_mask,
-    match,
-)
+from tt1d_ctrl.tracking import FeatureTracker, TrackerParams
 
 LANDMARKS = SceneParams(count=60, radius_min=1.5, radius_max=4.0).landmarks()
 START = np.array([-0.55, -1.35, np.radians(-35.0)])  # the paper's IB start
@@ -218,7 +212,7 @@ def test_image_rotation_is_estimated_from_angular_profiles(views):
     # The profile has 1024 bins (0.35 deg); the parabolic peak refines it to
     # ~0.05 deg for a pure rotation (bound 0.1 deg).
     r, f1, _ = views
-    m = _ImageMotion(r.camera, f1.image.shape)
+    m = ImageMotion(r.camera, f1.image.shape)
     a = m.profile(f1.image)
     for turn in (-0.3, -0.02, 0.05, 0.2):
         f = r.render(START + np.array([0.0, 0.0, turn]))

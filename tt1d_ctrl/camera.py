@@ -63,13 +63,31 @@ PAPER_CENTER = (404.0, 316.0)
 class Camera(Protocol):
     """What the renderer and the tracker need from a camera model."""
 
-    image_size: tuple[int, int]
-    height: float
+    @property
+    def image_size(self) -> tuple[int, int]:
+        """``(width, height)`` (px)."""
+        ...
 
-    def project_local(
-        self, d: NDArray[np.float64]
-    ) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
+    @property
+    def height(self) -> float:
+        """Height of the viewpoint above the ground (m)."""
+        ...
+
+    @property
+    def center(self) -> NDArray[np.float64]:
+        """Projection centre or principal point ``(cx, cy)`` (px)."""
+        ...
+
+    def project_local(self, d: NDArray[np.float64]) -> tuple[NDArray, NDArray]:
         """Pixels (n, 2) of local points ``d`` (n, 3) and which of them are seen."""
+        ...
+
+    def project(self, pose: ArrayLike, points: ArrayLike) -> tuple[NDArray, NDArray]:
+        """Pixels (n, 2) and visibility (n,) of world points (n, 3) from ``pose``."""
+        ...
+
+    def rays(self, uv: ArrayLike) -> NDArray[np.float64]:
+        """Unit local directions (n, 3) of pixels (n, 2)."""
         ...
 
     def bearing(self, uv: ArrayLike) -> NDArray[np.float64]:

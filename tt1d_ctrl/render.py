@@ -35,7 +35,7 @@ import cv2
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from tt1d_ctrl.camera import Camera, OmniCamera, local_coordinates
+from tt1d_ctrl.camera import Camera, OmniCamera, PerspectiveCamera, local_coordinates
 
 __all__ = ["Frame", "RenderParams", "Renderer", "marker_textures"]
 
@@ -125,7 +125,7 @@ def marker_textures(n: int, rng: np.random.Generator) -> list[NDArray[np.uint8]]
 def _mipmap(tex: NDArray[np.uint8]) -> list[NDArray[np.uint8]]:
     levels = [tex]
     while levels[-1].shape[0] > 8:
-        levels.append(cv2.pyrDown(levels[-1]))
+        levels.append(np.asarray(cv2.pyrDown(levels[-1]), dtype=np.uint8))
     return levels
 
 
@@ -388,59 +388,63 @@ class Renderer:
 
     def _draw_all(self, img: NDArray[np.uint8], pose, idx, boxes) -> None:
         """Exact texture coordinates on each box's grid, then remap (module doc)."""
-        x0, y0 = boxes[:, 0:1], boxes[:, 1:2]
-        W, H = boxes[:, 2:3] - x0, boxes[:, 3:4] - y0
-        n_px = np.maximum(W, H)[:, 0]
+        m = len(idx)
+        x0, y0 = boxes[:, 0], boxes[:, 1]
+        W, H = boxes[:, 2] - x0, boxes[:, 3] - y0
+        n_px = np.maximum(W, H)
         cells = _cells(n_px)
-        grids: list[NDArray[np.float32]] = [np.empty(0, np.float32)] * len(idx)
-        a = self.params.marker_size
-        for C in np.unique(cells).tolist():  # one vectorised batch per grid size
-            sel = np.flatnonzero(cells == C)
-            k = np.arange(C) + 0.5
-            gx = x0[sel] + k * W[sel] / C - 0.5  # where cv2.resize puts grid points
-            gy = y0[sel] + k * H[sel] / C - 0.5
-            pix = np.stack(
-                np.broadcast_arrays(gx[:, None, :], gy[:, :, None]), axis=-1
-            ).reshape(-1, 2)
-            st, _ = self.texture_coordinates(pose, pix, np.repeat(idx[sel], C * C))
-            g = np.empty((len(pix), 2), np.float32)
-            g[:, 0] = st[:, 0] / a + 0.5
-            g[:, 1] = 0.5 - st[:, 1] / a
-            g = np.nan_to_num(g, nan=-1e3).reshape(len(sel), C, C, 2)
-            for j, row in zip(sel.tolist(), g, strict=True):
-                grids[j] = row
+        counts = cells * cells
+        first = np.cumsum(counts) - counts
+        owner = np.repeat(np.arange(m), counts)  # every grid point of every box
+        local = np.arange(counts.sum()) - first[owner]
+        C = cells[owner]
+        pix = np.column_stack(  # where cv2.resize puts the grid points
+            (
+                x0[owner] + (local % C + 0.5) * W[owner] / C - 0.5,
+                y0[owner] + (local // C + 0.5) * H[owner] / C - 0.5,
+            )
+        )
+        st, _ = self.texture_coordinates(pose, pix, idx[owner])
+        # mipmap level: the smallest texture at least as large as the box
+        side = _TEXTURE >> np.clip(np.floor(np.log2(_TEXTURE / n_px)), 0, 3).astype(int)
+        a, sd = self.params.marker_size, side[owner]
+        grid = np.empty((len(pix), 2), np.float32)
+        grid[:, 0] = (st[:, 0] / a + 0.5) * sd - 0.5
+        grid[:, 1] = (0.5 - st[:, 1] / a) * sd - 0.5
+        np.nan_to_num(grid, copy=False, nan=-1e3)
         hgt, wid = img.shape
+        c0 = np.maximum(boxes[:, :2], 0)
+        c1 = np.minimum(boxes[:, 2:], (wid, hgt))
+        ok = np.all(c1 - c0 >= 2, axis=1)
         r0, r1 = self._radii
         c = self.camera.center
         # distance from the projection centre to the nearest and farthest box point
         near = np.hypot(
-            np.maximum.reduce([boxes[:, 0] - c[0], c[0] - boxes[:, 2], 0 * n_px]),
-            np.maximum.reduce([boxes[:, 1] - c[1], c[1] - boxes[:, 3], 0 * n_px]),
+            np.maximum(np.maximum(x0 - c[0], c[0] - boxes[:, 2]), 0),
+            np.maximum(np.maximum(y0 - c[1], c[1] - boxes[:, 3]), 0),
         )
         far = np.hypot(
-            np.maximum(np.abs(boxes[:, 0] - c[0]), np.abs(boxes[:, 2] - c[0])),
-            np.maximum(np.abs(boxes[:, 1] - c[1]), np.abs(boxes[:, 3] - c[1])),
+            np.maximum(np.abs(x0 - c[0]), np.abs(boxes[:, 2] - c[0])),
+            np.maximum(np.abs(y0 - c[1]), np.abs(boxes[:, 3] - c[1])),
         )
         cross = (near < r0 + 1) | (far > r1 - 1)
         blur = self.params.blur
-        for j, (i, b, size, crosses) in enumerate(
-            zip(
-                idx.tolist(), boxes.tolist(), n_px.tolist(), cross.tolist(), strict=True
-            )
-        ):
-            tex = self.texture(i, size)
-            bx0, by0, bx1, by1 = b
-            full = cv2.resize(
-                grids[j] * tex.shape[0] - 0.5,
-                (bx1 - bx0, by1 - by0),
-                interpolation=cv2.INTER_LINEAR,
-            )
-            cx0, cy0, cx1, cy1 = max(bx0, 0), max(by0, 0), min(bx1, wid), min(by1, hgt)
-            if cx1 - cx0 < 2 or cy1 - cy0 < 2:
-                continue
+        lvl = np.log2(_TEXTURE // side).astype(int).tolist()
+        rows = zip(
+            np.flatnonzero(ok).tolist(),
+            idx[ok].tolist(),
+            boxes[ok].tolist(),
+            c0[ok].tolist(),
+            c1[ok].tolist(),
+            strict=True,
+        )
+        for j, i, (bx0, by0, bx1, by1), (cx0, cy0), (cx1, cy1) in rows:
+            n = cells[j]
+            g = grid[first[j] : first[j] + n * n].reshape(n, n, 2)
+            full = cv2.resize(g, (bx1 - bx0, by1 - by0), interpolation=cv2.INTER_LINEAR)
             roi = img[cy0:cy1, cx0:cx1]
             cv2.remap(
-                tex,
+                self.textures[i][lvl[j]],
                 full[cy0 - by0 : cy1 - by0, cx0 - bx0 : cx1 - bx0],
                 None,
                 cv2.INTER_LINEAR,
@@ -449,7 +453,7 @@ class Renderer:
             )
             if blur > 0:
                 cv2.GaussianBlur(roi, (0, 0), blur, dst=roi)
-            if crosses:  # the box may reach beyond the rim or into the blind disc
+            if cross[j]:  # the box may reach beyond the rim or into the blind disc
                 mask = self._mask[cy0:cy1, cx0:cx1]
                 np.copyto(roi, self.background[cy0:cy1, cx0:cx1], where=mask == 0)
 
@@ -465,6 +469,7 @@ class Renderer:
             cv2.ellipse(img, c, (r, r), 0.0, a0, a1, _OCCLUDER, -1)
             cv2.circle(img, c, int(np.ceil(cam.blind_radius)), _BLIND, -1)
         else:
+            assert isinstance(cam, PerspectiveCamera)
             fx, cx = cam.K[0, 0], cam.K[0, 2]
             lo_u = int(np.floor(cx + fx * math.tan(max(lo, -1.5))))
             hi_u = int(np.ceil(cx + fx * math.tan(min(hi, 1.5))))

@@ -20,7 +20,7 @@ import math
 import time
 from collections.abc import Callable
 from pathlib import Path
-from typing import Final
+from typing import Any, Final
 
 import cv2
 import numpy as np
@@ -57,24 +57,23 @@ def make_camera(p: CameraParams) -> Camera:
     -------
     OmniCamera or PerspectiveCamera
     """
+    size = (round(p.image_size[0]), round(p.image_size[1]))
     if p.model == "perspective":
         f = p.focal if p.focal is not None else (400.0, 400.0)
         K = np.array([[f[0], 0.0, p.center[0]], [0.0, f[1], p.center[1]], [0, 0, 1]])
-        return PerspectiveCamera(K=K, image_size=p.image_size, height=p.height)
-    mount = dict(
-        height=p.height,
-        mirrored=p.mirrored,
-        forward=p.forward,
-        rim_radius=p.rim_radius,
-        blind_radius=p.blind_radius,
-    )
+        return PerspectiveCamera(K=K, image_size=size, height=p.height)
+    mount: dict[str, Any] = {
+        "height": p.height,
+        "mirrored": p.mirrored,
+        "forward": p.forward,
+        "rim_radius": p.rim_radius,
+        "blind_radius": p.blind_radius,
+    }
     if p.calibration:
         return load_omnidir_calibration(p.calibration, **mount)
     f = p.focal if p.focal is not None else (130.0, 130.0)
     K = np.array([[f[0], 0.0, p.center[0]], [0.0, f[1], p.center[1]], [0, 0, 1]])
-    return OmniCamera(
-        K=K, xi=p.xi, D=np.array(p.distortion), image_size=p.image_size, **mount
-    )
+    return OmniCamera(K=K, xi=p.xi, D=np.array(p.distortion), image_size=size, **mount)
 
 
 class RenderedSensor:
@@ -162,7 +161,7 @@ class RenderedSensor:
         self.correct = np.isfinite(self.points).all(1) & (
             np.linalg.norm(p1 - self.points, axis=1) < 0.02
         )
-        self._ok = np.isfinite(self.points).all(1)
+        self._ok: NDArray[np.bool_] = np.asarray(np.isfinite(self.points).all(axis=1))
         self.steps = 0
         self.render_time = 0.0
         self.alive: list[int] = []
@@ -210,7 +209,7 @@ class RenderedSensor:
     def _record(self, pose: NDArray[np.float64], th2: NDArray, idx: NDArray) -> None:
         self.alive.append(self.tracker.n_alive)
         self.used.append(len(idx))
-        ok = self._ok[idx]
+        ok: NDArray[np.bool_] = self._ok[idx]
         if ok.any():
             P = self.points[idx[ok]]
             self.bearing_errors.append(wrap_angle(th2[ok] - bearings(pose, P)))
@@ -301,7 +300,8 @@ class FrameWriter:
             cv2.imwrite(str(self.folder / f"frame_{step:04d}.png"), image)
         if self.video is not None:
             if self._writer is None:
-                fourcc = cv2.VideoWriter_fourcc(*_CODECS[self.video.suffix.lower()])
+                cv: Any = cv2  # the stubs lack VideoWriter_fourcc
+                fourcc = cv.VideoWriter_fourcc(*_CODECS[self.video.suffix.lower()])
                 h, w = image.shape[:2]
                 self._writer = cv2.VideoWriter(
                     str(self.video), fourcc, self.fps, (w, h)

@@ -42,11 +42,12 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
-from tt1d_ctrl.camera import Camera, OmniCamera
+from tt1d_ctrl.camera import Camera
 from tt1d_ctrl.errors import TrackingLostError
 from tt1d_ctrl.estimation import estimate_tensor, transfer_errors
+from tt1d_ctrl.features import ImageMotion, detect, detection_mask, match
 
-__all__ = ["FeatureTracker", "TrackerParams", "detect", "detection_mask", "match"]
+__all__ = ["FeatureTracker", "TrackerParams"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -129,124 +130,6 @@ class TrackerParams:
             raise ValueError("window must be odd and >= 5, levels >= 0")
 
 
-def _detector(name: str) -> tuple[cv2.Feature2D, int]:
-    if name == "sift":
-        return cv2.SIFT_create(), cv2.NORM_L2
-    if name == "orb":
-        return cv2.ORB_create(2000, edgeThreshold=15, patchSize=15), cv2.NORM_HAMMING
-    return cv2.xfeatures2d.AKAZE_create(threshold=0.0005), cv2.NORM_HAMMING
-
-
-def detection_mask(camera: Camera, margin: int) -> NDArray[np.uint8]:
-    """The camera's view mask shrunk by ``margin`` px (also from the image border)."""
-    m = camera.view_mask().copy()
-    if margin > 0:
-        m = cv2.erode(m, np.ones((2 * margin + 1, 2 * margin + 1), np.uint8))
-        m[:margin], m[-margin:], m[:, :margin], m[:, -margin:] = 0, 0, 0, 0
-    return m
-
-
-def detect(
-    image: NDArray[np.uint8], mask: NDArray[np.uint8], detector: str
-) -> tuple[NDArray[np.float32], NDArray, int]:
-    """Keypoints and descriptors of an 8-bit image.
-
-    Returns
-    -------
-    points : ndarray of float32, shape (n, 2)
-        Keypoint positions (px).
-    descriptors : ndarray, shape (n, d)
-        float32 (SIFT) or uint8 (ORB, AKAZE) descriptors; (0, d) when none.
-    norm : int
-        The OpenCV norm to compare them with.
-    """
-    det, norm = _detector(detector)
-    x, y, w, h = cv2.boundingRect(mask)  # detect in the mask's box only (speed)
-    kp, desc = det.detectAndCompute(
-        image[y : y + h, x : x + w], mask[y : y + h, x : x + w]
-    )
-    pts = np.array([k.pt for k in kp], np.float32).reshape(-1, 2) + np.float32((x, y))
-    if desc is None:
-        dtype = np.float32 if norm == cv2.NORM_L2 else np.uint8
-        desc = np.zeros((0, det.descriptorSize()), dtype)
-    return pts, desc, norm
-
-
-def match(a: NDArray, b: NDArray, norm: int, ratio: float) -> NDArray[np.int_]:
-    """Mutual nearest neighbours of two descriptor sets that pass the ratio test.
-
-    Returns
-    -------
-    ndarray of int, shape (m, 2)
-        Index pairs ``(i in a, j in b)``.
-    """
-    if len(a) < 2 or len(b) < 2:
-        return np.zeros((0, 2), int)
-    bf = cv2.BFMatcher(norm)
-    back = {m.queryIdx: m.trainIdx for m in bf.match(b, a)}
-    pairs = [
-        (m.queryIdx, m.trainIdx)
-        for m, n in bf.knnMatch(a, b, k=2)
-        if m.distance < ratio * n.distance and back.get(m.trainIdx) == m.queryIdx
-    ]
-    return np.array(pairs, int).reshape(-1, 2)
-
-
-class _ImageMotion:
-    """Global image motion between frames from 1D intensity profiles (~0.1 ms).
-
-    Omnidirectional camera: the mean grey level along 1024 rays of the annulus; a
-    rotation of the robot turns the image about the projection centre and shifts this
-    profile circularly. Pinhole: the column means, shifted by a rotation's horizontal
-    image motion. The shift is the peak of the cross-correlation within 0.6 rad or
-    80 px, refined to a fraction of a bin by a parabola.
-    """
-
-    def __init__(self, camera: Camera, shape: tuple[int, ...]) -> None:
-        self.omni = isinstance(camera, OmniCamera)
-        h, w = shape[:2]
-        self.center = np.asarray(camera.center, dtype=float)
-        if self.omni:
-            assert isinstance(camera, OmniCamera)
-            self.bins = 1024
-            a = np.arange(self.bins) * (2 * np.pi / self.bins)
-            r = np.linspace(camera.blind_radius + 10, camera.rim_radius - 10, 24)
-            u = np.clip(np.rint(self.center[0] + np.cos(a)[:, None] * r), 0, w - 1)
-            v = np.clip(np.rint(self.center[1] + np.sin(a)[:, None] * r), 0, h - 1)
-            self._flat = (v * w + u).astype(np.intp).ravel()
-        n = self.bins if self.omni else 2 * w
-        lag = np.minimum(np.arange(n), n - np.arange(n))  # |shift| of each lag
-        limit = self.bins * 0.6 / (2 * np.pi) if self.omni else 80  # 0.6 rad, 80 px
-        self._far = lag > limit
-
-    def profile(self, image: NDArray[np.uint8]) -> NDArray[np.float64]:
-        """The 1D profile of an image, mean removed."""
-        if self.omni:
-            prof = image.ravel()[self._flat].reshape(self.bins, -1).mean(1)
-        else:
-            prof = image.mean(0)
-        return prof - prof.mean()
-
-    def shift(self, a: NDArray[np.float64], b: NDArray[np.float64]) -> float:
-        """Motion from profile ``a`` to ``b``: rad of image angle, or px."""
-        n = len(a) if self.omni else 2 * len(a)  # zero-padded: no wrap for columns
-        c = np.fft.irfft(np.fft.rfft(b, n) * np.conj(np.fft.rfft(a, n)), n)
-        c[self._far[: len(c)]] = -np.inf  # a frame's motion is bounded
-        k = int(np.argmax(c))
-        y0, y1, y2 = c[k - 1], c[k], c[(k + 1) % n]
-        den = y0 - 2 * y1 + y2
-        frac = 0.5 * (y0 - y2) / den if den < 0 else 0.0
-        s = k + frac
-        s = s - n if s > n / 2 else s
-        return s * 2 * np.pi / self.bins if self.omni else s
-
-    def rotation(self, angle: float) -> NDArray[np.float64]:
-        """2x3 affine map turning the image by ``angle`` (rad of image angle)."""
-        c, s = np.cos(angle), np.sin(angle)
-        R = np.array([[c, -s], [s, c]])
-        return np.column_stack((R, self.center - R @ self.center))
-
-
 class FeatureTracker:
     """Correspondences between the three views, tracked in the current one.
 
@@ -312,7 +195,7 @@ class FeatureTracker:
             self._prev = start
         else:
             self._prev = initial
-        self._motion = _ImageMotion(camera, self._prev.shape)
+        self._motion = ImageMotion(camera, self._prev.shape)
         self._prev_profile = self._motion.profile(self._prev)
         self._last_T: NDArray[np.float64] | None = None
         self.determined = False
@@ -339,7 +222,8 @@ class FeatureTracker:
     def _track(self, image: NDArray[np.uint8]) -> None:
         p = self.params
         idx = np.flatnonzero(self.alive)
-        prev, guess, flags = self._prev, None, 0
+        prev: NDArray = self._prev
+        guess, flags = None, 0
         if len(idx):
             p0 = self.current_px[idx].astype(np.float32)
             shift = self._motion.shift(self._prev_profile, self._motion.profile(image))
@@ -348,7 +232,7 @@ class FeatureTracker:
                 prev = cv2.warpAffine(self._prev, M, image.shape[::-1])
                 p0 = p0 @ M[:, :2].T.astype(np.float32) + M[:, 2].astype(np.float32)
             elif not self._motion.omni:
-                guess = (p0 + np.float32((shift, 0.0))).reshape(-1, 1, 2)
+                guess = (p0 + np.array((shift, 0.0), np.float32)).reshape(-1, 1, 2)
                 flags = cv2.OPTFLOW_USE_INITIAL_FLOW
             crit = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 20, 0.01)
             p1, status, err = cv2.calcOpticalFlowPyrLK(
@@ -507,37 +391,25 @@ class FeatureTracker:
         rejected ones in red where they were last seen; ``text`` at the top left.
         """
         out = cv2.cvtColor(image, cv2.COLOR_GRAY2BGR)
-        alive = np.flatnonzero(self.alive)
-        for i in alive:
-            a = tuple(np.rint(self.target_px[i]).astype(int))
-            b = tuple(np.rint(self.current_px[i]).astype(int))
-            cv2.line(out, a, b, (60, 160, 60), 1, cv2.LINE_AA)
-        for i in range(len(self.alive)):
-            cv2.circle(
+
+        def at(p: NDArray) -> tuple[int, int]:
+            return round(float(p[0])), round(float(p[1]))
+
+        for i in np.flatnonzero(self.alive):
+            cv2.line(
                 out,
-                tuple(np.rint(self.initial_px[i]).astype(int)),
-                1,
-                (170, 170, 170),
-                -1,
-            )
-            cv2.circle(
-                out,
-                tuple(np.rint(self.target_px[i]).astype(int)),
-                3,
-                (255, 120, 0),
+                at(self.target_px[i]),
+                at(self.current_px[i]),
+                (60, 160, 60),
                 1,
                 cv2.LINE_AA,
             )
+        for q1, q3 in zip(self.initial_px, self.target_px, strict=True):
+            cv2.circle(out, at(q1), 1, (170, 170, 170), -1)
+            cv2.circle(out, at(q3), 3, (255, 120, 0), 1, cv2.LINE_AA)
         for i in np.flatnonzero(self.alive | self.rejected):
             colour = (0, 0, 255) if self.rejected[i] else (0, 230, 0)
-            cv2.drawMarker(
-                out,
-                tuple(np.rint(self.current_px[i]).astype(int)),
-                colour,
-                cv2.MARKER_CROSS,
-                7,
-                1,
-            )
+            cv2.drawMarker(out, at(self.current_px[i]), colour, cv2.MARKER_CROSS, 7)
         if text:
             cv2.putText(
                 out,
@@ -549,4 +421,4 @@ class FeatureTracker:
                 1,
                 cv2.LINE_AA,
             )
-        return out
+        return np.asarray(out, dtype=np.uint8)
