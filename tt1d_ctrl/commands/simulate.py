@@ -8,6 +8,8 @@ import math
 import sys
 from pathlib import Path
 
+from tt1d_ctrl.commands import new_parser
+
 HELP = """\
 Run a closed-loop scenario (a TOML file, see sims/) and write into the output folder:
   summary.json     final errors, convergence verdict, commands' range, chattering,
@@ -36,12 +38,7 @@ examples:
 
 def add_parser(sub: argparse._SubParsersAction, name: str, help_text: str) -> None:
     """Register the ``simulate`` subcommand."""
-    p = sub.add_parser(
-        name,
-        help=help_text,
-        description=HELP,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
+    p = new_parser(sub, name, help_text, HELP)
     p.add_argument("scenario", type=Path, metavar="SCENARIO.toml")
     p.add_argument(
         "--x0",
