@@ -31,7 +31,7 @@ examples:
   tt1d simulate sims/paper_ib.toml --out runs/ib
   tt1d simulate sims/paper_pb.toml --x0 -0.4 -1.5 10 --noise-deg 0.5 --seed 3 \\
       --out runs/pb_noisy --force
-  tt1d simulate sims/paper_ib.toml --camera rendered --video runs/ib.mp4 \
+  tt1d simulate sims/paper_ib.toml --camera rendered --video runs/ib.mp4 \\
       --out runs/ib_rendered
 """
 
