@@ -224,9 +224,10 @@ class FeatureTracker:
         idx = np.flatnonzero(self.alive)
         prev: NDArray = self._prev
         guess, flags = None, 0
+        profile = self._motion.profile(image)
         if len(idx):
             p0 = self.current_px[idx].astype(np.float32)
-            shift = self._motion.shift(self._prev_profile, self._motion.profile(image))
+            shift = self._motion.shift(self._prev_profile, profile)
             if self._motion.omni and p.derotate and abs(shift) > p.derotate_min:
                 M = self._motion.rotation(shift)
                 prev = cv2.warpAffine(self._prev, M, image.shape[::-1])
@@ -256,7 +257,7 @@ class FeatureTracker:
             self.alive[idx[~ok]] = False
             self.lost += int((~ok).sum())
         self._prev = image
-        self._prev_profile = self._motion.profile(image)
+        self._prev_profile = profile
 
     def _rematch(
         self,
