@@ -12,8 +12,8 @@ resolution does not matter), on one thread. Figures (keys of :func:`run_benchmar
 * ``ib_loop_400_ms``, ``pb_loop_400_ms``: 400-step ideal-sensor closed loops, 20
   landmarks, bearing noise, tensor (and for PB its covariance) estimated every step,
   the PB loop with the fused EKF;
-* ``render_frame_ms``, ``track_frame_ms``: one 800x600 rendered frame and one
-  tracked frame, when the rendered camera is available (else None).
+* ``render_frame_ms``, ``track_frame_ms``: one 800x600 rendered omnidirectional
+  frame, and one tracked frame (LK, verification, amortised re-detection).
 """
 
 from __future__ import annotations
@@ -80,7 +80,7 @@ def run_benchmark(*, quick: bool = False, seed: int = 0) -> dict[str, float | No
     Returns
     -------
     dict
-        Figure name -> value (units in the name), None where unavailable.
+        Figure name -> value (units in the name).
     """
     from tt1d_ctrl.ekf import FilterParams, TensorEKF
     from tt1d_ctrl.estimation import estimate_tensor
@@ -140,6 +140,33 @@ def run_benchmark(*, quick: bool = False, seed: int = 0) -> dict[str, float | No
 
 
 def _rendering(quick: bool) -> dict[str, float | None]:
-    """Render and track timings (None until the rendered camera chain exists)."""
-    del quick
-    return {"render_frame_ms": None, "track_frame_ms": None}
+    """Median time (ms) to render one 800x600 omnidirectional frame, and to track one.
+
+    The frames follow the paper's IB start moving 1 cm and 0.01 rad per frame, the
+    scene of ``sims/paper_ib.toml`` and the default ``[camera]``; tracking includes
+    the per-frame 1D-TT RANSAC verification and, every ``redetect_every`` frames,
+    the re-detection (so the figure is the mean over a re-detection cycle).
+    """
+    from tt1d_ctrl.rendered_sensor import RenderedSensor
+
+    sc = _scenario("ib", 10)
+    x0 = np.array(sc.robot.x0)
+    sensor = RenderedSensor(sc.scene.landmarks(), x0, sc.camera, sc.sensor, seed=0)
+    n = 10 if quick else 30
+    heading = np.array([-math.sin(x0[2]), math.cos(x0[2]), 0.0])
+    poses = [
+        x0 + (k + 1) * (0.01 * heading + np.array([0.0, 0.0, 0.01])) for k in range(n)
+    ]
+    render_times, track_times = [], []
+    for pose in poses:
+        t0 = time.perf_counter()
+        frame = sensor.renderer.render(pose)
+        t1 = time.perf_counter()
+        sensor.tracker.step(frame.image)
+        t2 = time.perf_counter()
+        render_times.append(t1 - t0)
+        track_times.append(t2 - t1)
+    return {
+        "render_frame_ms": 1e3 * statistics.median(render_times),
+        "track_frame_ms": 1e3 * statistics.mean(track_times),
+    }

@@ -11,8 +11,8 @@ HELP = """\
 Measure, with repetitions and medians, on one thread: tensor estimation from 20
 bearing triplets (calibrated, and RANSAC with 30 % outliers), one image-based
 control step, one position-based step (EKF predict + update and law (13)), 400-step
-ideal-sensor closed loops of both schemes including estimation, and (when the
-rendered camera is available) one rendered and one tracked 800x600 frame.
+ideal-sensor closed loops of both schemes including estimation, one rendered and
+one tracked 800x600 omnidirectional frame.
 Prints a table, or JSON with --json. --quick uses few repetitions (noisier).
 """
 
