@@ -82,9 +82,9 @@ class TensorEstimate:
         ``A`` (7-point), on the inliers. Zero-padded when there are fewer rows.
     inliers : ndarray of bool, shape (n,)
         Features used in the final fit (all of them without RANSAC).
-    residuals : ndarray, shape (n,)
+    residuals : ndarray, shape (n,), or None
         Bearing error of each feature (``error`` of the estimate, Sampson by
-        default), radians in [0, pi/2].
+        default), radians in [0, pi/2]; None if not asked for (``residuals=False``).
     calibrated : bool
         Whether the calibration constraints were imposed.
     null_space_dim : int
@@ -102,7 +102,7 @@ class TensorEstimate:
     T: NDArray[np.float64]
     singular_values: NDArray[np.float64]
     inliers: NDArray[np.bool_]
-    residuals: NDArray[np.float64]
+    residuals: NDArray[np.float64] | None
     calibrated: bool
     null_space_dim: int
     degeneracy: str | None
@@ -256,6 +256,7 @@ class _Options(NamedTuple):  # a NamedTuple: cheaper to build than a dataclass
     strict: bool
     rank_tol: float
     covariance: bool = False
+    residuals: bool = True
 
     def check(self, n: int) -> None:
         k = 5 if self.calibrated else 7
@@ -276,8 +277,12 @@ class _Options(NamedTuple):  # a NamedTuple: cheaper to build than a dataclass
 
 def _estimate(x: NDArray, o: _Options, rng: Any) -> TensorEstimate:
     o.check(x.shape[1])
-    d = _Design(x)
     iterations, inliers = 0, np.ones(x.shape[1], dtype=bool)
+    if not o.ransac and not o.residuals:  # the rows alone (the control loop's path)
+        A = x[0][:, :, None, None] * x[1][:, None, :, None] * x[2][:, None, None, :]
+        fit = _fit(A.reshape(-1, 8), o.calibrated, o.rank_tol)
+        return _result(fit, inliers, None, o, iterations)
+    d = _Design(x)
     if not o.ransac:
         fit = _fit(d.A, o.calibrated, o.rank_tol)
         return _result(fit, inliers, _errors(d, fit[0], o.error), o, iterations)
@@ -299,7 +304,11 @@ def _estimate(x: NDArray, o: _Options, rng: Any) -> TensorEstimate:
 
 
 def _result(
-    fit: tuple, inliers: NDArray, residuals: NDArray, o: _Options, iterations: int
+    fit: tuple,
+    inliers: NDArray,
+    residuals: NDArray | None,
+    o: _Options,
+    iterations: int,
 ) -> TensorEstimate:
     T, s, dim, degeneracy, _ = fit
     if o.strict and dim > 1:
@@ -312,7 +321,8 @@ def _result(
         cov = _covariance(fit, int(inliers.sum()), o.calibrated)
         cov.setflags(write=False)
     for a in (T, s, inliers, residuals):
-        a.setflags(write=False)
+        if a is not None:
+            a.setflags(write=False)
     return TensorEstimate(
         T, s, inliers, residuals, o.calibrated, dim, degeneracy, iterations, cov
     )
@@ -333,6 +343,7 @@ def estimate_tensor(
     strict: bool = False,
     rank_tol: float = 1e-10,
     covariance: bool = False,
+    residuals: bool = True,
 ) -> TensorEstimate:
     """Estimate the 1D trifocal tensor from bearing triplets (SPEC §8).
 
@@ -368,6 +379,9 @@ def estimate_tensor(
     covariance : bool
         Also compute the first-order covariance of the normalised tensor (from the
         same SVD; ``None`` in the result when the estimate is not determined).
+    residuals : bool
+        Compute the bearing error of every triplet (always with RANSAC); False
+        skips it, for a control loop that only needs the tensor.
 
     Returns
     -------
@@ -383,7 +397,8 @@ def estimate_tensor(
     """
     x = _points((theta1, theta2, theta3), _TH, True)
     opts = (calibrated, ransac, threshold, confidence, max_iterations, error)
-    return _estimate(x, _Options(*opts, strict, rank_tol, covariance), rng)
+    o = _Options(*opts, strict, rank_tol, covariance, residuals)
+    return _estimate(x, o, rng)
 
 
 def estimate_tensor_from_points(

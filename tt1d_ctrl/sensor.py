@@ -194,6 +194,7 @@ class TensorMeter:
             threshold=p.ransac_threshold,
             rng=self._rng,
             covariance=self.covariance,
+            residuals=False,
         )
         sv = est.singular_values
         gap = float(sv[-2] / max(sv[-1], 1e-15 * sv[0]))
