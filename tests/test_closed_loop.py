@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 from scipy.stats import chi2
 
-from tt1d_ctrl.conventions import wrap_angle
+from tt1d_ctrl.conventions import bearings, wrap_angle
 from tt1d_ctrl.references import path_reference
 from tt1d_ctrl.scenario import Scenario, load_scenario
 from tt1d_ctrl.sensor import TensorMeter
@@ -148,6 +148,27 @@ def test_ib_converges_from_grid_of_starts(pose):
     assert _in_front(*x0)
     res = run(IB.with_overrides(sensor__noise=0.0, robot__x0=x0))
     assert_converged({str(pose): res}, "ib")
+
+
+@pytest.mark.parametrize("pose", _grid_params({}))
+def test_ib_with_alignment_converges_from_grid_of_starts(pose):
+    # The extension of tt1d_ctrl.alignment (turn towards the target, from the first
+    # determined tensor and odometry, before law (7)) removes the equiangular spiral
+    # that makes the paper's law fail from half of this grid (see above). Measured,
+    # noise-free: all 24 converge, at most 1.42 cm and 0.44 deg; the loop closes by
+    # 1.5 s. (With 0.2 deg noise 20 of 24 meet 2 cm / 1 deg; the worst ends 6.3 cm.)
+    x, y, phi_deg = pose
+    x0 = (x, y, math.radians(phi_deg))
+    res = run(IB.with_overrides(sensor__noise=0.0, robot__x0=x0, ib__align=True))
+    assert res.stopped is None
+    assert_converged({str(pose): res}, "ib")
+    # The bearing measured (pose recovery + odometry) when the turn starts, against
+    # the true bearing of the target from that pose (noise-free: within 0.3 deg).
+    turning = np.flatnonzero(res.phase == Phase.ALIGN)
+    if turning.size:  # starts already facing the target within 1 deg do not turn
+        pose = res.x[turning[0]]
+        true = math.degrees(bearings(pose, np.zeros((1, 2)))[0])
+        assert abs(res.events["target_bearing_deg"] - true) < 1.0
 
 
 @pytest.mark.parametrize("pose", _grid_params({}))

@@ -61,11 +61,13 @@ COLORS = {
 #: Background of the IB phases (bootstrap, law (7), law (8), law (9)).
 PHASE_COLORS = {
     Phase.BOOTSTRAP: "0.90",
+    Phase.ALIGN: "#d9f0d3",
     Phase.BOUNDED: "#fbe3cf",
     Phase.ORIENTATION: "#e8e0f3",
 }
 PHASE_NAMES = {
     Phase.BOOTSTRAP: "bootstrap (tensor undetermined)",
+    Phase.ALIGN: "turn towards the target",
     Phase.BOUNDED: "bounded law (8)",
     Phase.ORIENTATION: "step 2, law (9)",
 }

@@ -245,7 +245,9 @@ class IBParams:
     T_N; ``k_v`` (m/s), ``k_omega`` (rad/s) gains of (8); ``lambda_omega`` (1/s) of
     (9); ``switching``: "sign" (the paper), "saturation" (boundary layer of width
     ``boundary_layer``) or "super_twisting"; ``bootstrap_v`` (m/s) forward speed while
-    the tensor is not yet determined (camera 2 at camera 1).
+    the tensor is not yet determined (camera 2 at camera 1); ``align`` (an extension
+    of the paper, :mod:`tt1d_ctrl.alignment`): turn in place towards the target, at
+    ``align_gain`` (1/s) on its bearing, before law (7) starts.
     """
 
     rate: float = field(default=10.0, metadata=_key("control_rate_hz", "Hz", gt=0))
@@ -275,6 +277,8 @@ class IBParams:
         default=0.05, metadata=_key("boundary_layer", None, gt=0)
     )
     bootstrap_v: float = field(default=0.1, metadata=_key("bootstrap_v_mps", "m/s"))
+    align: bool = field(default=False, metadata=_key("align_first", None, boolean=True))
+    align_gain: float = field(default=4.0, metadata=_key("align_gain", "1/s", gt=0))
 
 
 @dataclass(frozen=True, slots=True)

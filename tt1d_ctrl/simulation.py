@@ -23,6 +23,7 @@ from dataclasses import dataclass, field, fields, replace
 import numpy as np
 from numpy.typing import NDArray
 
+from tt1d_ctrl.alignment import target_bearing_after_straight_motion
 from tt1d_ctrl.conventions import I111, I122, I211, wrap_angle
 from tt1d_ctrl.errors import DegenerateGeometryError, TrackingLostError
 from tt1d_ctrl.metrics import chattering, pose_error
@@ -32,6 +33,9 @@ from tt1d_ctrl.sensor import BearingSensor, TensorMeasurement, TensorMeter
 from tt1d_ctrl.sliding_mode import Phase, SlidingModeController
 
 __all__ = ["SimulationResult", "simulate"]
+
+#: The turn towards the target ends within this bearing (rad).
+ALIGNED = math.radians(1.0)
 
 #: Measured elements of the EKF: (T122, T211, T111) / T121.
 MEASURED = np.array([I122, I211, I111])
@@ -192,7 +196,7 @@ def simulate(
     res = _allocate(sc, n)
     res.x[0] = robot.x
     if sc.scheme == "ib":
-        step, belief = _ib_stepper(sc, res), None
+        step, belief = _ib_stepper(sc, res, robot, period), None
     else:
         step, belief = _pb_stepper(sc, res, camera1, robot)
     for k in range(n):
@@ -226,9 +230,10 @@ def simulate(
     return res
 
 
-def _ib_stepper(sc: Scenario, res: SimulationResult):
+def _ib_stepper(sc: Scenario, res: SimulationResult, robot: Robot, period: float):
     ctrl = SlidingModeController(sc.ib, sc.robot.ell)
     res.events.update(loop_closed_s=None)
+    align: dict[str, float | None] = {"bearing": None}  # remaining bearing to turn
 
     def step(k: int, t: float, m: TensorMeasurement) -> NDArray[np.float64]:
         if m.t121_crossed:
@@ -241,6 +246,15 @@ def _ib_stepper(sc: Scenario, res: SimulationResult):
             if not m.determined:
                 res.phase[k] = Phase.BOOTSTRAP
                 return np.array([sc.ib.bootstrap_v, 0.0])
+            if sc.ib.align:
+                if align["bearing"] is None:
+                    align["bearing"] = target_bearing_after_straight_motion(m.N)
+                    res.events["target_bearing_deg"] = math.degrees(align["bearing"])
+                else:  # odometry of the turn so far: the commands executed
+                    align["bearing"] += robot.u_nominal[1] * period
+                if abs(align["bearing"]) > ALIGNED:
+                    res.phase[k] = Phase.ALIGN
+                    return np.array([0.0, -sc.ib.align_gain * align["bearing"]])
             ctrl.start(t, m.N)
             res.events["loop_closed_s"] = t
         u, st = ctrl(t, m.N)

@@ -40,6 +40,7 @@ class Phase:
     REACHING = 1  #: law (7)
     BOUNDED = 2  #: law (8), after the commutation
     ORIENTATION = 3  #: law (9) with v of (8)
+    ALIGN = 4  #: turning towards the target first (optional, tt1d_ctrl.alignment)
 
 
 @dataclass(frozen=True, slots=True)
