@@ -82,12 +82,10 @@ def run_benchmark(*, quick: bool = False, seed: int = 0) -> dict[str, float | No
     dict
         Figure name -> value (units in the name).
     """
-    from tt1d_ctrl.ekf import FilterParams, TensorEKF
     from tt1d_ctrl.estimation import estimate_tensor
-    from tt1d_ctrl.fused_ekf import FusedEKF
     from tt1d_ctrl.geometry import tensor_from_poses
     from tt1d_ctrl.io_linearizing import IOLinearizingController
-    from tt1d_ctrl.simulation import simulate
+    from tt1d_ctrl.simulation import make_filter, simulate
     from tt1d_ctrl.sliding_mode import SlidingModeController
 
     rng = np.random.default_rng(seed)
@@ -111,20 +109,13 @@ def run_benchmark(*, quick: bool = False, seed: int = 0) -> dict[str, float | No
     sc_pb = _scenario("pb", 400)
     p = sc_pb.pb
     x0 = np.array(sc_pb.robot.x0)
-    params = FilterParams(
-        Ts=p.Ts,
-        ell=sc_pb.robot.ell,
-        c1=x0,
-        Q=np.diag(np.square(p.process_sigma)),
-        R=np.eye(3) * p.measurement_sigma**2,
-    )
     law = IOLinearizingController(p, sc_pb.robot.ell)
     law.start(0.0, x0)
     Tp = tensor_from_poses(x0, [-0.5, -1.5, 0.1])
     z = (Tp / Tp[2])[[3, 4, 0]]
     u = np.array([0.05, 0.01])
-    for key, cls in (("pb_step_us", FusedEKF), ("pb_step_filterpy_us", TensorEKF)):
-        ekf = cls(params, x0, np.diag(np.square(p.prior_sigma)))
+    for key, kind in (("pb_step_us", "ekf_fused"), ("pb_step_filterpy_us", "ekf")):
+        ekf, _ = make_filter(sc_pb.with_overrides(pb__filter=kind), x0)
 
         def pb_step(ekf=ekf) -> None:
             ekf.predict(u)

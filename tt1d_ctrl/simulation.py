@@ -32,7 +32,7 @@ from tt1d_ctrl.scenario import Scenario
 from tt1d_ctrl.sensor import BearingSensor, TensorMeasurement, TensorMeter
 from tt1d_ctrl.sliding_mode import Phase, SlidingModeController
 
-__all__ = ["SimulationResult", "simulate"]
+__all__ = ["SimulationResult", "make_filter", "simulate"]
 
 #: The turn towards the target ends within this bearing (rad).
 ALIGNED = math.radians(1.0)
@@ -267,16 +267,24 @@ def _ib_stepper(sc: Scenario, res: SimulationResult, robot: Robot, period: float
     return step
 
 
-def _pb_stepper(
-    sc: Scenario, res: SimulationResult, camera1: NDArray[np.float64], robot: Robot
-):
+def make_filter(sc: Scenario, camera1: NDArray[np.float64]):
+    """The PB scheme's filter (``pb.filter``) and its stated prior of the start pose.
+
+    Camera 1 as the filter knows it: the stated prior when camera 1 is the start
+    view (``scene.camera1 = "initial"``), else the stated auxiliary pose ``camera1``.
+
+    Returns
+    -------
+    filter : TensorEKF or FusedEKF
+        Initialised at the prior, with ``R = measurement_sigma^2 I`` by default.
+    prior : ndarray, shape (3,)
+        ``pb.prior_pose``, or the nominal start ``robot.x0`` (m, m, rad).
+    """
     from tt1d_ctrl.ekf import FilterParams, TensorEKF
     from tt1d_ctrl.fused_ekf import FusedEKF
-    from tt1d_ctrl.io_linearizing import IOLinearizingController
 
     p = sc.pb
     prior = np.array(p.prior_pose if p.prior_pose is not None else sc.robot.x0)
-    # Camera 1 as the filter knows it: the stated prior when it is the start view.
     c1_hat = prior.copy() if sc.scene.camera1 == "initial" else camera1
     params = FilterParams(
         Ts=p.Ts,
@@ -287,8 +295,17 @@ def _pb_stepper(
         kind="ukf" if p.filter == "ukf" else "ekf",
     )
     filter_class = FusedEKF if p.filter == "ekf_fused" else TensorEKF
+    return filter_class(params, prior, np.diag(np.square(p.prior_sigma))), prior
+
+
+def _pb_stepper(
+    sc: Scenario, res: SimulationResult, camera1: NDArray[np.float64], robot: Robot
+):
+    from tt1d_ctrl.io_linearizing import IOLinearizingController
+
+    p = sc.pb
+    ekf, prior = make_filter(sc, camera1)
     floor = np.eye(3) * p.measurement_sigma**2
-    ekf = filter_class(params, prior, np.diag(np.square(p.prior_sigma)))
     ctrl = IOLinearizingController(p, sc.robot.ell)
     ctrl.start(0.0, prior)
 

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import argparse
+import sys
+from collections.abc import Callable
 
 
 def new_parser(
@@ -15,3 +17,23 @@ def new_parser(
         description=description,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
+
+
+def step_progress(
+    desc: str, quiet: bool
+) -> tuple[Callable[[int, int], None], Callable[[], None]]:
+    """A ``progress(step, total)`` callback drawing a bar on stderr, and its closer.
+
+    With ``quiet`` both do nothing.
+    """
+    if quiet:
+        return (lambda k, n: None), (lambda: None)
+    from tqdm import tqdm
+
+    bar = tqdm(total=1, unit="step", desc=desc, file=sys.stderr)
+
+    def progress(k: int, n: int) -> None:
+        bar.total = n
+        bar.update(k - bar.n)
+
+    return progress, bar.close

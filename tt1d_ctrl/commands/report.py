@@ -7,7 +7,7 @@ import sys
 import time
 from pathlib import Path
 
-from tt1d_ctrl.commands import new_parser
+from tt1d_ctrl.commands import new_parser, step_progress
 
 HELP = """\
 Build the report of a run: every verdict (stability, observability, chattering,
@@ -96,22 +96,11 @@ def _simulate(args: argparse.Namespace, scenario: Path, out: Path):
     from tt1d_ctrl.simulation import simulate
 
     sc = load_scenario(scenario)
-    bar = None
-    if not args.quiet:
-        from tqdm import tqdm
-
-        bar = tqdm(
-            total=1, unit="step", desc=f"{sc.scheme} closed loop", file=sys.stderr
-        )
-
-    def progress(k: int, n: int) -> None:
-        if bar is not None:
-            bar.total = n
-            bar.update(k - bar.n)
-
-    res = simulate(sc, progress=progress)
-    if bar is not None:
-        bar.close()
+    progress, close = step_progress(f"{sc.scheme} closed loop", args.quiet)
+    try:
+        res = simulate(sc, progress=progress)
+    finally:
+        close()
     (out / "run").mkdir(exist_ok=True)
     write_run(res, out / "run")
     return RunRecord.from_result(res, name=scenario.stem), res.stopped

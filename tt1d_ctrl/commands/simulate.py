@@ -8,7 +8,7 @@ import math
 import sys
 from pathlib import Path
 
-from tt1d_ctrl.commands import new_parser
+from tt1d_ctrl.commands import new_parser, step_progress
 
 HELP = """\
 Run a closed-loop scenario (a TOML file, see sims/) and write into the output folder:
@@ -132,26 +132,13 @@ def run(args: argparse.Namespace) -> int:
     from tt1d_ctrl.outputs import write_run
     from tt1d_ctrl.simulation import simulate
 
-    bar = None
-    if not args.quiet:
-        from tqdm import tqdm
-
-        bar = tqdm(
-            total=1, unit="step", desc=f"{sc.scheme} closed loop", file=sys.stderr
-        )
-
-    def progress(k: int, n: int) -> None:
-        if bar is not None:
-            bar.total = n
-            bar.update(k - bar.n)
-
+    progress, close = step_progress(f"{sc.scheme} closed loop", args.quiet)
     try:
         res = simulate(sc, progress=progress, frames=writer)
     finally:
+        close()
         if writer is not None:
             writer.close()
-    if bar is not None:
-        bar.close()
     write_run(res, args.out)
     if res.stopped is not None:
         print(f"tt1d simulate: {res.stopped}; wrote {args.out}/", file=sys.stderr)
