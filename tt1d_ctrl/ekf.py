@@ -114,7 +114,11 @@ class FilterParams:
         set_ = object.__setattr__
         for name in ("Ts", "ell"):
             v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, Real) or not np.isfinite(v):
+            if (
+                isinstance(v, bool)
+                or not isinstance(v, Real)
+                or not np.isfinite(float(v))
+            ):
                 raise ValueError(f"FilterParams.{name} must be a finite float, got {v}")
             set_(self, name, float(v))
         if self.Ts <= 0:

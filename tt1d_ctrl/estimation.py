@@ -54,6 +54,9 @@ __all__ = [
 NULL_K: Final = np.linalg.svd(CALIBRATION_CONSTRAINTS)[2][2:].T.copy()
 NULL_K.setflags(write=False)
 
+#: Default RANSAC inlier bound on the Sampson bearing error (rad): 3 sigma at 0.5 deg.
+RANSAC_THRESHOLD: Final = 0.025
+
 #: |T121| / |T| below this makes the normalisation N = T / T121 meaningless.
 NORMALIZE_RTOL: Final = 1e-8
 
@@ -335,7 +338,7 @@ def estimate_tensor(
     *,
     calibrated: bool = True,
     ransac: bool = False,
-    threshold: float = 0.025,
+    threshold: float = RANSAC_THRESHOLD,
     confidence: float = 0.999,
     max_iterations: int = 2000,
     rng: np.random.Generator | int | None = None,

@@ -99,10 +99,11 @@ class Evaluator:
             if f.nnz_out(i) != f.numel_out(i):  # pragma: no cover
                 raise ValueError(f"output {i} of {name} is sparse")
         self._buf, self._eval = f.buffer()
+        # CasADi's stubs ask for a size, but its binding takes just the memoryview.
         for i, a in enumerate(self._flat_in):
-            self._buf.set_arg(i, memoryview(a))
+            self._buf.set_arg(i, memoryview(a))  # type: ignore[call-arg, arg-type]
         for i, a in enumerate(flat_out):
-            self._buf.set_res(i, memoryview(a))
+            self._buf.set_res(i, memoryview(a))  # type: ignore[call-arg, arg-type]
         # CasADi stores matrices column-major: a Fortran-order view of the flat buffer.
         self.inputs = [
             a.reshape(_shape(f, i, False), order="F")

@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import itertools
 from dataclasses import dataclass, replace
-from typing import Final
+from typing import Any, Final
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -185,10 +185,10 @@ class PoseRecovery:
             "c2_distance": (c2_distance, self.c2),
             "baseline": (baseline, self.c1 - self.c2),
         }
-        given = {k: v for k, v in given.items() if v[0] is not None}
-        if len(given) != 1:
+        lengths = {k: (float(d), v) for k, (d, v) in given.items() if d is not None}
+        if len(lengths) != 1:
             raise ValueError("give exactly one of c1_distance, c2_distance, baseline")
-        [(name, (length, vec))] = given.items()
+        [(name, (length, vec))] = lengths.items()
         if not (np.isfinite(length) and length > 0):
             raise ValueError(
                 f"{name} must be a positive finite length (m), got {length}"
@@ -347,10 +347,12 @@ def recover_poses(
         if not all(np.isfinite(x).all() for x in th):
             raise ValueError("bearings must be finite (rad)")
         p = np.stack([np.column_stack((np.sin(x), np.cos(x))) for x in th])
+        score: Any
         score, resid = _cheirality(algebraic, p)
         keep = np.flatnonzero(score >= score.max() - cheirality_tol)
     else:
-        score, resid = [None] * len(algebraic), np.zeros(len(algebraic))
+        score = [None] * len(algebraic)
+        resid = np.zeros(len(algebraic))
         keep = np.arange(len(algebraic))
     cands = tuple(
         PoseCandidate(

@@ -233,7 +233,7 @@ def simulate(
 def _ib_stepper(sc: Scenario, res: SimulationResult, robot: Robot, period: float):
     ctrl = SlidingModeController(sc.ib, sc.robot.ell)
     res.events.update(loop_closed_s=None)
-    align: dict[str, float | None] = {"bearing": None}  # remaining bearing to turn
+    remaining: list[float] = []  # the bearing still to turn, once measured
 
     def step(k: int, t: float, m: TensorMeasurement) -> NDArray[np.float64]:
         if m.t121_crossed:
@@ -247,14 +247,14 @@ def _ib_stepper(sc: Scenario, res: SimulationResult, robot: Robot, period: float
                 res.phase[k] = Phase.BOOTSTRAP
                 return np.array([sc.ib.bootstrap_v, 0.0])
             if sc.ib.align:
-                if align["bearing"] is None:
-                    align["bearing"] = target_bearing_after_straight_motion(m.N)
-                    res.events["target_bearing_deg"] = math.degrees(align["bearing"])
+                if not remaining:
+                    remaining.append(target_bearing_after_straight_motion(m.N))
+                    res.events["target_bearing_deg"] = math.degrees(remaining[0])
                 else:  # odometry of the turn so far: the commands executed
-                    align["bearing"] += robot.u_nominal[1] * period
-                if abs(align["bearing"]) > ALIGNED:
+                    remaining[0] += robot.u_nominal[1] * period
+                if abs(remaining[0]) > ALIGNED:
                     res.phase[k] = Phase.ALIGN
-                    return np.array([0.0, -sc.ib.align_gain * align["bearing"]])
+                    return np.array([0.0, -sc.ib.align_gain * remaining[0]])
             ctrl.start(t, m.N)
             res.events["loop_closed_s"] = t
         u, st = ctrl(t, m.N)

@@ -99,17 +99,17 @@ def run(args: argparse.Namespace) -> int:
             f"{args.file}: {len(theta[0])} triplets; the {method} method "
             f"needs at least {need}"
         )
-    from tt1d_ctrl.estimation import estimate_tensor
+    from tt1d_ctrl.estimation import RANSAC_THRESHOLD, estimate_tensor
 
-    options = {}
+    threshold = RANSAC_THRESHOLD
     if args.threshold_deg is not None:
-        options["threshold"] = math.radians(args.threshold_deg)
+        threshold = math.radians(args.threshold_deg)
     est = estimate_tensor(
         *theta,
         calibrated=not args.uncalibrated,
         ransac=args.ransac,
         rng=args.seed,
-        **options,
+        threshold=threshold,
     )
     text = json.dumps(est.to_dict(), indent=2)
     print(text)
