@@ -21,6 +21,15 @@ _TH: Final = "theta1 theta2 theta3"
 def _points(arrays: tuple, names: str, bearings: bool) -> NDArray[np.float64]:
     """Validate three views of n features; return unit 1D points, shape (3, n, 2)."""
     a = [np.asarray(x, dtype=float) for x in arrays]
+    if bearings and a[0].ndim == a[1].ndim == a[2].ndim == 1:
+        n = a[0].shape[0]
+        if a[1].shape[0] == n == a[2].shape[0]:  # the common case, checked cheaply
+            x = np.array(a)
+            if np.isfinite(x).all():
+                out = np.empty((3, n, 2))
+                np.sin(x, out=out[..., 0])
+                np.cos(x, out=out[..., 1])
+                return out
     want = "a 1-D array of bearings (rad)" if bearings else "shape (n, 2) (1D points)"
     for name, x in zip(names.split(), a, strict=True):
         if x.ndim != (1 if bearings else 2) or (not bearings and x.shape[1] != 2):

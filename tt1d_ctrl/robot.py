@@ -9,8 +9,11 @@ commands faster), and optional Gaussian actuator noise.
 
 from __future__ import annotations
 
+import math
+from collections.abc import Sequence
+
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import NDArray
 
 from tt1d_ctrl.conventions import wrap_angle
 from tt1d_ctrl.functions import Evaluator
@@ -55,7 +58,7 @@ class Robot:
         self.accepted = 0
         self.ignored = 0
 
-    def command(self, u: ArrayLike) -> bool:
+    def command(self, u: Sequence[float] | NDArray[np.float64]) -> bool:
         """Offer a command (v, omega); return whether the actuators took it.
 
         A command arriving less than one actuation period after the last accepted
@@ -65,11 +68,11 @@ class Robot:
             self.ignored += 1
             return False
         p = self.params
-        v, w = np.asarray(u, dtype=float)
-        if not (np.isfinite(v) and np.isfinite(w)):
+        v, w = float(u[0]), float(u[1])
+        if not (math.isfinite(v) and math.isfinite(w)):
             raise ValueError(f"command must be finite, got v={v}, omega={w}")
-        v = float(np.clip(v, -p.v_max, p.v_max))
-        w = float(np.clip(w, -p.omega_max, p.omega_max))
+        v = min(max(v, -p.v_max), p.v_max)
+        w = min(max(w, -p.omega_max), p.omega_max)
         self.u_nominal[0], self.u_nominal[1] = v, w
         if p.noise_v > 0 or p.noise_omega > 0:
             v += p.noise_v * self._rng.standard_normal()
