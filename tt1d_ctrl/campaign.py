@@ -32,7 +32,8 @@ from typing import Any
 
 import numpy as np
 
-from tt1d_ctrl.scenario import Scenario, _number, load_scenario
+from tt1d_ctrl.scenario import Scenario, load_scenario
+from tt1d_ctrl.scenario_io import _number
 
 __all__ = ["SweepSpec", "load_sweep", "plan_runs", "run_campaign", "summarize_campaign"]
 

@@ -10,9 +10,7 @@ message naming the key (``robot.x0``) and what is expected.
 from __future__ import annotations
 
 import math
-import tomllib
-from dataclasses import MISSING, dataclass, field, fields, replace
-from pathlib import Path
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -26,10 +24,6 @@ __all__ = [
     "SceneParams",
     "SensorParams",
     "Tolerances",
-    "load_scenario",
-    "parse_scenario",
-    "scenario_from_dict",
-    "validate",
 ]
 
 _DEG = math.pi / 180.0
@@ -385,6 +379,8 @@ class Scenario:
             new = replace(self, **top)
         except TypeError as exc:
             raise ValueError(f"bad override {sorted(changes)}: {exc}") from None
+        from tt1d_ctrl.scenario_io import validate
+
         return validate(new)
 
 
@@ -399,230 +395,14 @@ _TABLES = {
 }
 
 
-def _number(value: Any, where: str, meta: dict[str, Any]) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        unit = f" in {meta['unit']}" if meta.get("unit") else ""
-        raise ValueError(f"{where} = {value!r}: expected a number{unit}")
-    if not math.isfinite(value):
-        raise ValueError(f"{where} = {value}: expected a finite number")
-    for op, bound, text in (
-        ("gt", meta.get("gt"), ">"),
-        ("ge", meta.get("ge"), ">="),
-        ("lt", meta.get("lt"), "<"),
-    ):
-        if bound is None:
-            continue
-        ok = {"gt": value > bound, "ge": value >= bound, "lt": value < bound}[op]
-        if not ok:
-            raise ValueError(f"{where} = {value}: expected a value {text} {bound}")
-    return float(value)
+_IO_NAMES = ("load_scenario", "parse_scenario", "scenario_from_dict", "validate")
 
 
-def _convert(value: Any, where: str, meta: dict[str, Any]) -> Any:
-    if meta.get("boolean"):
-        if not isinstance(value, bool):
-            raise ValueError(f"{where} = {value!r}: expected true or false")
-        return value
-    if meta.get("text"):
-        if not isinstance(value, str):
-            raise ValueError(f"{where} = {value!r}: expected a string")
-        return value
-    if "choices" in meta:
-        if value not in meta["choices"]:
-            options = ", ".join(repr(c) for c in meta["choices"])
-            raise ValueError(f"{where} = {value!r}: expected one of {options}")
-        return value
-    if meta.get("integer"):
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise ValueError(f"{where} = {value!r}: expected an integer")
-        return int(_number(value, where, meta))
-    if meta.get("pose"):
-        if not isinstance(value, list) or len(value) != 3:
-            raise ValueError(f"{where} = {value!r}: expected [x_m, y_m, phi_deg]")
-        nums = [_number(v, where, meta) for v in value]
-        return (nums[0], nums[1], nums[2] * _DEG)
-    if meta.get("points"):
-        if not isinstance(value, list) or len(value) < 5:
-            raise ValueError(f"{where}: expected a list of at least 5 [x_m, y_m, z_m]")
-        pts = []
-        for p in value:
-            if not isinstance(p, list) or len(p) not in (2, 3):
-                raise ValueError(f"{where}: each point must be [x_m, y_m] or [x, y, z]")
-            nums = [_number(v, where, {}) for v in p]
-            pts.append((nums[0], nums[1], nums[2] if len(nums) == 3 else 1.0))
-        return tuple(pts)
-    if "length" in meta:
-        n = meta["length"]
-        if isinstance(value, int | float) and not isinstance(value, bool):
-            value = [value] * n
-        if not isinstance(value, list) or len(value) != n:
-            raise ValueError(f"{where} = {value!r}: expected {n} numbers")
-        return tuple(_number(v, where, meta) * meta["scale"] for v in value)
-    return _number(value, where, meta) * meta["scale"]
+def __getattr__(name: str) -> Any:
+    # Reading and validation live in tt1d_ctrl.scenario_io (which imports this
+    # module); they are also reachable here, the scenario's public API in one place.
+    if name in _IO_NAMES:
+        from tt1d_ctrl import scenario_io
 
-
-def _build(cls: type, table: dict[str, Any], prefix: str) -> Any:
-    meta = {f.metadata["key"]: f for f in fields(cls) if "key" in f.metadata}
-    nested = {
-        name: f
-        for name, f in _TABLES.items()
-        if any(x.name == name for x in fields(cls))
-    }
-    kwargs: dict[str, Any] = {}
-    for key, value in table.items():
-        where = f"{prefix}{key}"
-        if key in nested:
-            if not isinstance(value, dict):
-                raise ValueError(f"{where} = {value!r}: expected a table [{key}]")
-            kwargs[key] = _build(nested[key], value, f"{key}.")
-        elif key in meta:
-            f = meta[key]
-            kwargs[f.name] = _convert(value, where, dict(f.metadata))
-        else:
-            expected = sorted([*meta, *nested])
-            raise ValueError(
-                f"unknown key {where!r}; expected one of {', '.join(expected)}"
-            )
-    for f in fields(cls):
-        no_default = f.default is MISSING and f.default_factory is MISSING
-        if f.name not in kwargs and no_default:
-            key = f.metadata.get("key", f.name)
-            raise ValueError(f"missing key {prefix}{key!s}")
-    return cls(**kwargs)
-
-
-def _check_values(obj: Any, prefix: str) -> None:
-    """Re-check every field of a table against its metadata (values in SI units)."""
-    for f in fields(obj):
-        meta, value = dict(f.metadata), getattr(obj, f.name)
-        if "key" not in meta or value is None:
-            continue
-        where = f"{prefix}{meta['key']}"
-        if "choices" in meta or meta.get("boolean") or meta.get("text"):
-            _convert(value, where, meta)
-        elif meta.get("integer"):
-            if isinstance(value, bool) or not isinstance(value, int):
-                raise ValueError(f"{where} = {value!r}: expected an integer")
-            _number(value, where, meta)
-        elif meta.get("points"):
-            for p in value:
-                for v in p:
-                    _number(v, where, {})
-        elif isinstance(value, tuple):
-            for v in value:
-                _number(v, where, meta)
-        else:  # shown in the key's unit; every bound is 0 or on a unitless key
-            _number(value / meta["scale"], where, meta)
-
-
-def validate(sc: Scenario) -> Scenario:
-    """Check a scenario's values and cross-field rules; return it or raise.
-
-    Raises
-    ------
-    ValueError
-        Naming the key (``pb.k``) and what is expected.
-    """
-    for name in _TABLES:
-        _check_values(getattr(sc, name), f"{name}.")
-    _check_values(sc, "")
-    if sc.scene.height[0] > sc.scene.height[1]:
-        raise ValueError("scene.height_m = [low, high]: low must not exceed high")
-    if abs(sc.ib.bootstrap_v) > sc.robot.v_max:
-        raise ValueError(
-            f"ib.bootstrap_v_mps = {sc.ib.bootstrap_v}: must not exceed "
-            f"robot.v_max_mps = {sc.robot.v_max}"
-        )
-    prior = sc.pb.prior_pose if sc.pb.prior_pose is not None else sc.robot.x0
-    if sc.scheme == "pb" and abs(prior[1]) < 1e-9:
-        raise ValueError(
-            "pb: the start (pb.prior_pose, or robot.x0) has y = 0, abeam of the "
-            "target: the reference path x = x0 (y / y0)^p needs y0 != 0"
-        )
-    if sc.scene.camera1 == "pose" and sc.scene.camera1_pose is None:
-        raise ValueError(
-            "scene.camera1 = 'pose' needs scene.camera1_pose = [x_m, y_m, phi_deg]"
-        )
-    if sc.scene.radius_min >= sc.scene.radius_max:
-        raise ValueError("scene.radius_min_m must be smaller than scene.radius_max_m")
-    cam = sc.camera
-    if any(v != round(v) for v in cam.image_size):
-        raise ValueError(f"camera.image_size_px = {list(cam.image_size)}: whole pixels")
-    if cam.blind_radius >= cam.rim_radius:
-        raise ValueError("camera.blind_px must be smaller than camera.rim_px")
-    if cam.min_tracks > cam.max_tracks:
-        raise ValueError("camera.min_tracks must not exceed camera.max_tracks")
-    for i, k in enumerate(sc.pb.k):
-        if sc.scheme == "pb" and not 0 < k * sc.pb.Ts < 2:
-            raise ValueError(
-                f"pb.k[{i}] = {k}: k * Ts = {k * sc.pb.Ts:.3g} must lie in (0, 2) for "
-                "the discrete closed loop to be stable (SPEC E11)"
-            )
-    if sc.scheme == "pb" and sc.robot.ell == 0:
-        raise ValueError(
-            "robot.ell_m = 0: the IO-linearising law (13) is singular for ell = 0 "
-            "(det M = ell); the position-based scheme needs a camera offset"
-        )
-    return sc
-
-
-def parse_scenario(data: dict[str, Any]) -> Scenario:
-    """Build a :class:`Scenario` from parsed TOML; ``ValueError`` names a bad key."""
-    return validate(_build(Scenario, data, ""))
-
-
-def load_scenario(path: str | Path) -> Scenario:
-    """Read and validate a scenario TOML file.
-
-    Parameters
-    ----------
-    path : str or Path
-        The scenario file.
-
-    Returns
-    -------
-    Scenario
-        Frozen, in SI units and radians.
-
-    Raises
-    ------
-    ValueError
-        Missing file, bad TOML, unknown or missing key, wrong type or unit, NaN,
-        value out of range: one line naming the key.
-    """
-    p = Path(path)
-    if not p.is_file():
-        raise ValueError(f"{p}: no such scenario file")
-    try:
-        data = tomllib.loads(p.read_text())
-    except tomllib.TOMLDecodeError as exc:
-        raise ValueError(f"{p}: not valid TOML ({exc})") from None
-    data.pop("sweep", None)  # the campaign table, read by tt1d_ctrl.campaign
-    try:
-        return parse_scenario(data)
-    except ValueError as exc:
-        raise ValueError(f"{p}: {exc}") from None
-
-
-def scenario_from_dict(data: dict[str, Any]) -> Scenario:
-    """Rebuild a :class:`Scenario` from ``dataclasses.asdict`` output (SI, radians).
-
-    This is the inverse of what ``scenario.json`` in a run folder holds; lists become
-    tuples again. A table missing from ``data`` (a run folder written before that
-    table existed) takes its defaults. Use :func:`load_scenario` for user-written TOML.
-    """
-
-    def tup(v: Any) -> Any:
-        return tuple(tup(x) for x in v) if isinstance(v, list) else v
-
-    tables = {
-        name: cls(**{k: tup(v) for k, v in data.get(name, {}).items()})
-        for name, cls in _TABLES.items()
-    }
-    top = {k: v for k, v in data.items() if k not in _TABLES}
-    try:
-        return validate(Scenario(**top, **tables))
-    except TypeError as exc:
-        raise ValueError(
-            f"scenario.json does not describe a scenario ({exc})"
-        ) from None
+        return getattr(scenario_io, name)
+    raise AttributeError(f"module 'tt1d_ctrl.scenario' has no attribute {name!r}")
