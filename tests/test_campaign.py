@@ -118,3 +118,24 @@ def test_bench_quick_runs(capsys):
         "pb_loop_400_ms",
     ):
         assert math.isfinite(figures[key]) and figures[key] > 0
+
+
+def test_scheduler_without_dask_is_a_clear_error(tmp_path, capsys, monkeypatch):
+    import sys
+
+    monkeypatch.setitem(sys.modules, "dask.distributed", None)  # import fails
+    code = main(
+        [
+            "sweep",
+            str(SWEEP),
+            "--runs",
+            "2",
+            "--scheduler",
+            "tcp://127.0.0.1:1",
+            "--out",
+            str(tmp_path / "o"),
+        ]
+    )
+    assert code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "dask[distributed]" in err[0]

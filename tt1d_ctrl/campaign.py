@@ -160,9 +160,17 @@ def run_campaign(
     *,
     workers: int = 1,
     progress: Callable[[int], None] | None = None,
+    scheduler: str | None = None,
 ) -> list[dict]:
-    """Simulate every planned run (in ``workers`` processes); results in plan order."""
+    """Simulate every planned run; results in plan order.
+
+    In ``workers`` local processes, or, with ``scheduler`` (an address such as
+    ``tcp://10.0.0.5:8786``), on a Dask distributed cluster (optional dependency
+    ``dask[distributed]``, not installed by default).
+    """
     jobs = [(sc, run) for run in planned]
+    if scheduler is not None:
+        return _run_on_dask(jobs, scheduler, progress)
     if workers <= 1:
         out = []
         for job in jobs:
@@ -177,6 +185,34 @@ def run_campaign(
             if progress is not None:
                 progress(1)
         return out
+
+
+def require_dask() -> None:
+    """Raise a one-line ``ValueError`` unless ``dask.distributed`` can be imported."""
+    try:
+        import dask.distributed  # noqa: F401
+    except ImportError:
+        raise ValueError(
+            "--scheduler needs Dask: pip install 'dask[distributed]' (on the "
+            "workers too), or use --workers for local processes"
+        ) from None
+
+
+def _run_on_dask(
+    jobs: list[tuple[Scenario, dict]],
+    scheduler: str,
+    progress: Callable[[int], None] | None,
+) -> list[dict]:
+    require_dask()
+    from dask.distributed import Client, as_completed
+
+    with Client(scheduler) as client:
+        client.run(_init_worker)
+        futures = client.map(_one_run, jobs, pure=False)
+        for _ in as_completed(futures):
+            if progress is not None:
+                progress(1)
+        return client.gather(futures)
 
 
 def _percentiles(values: list[float]) -> dict[str, float] | None:

@@ -38,6 +38,12 @@ def add_parser(sub: argparse._SubParsersAction, name: str, help_text: str) -> No
         help="worker processes (default: up to 2)",
     )
     p.add_argument("--seed", type=int, default=0, help="seed of run 0 (default 0)")
+    p.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="run on a Dask distributed scheduler (needs dask[distributed]) "
+        "instead of local worker processes",
+    )
     p.add_argument("--out", type=Path, default=Path("runs/sweep"), help="output folder")
     p.add_argument("--force", action="store_true", help="overwrite the output folder")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -108,6 +114,10 @@ def run(args: argparse.Namespace) -> int:
     )
     from tt1d_ctrl.commands.simulate import prepare_out
 
+    if args.scheduler is not None:
+        from tt1d_ctrl.campaign import require_dask
+
+        require_dask()
     sc, spec = load_sweep(args.scenario)
     planned = plan_runs(sc, spec, args.runs, args.seed)
     prepare_out(args.out, args.force)
@@ -117,7 +127,11 @@ def run(args: argparse.Namespace) -> int:
 
         bar = tqdm(total=len(planned), unit="run", desc="campaign", file=sys.stderr)
     results = run_campaign(
-        sc, planned, workers=args.workers, progress=None if bar is None else bar.update
+        sc,
+        planned,
+        workers=args.workers,
+        progress=None if bar is None else bar.update,
+        scheduler=args.scheduler,
     )
     if bar is not None:
         bar.close()
