@@ -77,24 +77,71 @@ DPI = 110
 def new_figure(
     rows: int, cols: int = 1, *, height: float = 2.3, width: float = 7.5, **kw: Any
 ) -> tuple[Figure, Any]:
-    """A figure of ``rows x cols`` axes, ``height`` inches a row, constrained."""
+    """A figure of ``rows x cols`` axes, ``height`` inches a row, constrained.
+
+    Parameters
+    ----------
+    rows : int
+        Number of rows of axes.
+    cols : int, optional
+        Number of columns of axes (default 1).
+    height : float, optional
+        Height of one row, in inches (default 2.3); 0.4 in is added for titles.
+    width : float, optional
+        Width of the figure, in inches (default 7.5).
+    **kw : Any
+        Passed on to :meth:`matplotlib.figure.Figure.subplots` (e.g. ``sharex``).
+
+    Returns
+    -------
+    fig : matplotlib.figure.Figure
+        The new figure, with the constrained layout.
+    axes : ndarray of matplotlib.axes.Axes
+        The axes, always 2-D, shape (rows, cols).
+    """
     fig = Figure(figsize=(width, height * rows + 0.4), layout="constrained")
     axes = fig.subplots(rows, cols, squeeze=False, **kw)
     return fig, axes
 
 
 def save_figure(fig: Figure, path: Path) -> None:
-    """Write ``fig`` as a PNG at :data:`DPI` (no date in the metadata)."""
+    """Write ``fig`` as a PNG at :data:`DPI` (no date in the metadata).
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+        The figure to write.
+    path : pathlib.Path
+        Destination file (PNG).
+    """
     fig.savefig(path, dpi=DPI, metadata={"Software": None})
 
 
 def add_legend(ax: Axes, **kw: Any) -> None:
-    """A legend in the report's style (small, nearly opaque) on ``ax``."""
+    """A legend in the report's style (small, nearly opaque) on ``ax``.
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+        The axes whose labelled artists get the legend.
+    **kw : Any
+        Passed on to :meth:`matplotlib.axes.Axes.legend`; ``loc`` defaults to
+        ``"best"``.
+    """
     ax.legend(fontsize=8, framealpha=0.9, **({"loc": "best"} | kw))
 
 
 def figure_legend(fig: Figure, ncol: int = 4) -> None:
-    """One legend below all axes of ``fig``: every labelled artist, once."""
+    """One legend below all axes of ``fig``: every labelled artist, once.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+        The figure; the labels of all its axes are gathered, the first artist of each
+        label is kept.
+    ncol : int, optional
+        Number of legend columns (default 4).
+    """
     seen: dict[str, Any] = {}
     for ax in fig.axes:
         for h, label in zip(*ax.get_legend_handles_labels(), strict=True):
@@ -117,7 +164,18 @@ def _spans(mask: NDArray[np.bool_]) -> list[tuple[int, int]]:
 
 
 def shade_phases(ax: Axes, rec: RunRecord, label: bool = True) -> None:
-    """Shade the IB phases, or the PB steps without a determined tensor."""
+    """Shade the IB phases, or the PB steps without a determined tensor.
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+        The axes to shade; the horizontal axis is time in seconds.
+    rec : RunRecord
+        The run; IB uses its ``phase`` array (colours of :data:`PHASE_COLORS`), PB its
+        ``determined`` array.
+    label : bool, optional
+        Whether to label the first span of each kind for the legend (default True).
+    """
     t = rec.get("t")
     dt = rec.period
     if rec.scheme == "ib":
@@ -134,7 +192,20 @@ def shade_phases(ax: Axes, rec: RunRecord, label: bool = True) -> None:
 
 
 def mark_events(ax: Axes, rec: RunRecord, label: bool = False) -> None:
-    """Vertical lines at the IB commutation and at the start of step 2."""
+    """Vertical lines at the IB commutation and at the start of step 2.
+
+    Nothing is drawn for a PB run, or for an event missing from the summary
+    (``switch_time_s``, ``step2_start_s``).
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+        The axes to mark; the horizontal axis is time in seconds.
+    rec : RunRecord
+        The run whose summary gives the event times (s).
+    label : bool, optional
+        Whether to label the lines for the legend (default False).
+    """
     if rec.scheme != "ib":
         return
     for key, color, name in (
@@ -150,7 +221,17 @@ def odometry(rec: RunRecord) -> Array:
     """Dead reckoning: eq. (2) integrated from the stated start with the commands.
 
     Start: the PB filter's prior (``pb.prior_pose`` or ``robot.x0``), the IB robot's
-    nominal start ``robot.x0``. Returns (n + 1, 3) poses (m, m, rad).
+    nominal start ``robot.x0``.
+
+    Parameters
+    ----------
+    rec : RunRecord
+        The run; its commands ``u`` (n, 2) (m/s, rad/s), held for ``rec.period`` s.
+
+    Returns
+    -------
+    ndarray, shape (n + 1, 3)
+        Poses ``(x, y, phi)`` (m, m, rad), the start first.
     """
     sc = rec.scenario
     x0 = sc.pb.prior_pose if rec.scheme == "pb" and sc.pb.prior_pose else sc.robot.x0
@@ -171,7 +252,19 @@ def _robot(ax: Axes, pose: Array, size: float, color: str, label: str | None) ->
 
 
 def fig_paths(a: Analysis) -> Figure:
-    """Paths: true, estimated, odometry, reference; the robot drawn at intervals."""
+    """Paths: true, estimated, odometry, reference; the robot drawn at intervals.
+
+    Parameters
+    ----------
+    a : Analysis
+        The analysed run (true poses ``x``; PB also the estimate ``x_hat`` and the
+        references ``refs``).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure (one axes, x and y in metres, equal aspect).
+    """
     rec = a.record
     x = rec.get("x")
     fig, axes = new_figure(1, height=5.2, width=6.8)
@@ -218,7 +311,19 @@ def fig_paths(a: Analysis) -> Figure:
 
 
 def fig_velocities(a: Analysis) -> Figure:
-    """Commands executed by the robot, with the phases and limits."""
+    """Commands executed by the robot, with the phases and limits.
+
+    Parameters
+    ----------
+    a : Analysis
+        The analysed run (commands ``u`` and the robot's limits ``v_max``,
+        ``omega_max``).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure (two rows: v in m/s and ω in rad/s against t in s).
+    """
     rec = a.record
     t, u = rec.get("t")[: rec.n], rec.get("u")
     fig, axes = new_figure(2, sharex=True)
@@ -252,7 +357,19 @@ def fig_velocities(a: Analysis) -> Figure:
 
 
 def fig_outputs(a: Analysis) -> Figure:
-    """Controlled outputs against their references (IB: xi; PB: position)."""
+    """Controlled outputs against their references (IB: xi; PB: position).
+
+    Parameters
+    ----------
+    a : Analysis
+        The analysed run (``outputs``, ``refs``; true values from ``series['xi_true']``
+        (IB) or ``x`` (PB)).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure (two rows against t in s: ξ1, ξ2 (dimensionless) or x, y in metres).
+    """
     rec = a.record
     t = rec.get("t")[: rec.n]
     out, refs = rec.get("outputs"), rec.get("refs")
@@ -296,7 +413,19 @@ def fig_outputs(a: Analysis) -> Figure:
 
 
 def fig_tensor(a: Analysis) -> Figure:
-    """The eight normalised tensor elements: estimated (markers) and true (lines)."""
+    """The eight normalised tensor elements: estimated (markers) and true (lines).
+
+    Parameters
+    ----------
+    a : Analysis
+        The analysed run (estimates ``N`` (n, 8), ``determined``, and
+        ``series['N_true']`` (n, 8)).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure (two rows of four elements, dimensionless, against t in s).
+    """
     rec = a.record
     t = rec.get("t")[: rec.n]
     N, N_true = rec.get("N"), a.series["N_true"]
@@ -350,7 +479,18 @@ def _image(pose: Array, landmarks: Array) -> Array:
 
 
 def fig_image_points(a: Analysis) -> Figure:
-    """Image point motion: initial '·', target 'o' and final '+' (paper Fig. 4a)."""
+    """Image point motion: initial '·', target 'o' and final '+' (paper Fig. 4a).
+
+    Parameters
+    ----------
+    a : Analysis
+        The analysed run (true poses ``x`` and the ``landmarks`` (m, 3) in metres).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure (one axes, dimensionless image coordinates in the unit disc).
+    """
     rec = a.record
     x, pts = rec.get("x"), rec.get("landmarks")
     tracks = np.array([_image(x[k], pts) for k in range(rec.n + 1)])

@@ -42,7 +42,20 @@ VARIANT_COLORS = {
 
 
 def fig_surfaces(a: Analysis) -> Figure:
-    """IB sliding surfaces with their quasi-sliding band, and |det D|."""
+    """IB sliding surfaces with their quasi-sliding band, and |det D|.
+
+    Parameters
+    ----------
+    a : Analysis
+        The analysed run (an IB run: surfaces ``s`` (n, 2), ``det`` (n,) and
+        ``series['band']``).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure (three rows against t in s: s1, s2 (dimensionless) and |det D| in
+        1/m).
+    """
     rec = a.record
     t = rec.get("t")[: rec.n]
     s, det = rec.get("s"), rec.get("det")
@@ -92,7 +105,20 @@ def fig_surfaces(a: Analysis) -> Figure:
 
 
 def fig_stability(a: Analysis) -> Figure:
-    """IB: V = s's/2 against its band; |T122| in step 2 with the fitted decay."""
+    """IB: V = s's/2 against its band; |T122| in step 2 with the fitted decay.
+
+    Parameters
+    ----------
+    a : Analysis
+        The analysed run (an IB run: ``series['V']``, ``series['V_band']``, ``N`` and,
+        when step 2 ran, the fitted and designed decays ``series['fit_t']`` (s),
+        ``'fit_N122'``, ``'design_N122'``).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure (two rows against t in s: V and |T122 / T121|, both dimensionless).
+    """
     rec = a.record
     t = rec.get("t")[: rec.n]
     k0 = rec.closed_loop_start()
@@ -153,7 +179,20 @@ def fig_stability(a: Analysis) -> Figure:
 
 
 def fig_error_dynamics(a: Analysis) -> Figure:
-    """PB: poles of the error dynamics and the measured step decay (run and E11)."""
+    """PB: poles of the error dynamics and the measured step decay (run and E11).
+
+    Parameters
+    ----------
+    a : Analysis
+        The analysed run (a PB run: ``series['step']``, ``series['zero']`` and, when
+        present, the counter-example's step and ``kTs``).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure (left: poles in the z-plane with the unit circle; right: |ξ| in cm
+        against t in s).
+    """
     rec = a.record
     fig, axes = new_figure(1, 2, height=3.6, width=9.0)
     ax = axes[0, 0]
@@ -221,7 +260,20 @@ def fig_error_dynamics(a: Analysis) -> Figure:
 
 
 def fig_ekf(a: Analysis) -> Figure:
-    """PB: EKF errors with their ±3σ bounds."""
+    """PB: EKF errors with their ±3σ bounds.
+
+    Parameters
+    ----------
+    a : Analysis
+        The analysed run (a PB run: ``x_hat``, ``x`` and ``sigma`` (n + 1, 3) in m, m,
+        rad).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure (three rows against t in s: x and y errors in cm, heading error in
+        degrees).
+    """
     rec = a.record
     t = rec.get("t")
     err = rec.get("x_hat") - rec.get("x")
@@ -256,7 +308,19 @@ def fig_ekf(a: Analysis) -> Figure:
 
 
 def fig_nees(a: Analysis) -> Figure:
-    """PB: NEES with the per-sample 95% χ² band (3 dof) and the band of its mean."""
+    """PB: NEES with the per-sample 95% χ² band (3 dof) and the band of its mean.
+
+    Parameters
+    ----------
+    a : Analysis
+        The analysed run (a PB run: ``nees`` (n,) and the bands
+        ``details['estimation']['nees_band']`` and ``['mean_nees_band']``).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure (one axes: NEES (dimensionless) against t in s).
+    """
     rec = a.record
     t = rec.get("t")[: rec.n]
     nees = rec.get("nees")
@@ -286,7 +350,19 @@ def fig_nees(a: Analysis) -> Figure:
 
 
 def fig_observability(a: Analysis) -> Figure:
-    """Rank, smallest singular value and condition number of [H; HF; HF²]."""
+    """Rank, smallest singular value and condition number of [H; HF; HF²].
+
+    Parameters
+    ----------
+    a : Analysis
+        The analysed run (``series['observability']``: times ``t`` (s) and ``rank``,
+        ``sigma_min``, ``cond`` for the normalised and the metric ``H``).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure (three rows against t in s, all dimensionless).
+    """
     rec = a.record
     obs = a.series["observability"]
     t = obs["t"]
@@ -321,7 +397,20 @@ def fig_observability(a: Analysis) -> Figure:
 
 
 def fig_chattering(a: Analysis) -> Figure:
-    """IB: ω of each switching function at 10 Hz, and its periodogram."""
+    """IB: ω of each switching function at 10 Hz, and its periodogram.
+
+    Parameters
+    ----------
+    a : Analysis
+        The analysed run (an IB run: ``series['chattering']``, one trace per switching
+        function).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure (ω in rad/s against t in s for each variant, and the PSD in
+        (rad/s)²/Hz against f in Hz).
+    """
     rec = a.record
     traces = a.series["chattering"]
     fig = Figure(figsize=(9.0, 6.0), layout="constrained")
@@ -353,7 +442,21 @@ def fig_chattering(a: Analysis) -> Figure:
 
 
 def fig_counterexample(a: Analysis) -> Figure:
-    """IB, erratum E2: D21 printed vs corrected, both with phi1_hat = phi1."""
+    """IB, erratum E2: D21 printed vs corrected, both with phi1_hat = phi1.
+
+    Parameters
+    ----------
+    a : Analysis
+        The analysed run (an IB run: ``series['counterexample']`` (the runs with the
+        corrected and the printed D21) and
+        ``details['counterexample']['config']['phi1_deg']`` (degrees)).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure (left: paths, x and y in m; right: |s| (dimensionless) against t in
+        s).
+    """
     ce = a.series["counterexample"]
     runs = (
         (ce["corrected"], "black", "corrected D21"),
