@@ -112,7 +112,20 @@ class Analysis:
 
 
 def regulation_verdict(rec: RunRecord) -> Verdict:
-    """``run.regulation``: the run finished with its true pose within tolerances."""
+    """``run.regulation``: the run finished with its true pose within tolerances.
+
+    Parameters
+    ----------
+    rec : RunRecord
+        The run; its last true pose ``x[-1]`` (m, m, rad), its summary's ``stopped``
+        and the scenario's ``tolerances`` (position in m, orientation in rad).
+
+    Returns
+    -------
+    Verdict
+        Passed when the run was not stopped and the final distance to the target and
+        the wrapped heading are within the tolerances; numbers in cm and degrees.
+    """
     tol = rec.scenario.tolerances
     x = rec.get("x")[-1]
     pos = float(np.hypot(x[0], x[1]))
@@ -142,6 +155,22 @@ def estimation_verdict(rec: RunRecord) -> tuple[Verdict, dict[str, Any]]:
     The per-sample 95% band of a 3-dof NEES is ``[chi2.ppf(0.025, 3),
     chi2.ppf(0.975, 3)]``; for the time average of ``M`` samples it is
     ``chi2.ppf(., 3 M) / M`` (indicative: successive errors are correlated).
+
+    Parameters
+    ----------
+    rec : RunRecord
+        A PB run: true poses ``x``, estimates ``x_hat`` and standard deviations
+        ``sigma`` (n + 1, 3) in m, m, rad, and ``nees`` (n,) (non-finite values are
+        skipped).
+
+    Returns
+    -------
+    verdict : Verdict
+        Passed when at least 95% of the errors of each coordinate are within ±3σ and
+        the mean NEES is below the upper end of its band.
+    bands : dict
+        ``nees_band`` and ``mean_nees_band``: (low, high) of the per-sample and of
+        the mean NEES (dimensionless).
     """
     x, x_hat, sigma = rec.get("x"), rec.get("x_hat"), rec.get("sigma")
     err = x_hat - x

@@ -47,6 +47,21 @@ def observability_rank(matrix: ArrayLike) -> tuple[int, float, float]:
 
     The rank counts singular values above ``RANK_RTOL`` times the largest; the
     condition number is ``inf`` when the smallest is 0.
+
+    Parameters
+    ----------
+    matrix : array_like, shape (m, n)
+        The matrix, e.g. the (9, 3) observability matrix ``[H; HF; HF^2]``
+        (converted to float).
+
+    Returns
+    -------
+    rank : int
+        Numerical rank (0 for the zero matrix).
+    sigma_min : float
+        Smallest singular value, in the units of ``matrix``.
+    cond : float
+        Largest over smallest singular value (dimensionless), ``inf`` if singular.
     """
     sv = np.linalg.svd(np.asarray(matrix, dtype=float), compute_uv=False)
     if sv[0] == 0:
@@ -61,6 +76,12 @@ def observability_along(rec: RunRecord) -> dict[str, Array]:
 
     Evaluated at the true pose and the executed command, with the true camera 1,
     ``Ts`` the control period and the scenario's ``ell``.
+
+    Parameters
+    ----------
+    rec : RunRecord
+        The run: true poses ``x`` (n + 1, 3) (m, m, rad), commands ``u`` (n, 2)
+        (m/s, rad/s), camera 1 pose, control period (s) and ``robot.ell`` (m).
 
     Returns
     -------
@@ -99,7 +120,22 @@ def observability_along(rec: RunRecord) -> dict[str, Array]:
 
 
 def trajectory_verdict(rec: RunRecord, obs: dict[str, Array]) -> Verdict:
-    """``obs.trajectory``: full rank along the run, with where it is weakest."""
+    """``obs.trajectory``: full rank along the run, with where it is weakest.
+
+    Parameters
+    ----------
+    rec : RunRecord
+        The run the observability was evaluated along.
+    obs : dict of str to ndarray
+        The output of :func:`observability_along` for ``rec``.
+
+    Returns
+    -------
+    Verdict
+        Passed when the normalised matrix has rank 3 at every step and the generated
+        matrix equals ``control.obsv(F, H)`` to 1e-9; numbers include the weakest
+        step's time (s) and pose (m, m, deg), ``T121`` and ``ty1`` (m).
+    """
     k = int(np.argmin(obs["sigma_min"]))
     x = rec.get("x")[k]
     c1 = rec.camera1
@@ -217,8 +253,19 @@ SINGULAR_CASES = (
 def singular_cases(Ts: float = 0.5, ell: float = 0.1) -> list[dict[str, Any]]:
     """Evaluate :data:`SINGULAR_CASES`: computed against expected ranks.
 
-    Returns one dict per case: ``name``, ``why``, expected and computed ranks and
-    smallest singular values (normalised and metric), ``T121`` and ``ok``.
+    Parameters
+    ----------
+    Ts : float, optional
+        Sampling period of the discrete model, in seconds (default 0.5).
+    ell : float, optional
+        Distance of the camera ahead of the robot's axle, in metres (default 0.1).
+
+    Returns
+    -------
+    list of dict
+        One dict per case: ``name``, ``why``, expected and computed ranks and
+        smallest singular values (normalised and metric; None where ``T121 = 0``),
+        ``T121_m`` (m) and ``ok``.
     """
     rows = []
     for case in SINGULAR_CASES:
@@ -248,7 +295,19 @@ def singular_cases(Ts: float = 0.5, ell: float = 0.1) -> list[dict[str, Any]]:
 
 
 def singular_cases_verdict(rows: list[dict[str, Any]]) -> Verdict:
-    """``obs.singular_cases``: the rank drops exactly where SPEC §6 says."""
+    """``obs.singular_cases``: the rank drops exactly where SPEC §6 says.
+
+    Parameters
+    ----------
+    rows : list of dict
+        The output of :func:`singular_cases`.
+
+    Returns
+    -------
+    Verdict
+        Passed when every case has its expected ranks; the numbers list the
+        mismatching cases by name.
+    """
     bad = [r["name"] for r in rows if not r["ok"]]
     return Verdict(
         "obs.singular_cases",

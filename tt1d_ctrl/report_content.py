@@ -252,7 +252,20 @@ _PREFIX = {
 
 
 def fmt(v: Any) -> str:
-    """A number or structure in a table cell."""
+    """A number or structure in a table cell.
+
+    Parameters
+    ----------
+    v : Any
+        The value: None, bool, int, float, list or tuple, dict, or anything with a
+        ``str``. Floats get four significant digits, non-finite ones and None a dash;
+        sequences and dicts are formatted element by element.
+
+    Returns
+    -------
+    str
+        The cell text, in the value's own units.
+    """
     if v is None:
         return "–"
     if isinstance(v, bool):
@@ -269,19 +282,54 @@ def fmt(v: Any) -> str:
 
 
 def mark(passed: bool) -> str:
-    """``**PASS**`` or ``**FAIL**``."""
+    """``**PASS**`` or ``**FAIL**``.
+
+    Parameters
+    ----------
+    passed : bool
+        Whether the verdict passed.
+
+    Returns
+    -------
+    str
+        ``"**PASS**"`` if ``passed``, else ``"**FAIL**"`` (Markdown bold).
+    """
     return "**PASS**" if passed else "**FAIL**"
 
 
 def section_of(v: Verdict) -> str:
-    """The report section of a verdict (by its key)."""
+    """The report section of a verdict (by its key).
+
+    Parameters
+    ----------
+    v : Verdict
+        The verdict; the prefix of its ``key`` before the first dot picks the section.
+
+    Returns
+    -------
+    str
+        A section key: ``"run"`` or one of the keys of :data:`SECTIONS`; unknown
+        prefixes go to ``"stability"``.
+    """
     if v.key == "pb.estimation":
         return "estimation"
     return _PREFIX.get(v.key.split(".")[0], "stability")
 
 
 def verdict_blocks(v: Verdict) -> list[Block]:
-    """A verdict in full: result, criterion, its numbers, interpretation."""
+    """A verdict in full: result, criterion, its numbers, interpretation.
+
+    Parameters
+    ----------
+    v : Verdict
+        The verdict to present.
+
+    Returns
+    -------
+    list of Block
+        A heading, the result with its criterion, a table of its numbers (in the
+        units their names state) and, when the verdict has one, its detail text.
+    """
     rows = tuple((k, fmt(x)) for k, x in json_safe(v.numbers).items())
     out: list[Block] = [
         Heading(3, f"{v.title}: {'PASS' if v.passed else 'FAIL'}"),
@@ -294,7 +342,21 @@ def verdict_blocks(v: Verdict) -> list[Block]:
 
 
 def chattering_blocks(a: Analysis) -> list[Block]:
-    """The chattering table (all variants for IB, the run's own row for PB)."""
+    """The chattering table (all variants for IB, the run's own row for PB).
+
+    Parameters
+    ----------
+    a : Analysis
+        The analysed run; uses ``details['chattering']`` (``rows`` of every variant,
+        or the run's own ``run`` row, ``cutoff_hz`` and ``grid_hz`` in Hz).
+
+    Returns
+    -------
+    list of Block
+        An introductory text and the table: sign changes per second, total variation
+        of v (m/s) and ω (rad/s), power share above the cut-off, and, when present,
+        the final position (cm) and orientation (deg) errors.
+    """
     ch = a.details["chattering"]
     cols = (
         ("v_sign_changes_per_s", "v sign changes /s"),
@@ -347,7 +409,19 @@ def chattering_blocks(a: Analysis) -> list[Block]:
 
 
 def observability_blocks(a: Analysis) -> list[Block]:
-    """The table of SPEC §6 configurations and their computed ranks."""
+    """The table of SPEC §6 configurations and their computed ranks.
+
+    Parameters
+    ----------
+    a : Analysis
+        The analysed run; uses ``details['observability']['singular_cases']``.
+
+    Returns
+    -------
+    list of Block
+        An introductory text and the table: expected and computed ranks of the
+        normalised and the metric observability matrices, why, and the result.
+    """
     rows = a.details["observability"]["singular_cases"]
     body = tuple(
         (

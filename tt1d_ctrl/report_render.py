@@ -78,7 +78,19 @@ def _shift_headings(text: str, shift: int) -> str:
 
 
 def to_markdown(blocks: list[Block]) -> str:
-    """The blocks as GitHub Markdown."""
+    """The blocks as GitHub Markdown.
+
+    Parameters
+    ----------
+    blocks : list of Block
+        The document, in order.
+
+    Returns
+    -------
+    str
+        The Markdown text, blocks separated by blank lines, ending with a newline;
+        images are relative links to their files.
+    """
     out: list[str] = []
     for b in blocks:
         if isinstance(b, Heading):
@@ -178,7 +190,23 @@ strong.pass { color: #176d1b; } strong.fail { color: #b00020; }
 
 
 def to_html(blocks: list[Block], folder: Path, title: str) -> str:
-    """The blocks as one HTML page; :class:`Image` files (in ``folder``) embedded."""
+    """The blocks as one HTML page; :class:`Image` files (in ``folder``) embedded.
+
+    Parameters
+    ----------
+    blocks : list of Block
+        The document, in order.
+    folder : pathlib.Path
+        Folder the :class:`Image` file names are relative to; each PNG is read and
+        embedded as base64.
+    title : str
+        The page title (escaped).
+
+    Returns
+    -------
+    str
+        A self-contained HTML page, ending with a newline.
+    """
     out = [
         "<!DOCTYPE html>",
         '<html lang="en"><head><meta charset="utf-8">',
