@@ -77,6 +77,22 @@ def high_frequency_share(
     """Share of the (mean-removed) power of a held command above ``cutoff`` Hz.
 
     0 for a constant command.
+
+    Parameters
+    ----------
+    u : array_like, shape (n,)
+        Command samples (any unit), each held for ``dt`` s.
+    dt : float
+        Hold time (s).
+    cutoff : float, optional
+        Frequency above which power counts (Hz); default :data:`CUTOFF_HZ`.
+    grid : float, optional
+        Resampling rate of :func:`command_spectrum` (Hz); default :data:`GRID_HZ`.
+
+    Returns
+    -------
+    float
+        Fraction of the periodogram's power above ``cutoff``, in [0, 1].
     """
     f, P = command_spectrum(u, dt, grid)
     total = float(P.sum())
@@ -156,6 +172,20 @@ def ranking_verdict(rows: list[dict[str, Any]]) -> Verdict:
 
     In every group (rate, noise), ``sign`` must have the largest total variation and
     the largest high-frequency share of ``omega``.
+
+    Parameters
+    ----------
+    rows : list of dict
+        One row per run of the comparison, with ``variant``, ``rate_hz`` (Hz),
+        ``noise_deg`` (deg), ``omega_total_variation`` (rad/s) and
+        ``omega_hf_share`` (fraction).
+
+    Returns
+    -------
+    Verdict
+        Passed when there is at least one group and ``sign`` leads both rankings in
+        every group; numbers give the order by total variation and the failing
+        groups.
     """
     groups: dict[tuple[float, float], list[dict[str, Any]]] = {}
     for r in rows:

@@ -20,6 +20,11 @@ def sign_changes(u: NDArray[np.float64], tol: float = 1e-9) -> int:
     tol : float
         Magnitude under which a sample counts as zero (it neither starts nor ends a
         sign run).
+
+    Returns
+    -------
+    int
+        Number of sign reversals between successive nonzero samples.
     """
     s = np.sign(np.where(np.abs(u) > tol, u, 0.0))
     s = s[s != 0]
@@ -29,9 +34,26 @@ def sign_changes(u: NDArray[np.float64], tol: float = 1e-9) -> int:
 def chattering(u: NDArray[np.float64], duration: float) -> dict[str, float]:
     """Chattering figures of a command history ``u`` (n, 2) over ``duration`` (s).
 
-    Returns sign changes per second of v and omega and the total variation of omega
-    (rad/s, the sum of absolute increments), the usual measures of a sampled
-    sliding-mode law's chattering.
+    The usual measures of a sampled sliding-mode law's chattering.
+
+    Parameters
+    ----------
+    u : ndarray, shape (n, 2)
+        Commands ``(v, omega)`` (m/s, rad/s), time-major.
+    duration : float
+        Duration the commands cover (s); must be positive.
+
+    Returns
+    -------
+    dict of str to float
+        ``v_sign_changes_per_s`` and ``omega_sign_changes_per_s`` (1/s), and
+        ``v_total_variation`` (m/s) and ``omega_total_variation`` (rad/s), the sums
+        of absolute increments.
+
+    Raises
+    ------
+    ValueError
+        If ``duration`` is not positive.
     """
     if duration <= 0:
         raise ValueError(f"duration must be positive, got {duration}")
@@ -44,5 +66,18 @@ def chattering(u: NDArray[np.float64], duration: float) -> dict[str, float]:
 
 
 def pose_error(x: NDArray[np.float64]) -> tuple[float, float]:
-    """Distance (m) and absolute heading error (rad) of a pose to the target (0,0,0)."""
+    """Distance (m) and absolute heading error (rad) of a pose to the target (0,0,0).
+
+    Parameters
+    ----------
+    x : ndarray, shape (3,)
+        Pose ``(x, y, phi)`` (m, m, rad).
+
+    Returns
+    -------
+    distance : float
+        ``hypot(x, y)`` (m).
+    heading_error : float
+        ``|wrap(phi)|`` (rad), in [0, π].
+    """
     return float(np.hypot(x[0], x[1])), float(abs(wrap_angle(x[2])))

@@ -40,6 +40,16 @@ def robust_std(a: ArrayLike) -> Array:
 
     ``1.4826 * median(|a - median(a)|)``: a noise level that a few large excursions
     do not inflate. Shape (m,) for ``a`` of shape (n, m); 0 for fewer than 2 rows.
+
+    Parameters
+    ----------
+    a : array_like, shape (n, m)
+        Samples, time-major, one column a signal (any unit).
+
+    Returns
+    -------
+    ndarray, shape (m,)
+        The robust standard deviation of each column, in the unit of ``a``.
     """
     a = np.asarray(a, dtype=float)
     if a.shape[0] < 2:
@@ -51,6 +61,17 @@ def ib_outputs(N: ArrayLike) -> Array:
     """Outputs ``xi`` (eq. (5)) of normalised tensors ``N`` (n, 8); shape (n, 2).
 
     Rows of NaN stay NaN. From the generated ``ib_terms``.
+
+    Parameters
+    ----------
+    N : array_like, shape (n, 8)
+        Normalised tensor elements ``T_ijk / T121`` (dimensionless), one row a
+        sample; a row with any non-finite element gives a NaN output row.
+
+    Returns
+    -------
+    ndarray, shape (n, 2)
+        ``(xi1, xi2) = (T112 + T121, T212 + T221)`` normalised (dimensionless).
     """
     N = np.asarray(N, dtype=float)
     ev = Evaluator("ib_terms")

@@ -74,6 +74,18 @@ def pb_step_experiment(
     offset is small (1 mm) so that the heading turns little in a step: the exact flow
     departs from eq. (2) by about ``omega Ts / 2`` of the step, ``omega ~ k e / ell``.
 
+    Parameters
+    ----------
+    sc : Scenario
+        The scenario: its robot (start ``robot.x0``, ``ell``, actuators) and its PB
+        period ``pb.Ts`` (s) and gains ``pb.k``.
+    k : array_like, shape (2,), optional
+        Gains of law (13) (1/s); default the scenario's ``pb.k``.
+    offset : array_like, shape (2,), optional
+        Offset of the reference from the start position (m); default (1 mm, -1 mm).
+    steps : int, optional
+        Number of control periods simulated (default 8).
+
     Returns
     -------
     dict
@@ -107,9 +119,21 @@ def pb_zero_dynamics(rec: RunRecord) -> dict[str, Array]:
     With ``xi = 0`` law (13) sets ``omega(phi) = [M^-1(phi) xd']_2``; the discrete zero
     dynamics ``phi_{k+1} = phi_k + Ts omega(phi_k)`` have the eigenvalue
     ``1 + Ts d omega / d phi`` at the path tangent heading (central difference of the
-    generated ``io_linearization``). Returns ``t`` (n,), ``eigenvalue`` (n,),
-    ``moving`` (n,) bool (reference speed > 1 mm/s), ``tangent`` (n,) rad and
-    ``lag`` (n,) rad, the true heading minus the tangent.
+    generated ``io_linearization``).
+
+    Parameters
+    ----------
+    rec : RunRecord
+        A PB run: its times ``t``, first reference ``refs[0]`` (m), true headings
+        (rad) and the scenario's path (``pb.tau``, ``pb.path_exponent``), ``pb.Ts``
+        (s) and ``robot.ell`` (m).
+
+    Returns
+    -------
+    dict
+        ``t`` (n,) s, ``eigenvalue`` (n,) (dimensionless), ``moving`` (n,) bool
+        (reference speed > 1 mm/s), ``tangent`` (n,) rad and ``lag`` (n,) rad, the
+        true heading minus the tangent (wrapped).
     """
     sc = rec.scenario
     p = sc.pb
@@ -194,7 +218,22 @@ def pb_stability(
 
 
 def error_dynamics_verdict(sc: Scenario, gains: ArrayLike) -> Verdict:
-    """``pb.error_dynamics`` from python-control alone (for any gains ``k``)."""
+    """``pb.error_dynamics`` from python-control alone (for any gains ``k``).
+
+    Parameters
+    ----------
+    sc : Scenario
+        The scenario; only its PB period ``pb.Ts`` (s) is used.
+    gains : array_like, shape (2,)
+        Gains ``k`` of law (13) for x and y (1/s).
+
+    Returns
+    -------
+    Verdict
+        Passed when every discrete eigenvalue ``1 - k_i Ts`` of
+        :func:`pb_error_system` lies inside the unit circle; numbers give the gains,
+        ``k Ts`` and the poles (dimensionless).
+    """
     gains = np.asarray(gains, dtype=float)
     Ts = sc.pb.Ts
     poles = np.sort(np.real(pb_error_system(gains, Ts).poles()))
