@@ -50,7 +50,27 @@ class SweepSpec:
 
 
 def load_sweep(path: str | Path) -> tuple[Scenario, SweepSpec]:
-    """The scenario and its ``[sweep]`` table; ``ValueError`` names a bad key."""
+    """The scenario and its ``[sweep]`` table; ``ValueError`` names a bad key.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        A scenario TOML file with a ``[sweep]`` table (format in the module
+        docstring).
+
+    Returns
+    -------
+    scenario : Scenario
+        The scenario, as :func:`~tt1d_ctrl.scenario.load_scenario` reads it.
+    spec : SweepSpec
+        The mode, the swept ranges (low, high) in each key's unit (m, deg or a
+        fraction) and the number of grid points.
+
+    Raises
+    ------
+    ValueError
+        If the table is missing, or a key, range, mode or ``grid_points`` is invalid.
+    """
     sc = load_scenario(path)
     table = tomllib.loads(Path(path).read_text()).get("sweep")
     if not isinstance(table, dict):
@@ -81,6 +101,28 @@ def plan_runs(sc: Scenario, spec: SweepSpec, runs: int, seed: int) -> list[dict]
     """The override dictionary of each run (values in the sweep's units).
 
     Grid mode cycles through the full factorial design until ``runs`` runs.
+
+    Parameters
+    ----------
+    sc : Scenario
+        The campaign's scenario.
+    spec : SweepSpec
+        What to vary, and how (``"random"`` or ``"grid"``).
+    runs : int
+        Number of runs to plan (at least 1).
+    seed : int
+        Seed of the random draws; run ``i`` gets the scenario seed ``seed + i``.
+
+    Returns
+    -------
+    list of dict
+        One dict per run: ``seed`` and a value for each swept key (``x_m``, ``y_m``
+        in m, ``phi_deg``, ``noise_deg`` in deg, ``outlier_fraction``).
+
+    Raises
+    ------
+    ValueError
+        If ``runs < 1``.
     """
     if runs < 1:
         raise ValueError(f"--runs must be >= 1, got {runs}")
@@ -167,6 +209,32 @@ def run_campaign(
     In ``workers`` local processes, or, with ``scheduler`` (an address such as
     ``tcp://10.0.0.5:8786``), on a Dask distributed cluster (optional dependency
     ``dask[distributed]``, not installed by default).
+
+    Parameters
+    ----------
+    sc : Scenario
+        The campaign's scenario, which each run's overrides modify.
+    planned : list of dict
+        The runs, from :func:`plan_runs`.
+    workers : int, optional
+        Number of local processes (default 1: in this process).
+    progress : callable, optional
+        Called with 1 after each finished run.
+    scheduler : str, optional
+        Address of a Dask scheduler; when given, ``workers`` is ignored.
+
+    Returns
+    -------
+    list of dict
+        One result per run, in plan order: the plan's values, the start ``x0``
+        (m, m, deg), ``noise_deg``, ``converged``, ``stopped``, final errors
+        (``position_error_m``, ``orientation_error_deg``), ``convergence_time_s``
+        and chattering figures; or ``error`` (a message) for a run that raised.
+
+    Raises
+    ------
+    ValueError
+        If ``scheduler`` is given and Dask is not installed.
     """
     jobs = [(sc, run) for run in planned]
     if scheduler is not None:
@@ -228,7 +296,23 @@ def _percentiles(values: list[float]) -> dict[str, float] | None:
 
 
 def summarize_campaign(results: list[dict], scenario_path: str) -> dict:
-    """The statistics of ``campaign.json``, with each failure's rerun command."""
+    """The statistics of ``campaign.json``, with each failure's rerun command.
+
+    Parameters
+    ----------
+    results : list of dict
+        The results of :func:`run_campaign`.
+    scenario_path : str
+        The scenario file, as written in the rerun commands.
+
+    Returns
+    -------
+    dict
+        ``runs``, ``success_rate`` (fraction), counts of ``errors`` and ``stopped``
+        runs, percentiles (p50, p90, p95, max) of the final position error (m),
+        orientation error (deg), convergence time (s) and chattering figures, the
+        ``failures`` with a ``rerun`` command each, and all ``results``.
+    """
     ok = [r for r in results if "error" not in r]
     failures = []
     for r in results:

@@ -26,6 +26,20 @@ def trajectory_table(res: SimulationResult) -> tuple[list[str], np.ndarray]:
     """Column names and rows (one per control step) of ``trajectory.csv``.
 
     Angles are converted to degrees here, at the output boundary (names ``*_deg``).
+
+    Parameters
+    ----------
+    res : SimulationResult
+        The finished run (n control steps).
+
+    Returns
+    -------
+    names : list of str
+        Column names, each with its unit where it has one (``t_s``, ``x_m``,
+        ``phi_deg``, ``v_mps``, ``omega_radps``, ...; the PB estimate columns only
+        when the run has an estimate).
+    rows : ndarray, shape (n, len(names))
+        The values, one row per control step.
     """
     n = res.u.shape[0]
     cols: dict[str, np.ndarray] = {
@@ -59,7 +73,16 @@ def trajectory_table(res: SimulationResult) -> tuple[list[str], np.ndarray]:
 
 
 def write_trajectory(res: SimulationResult, path: Path) -> None:
-    """Write ``trajectory.csv`` (header row, then one row per control step)."""
+    """Write ``trajectory.csv`` (header row, then one row per control step).
+
+    Parameters
+    ----------
+    res : SimulationResult
+        The finished run.
+    path : pathlib.Path
+        Destination CSV file (columns of :func:`trajectory_table`, 9 significant
+        digits).
+    """
     names, rows = trajectory_table(res)
     np.savetxt(
         path, rows, delimiter=",", header=",".join(names), comments="", fmt="%.9g"
@@ -67,12 +90,29 @@ def write_trajectory(res: SimulationResult, path: Path) -> None:
 
 
 def write_summary(res: SimulationResult, path: Path) -> None:
-    """Write ``summary.json``."""
+    """Write ``summary.json``.
+
+    Parameters
+    ----------
+    res : SimulationResult
+        The finished run; its ``summary`` is written.
+    path : pathlib.Path
+        Destination JSON file.
+    """
     path.write_text(json.dumps(res.summary, indent=2) + "\n")
 
 
 def write_arrays(res: SimulationResult, path: Path) -> None:
-    """Write every time-major array of the run to ``arrays.npz`` (SI units, radians)."""
+    """Write every time-major array of the run to ``arrays.npz`` (SI units, radians).
+
+    Parameters
+    ----------
+    res : SimulationResult
+        The finished run; every ndarray field is written, plus the scene's
+        ``landmarks`` (m, 3) in metres.
+    path : pathlib.Path
+        Destination ``.npz`` file (compressed).
+    """
     arrays = {
         f.name: getattr(res, f.name)
         for f in dataclasses.fields(res)
@@ -87,6 +127,13 @@ def write_run(res: SimulationResult, out: Path) -> None:
 
     ``scenario.json`` is the effective scenario (after command-line overrides) in SI
     units and radians, so that a report can be rebuilt from the folder alone.
+
+    Parameters
+    ----------
+    res : SimulationResult
+        The finished run.
+    out : pathlib.Path
+        The folder, which must exist; the four files are overwritten.
     """
     write_summary(res, out / "summary.json")
     write_trajectory(res, out / "trajectory.csv")
@@ -100,11 +147,21 @@ def load_run(
 ) -> tuple[dict[str, Any], dict[str, Any], dict[str, np.ndarray]]:
     """Read a run folder written by :func:`write_run`.
 
+    Parameters
+    ----------
+    folder : pathlib.Path
+        The run folder.
+
     Returns
     -------
     summary, scenario, arrays
         The parsed ``summary.json``, ``scenario.json`` (SI units, radians) and the
         arrays of ``arrays.npz``.
+
+    Raises
+    ------
+    ValueError
+        If one of ``summary.json``, ``scenario.json``, ``arrays.npz`` is missing.
     """
     folder = Path(folder)
     missing = [
