@@ -77,10 +77,19 @@ def _scenario(scheme: str, steps: int):
 def run_benchmark(*, quick: bool = False, seed: int = 0) -> dict[str, float | None]:
     """Measure every figure; ``quick`` uses few repetitions (for tests and CI).
 
+    Parameters
+    ----------
+    quick : bool, optional
+        Few repetitions (3 repeats of 20 calls instead of 15 of 200), default False.
+    seed : int, optional
+        Seed of the random test data (default 0).
+
     Returns
     -------
     dict
-        Figure name -> value (units in the name).
+        Figure name -> value (units in the name: ``_us`` microseconds, ``_ms``
+        milliseconds); medians over the repeats, except ``track_frame_ms``, a mean
+        over a re-detection cycle.
     """
     from tt1d_ctrl.estimation import estimate_tensor
     from tt1d_ctrl.geometry import tensor_from_poses

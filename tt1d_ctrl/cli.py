@@ -53,7 +53,19 @@ def _build_parser(selected: str | None) -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the ``tt1d`` command; return its exit code."""
+    """Run the ``tt1d`` command; return its exit code.
+
+    Parameters
+    ----------
+    argv : sequence of str, optional
+        Command-line arguments without the program name; default ``sys.argv[1:]``.
+
+    Returns
+    -------
+    int
+        The command's exit code; 2 for no command or an error (printed to stderr as
+        one line), 130 when interrupted.
+    """
     args_list = list(sys.argv[1:] if argv is None else argv)
     selected = next((a for a in args_list if a in COMMANDS), None)
     parser = _build_parser(selected)

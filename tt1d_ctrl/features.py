@@ -29,7 +29,20 @@ def _detector(name: str) -> tuple[Any, int]:
 
 
 def detection_mask(camera: Camera, margin: int) -> NDArray[np.uint8]:
-    """The camera's view mask shrunk by ``margin`` px (also from the image border)."""
+    """The camera's view mask shrunk by ``margin`` px (also from the image border).
+
+    Parameters
+    ----------
+    camera : Camera
+        The camera model; its ``view_mask()`` (height, width) is eroded.
+    margin : int
+        Margin in pixels; 0 or less leaves the mask as it is.
+
+    Returns
+    -------
+    ndarray of uint8, shape (height, width)
+        255 where features may be detected, 0 elsewhere.
+    """
     m: NDArray[np.uint8] = camera.view_mask().copy()
     if margin > 0:
         m = np.asarray(
@@ -43,6 +56,15 @@ def detect(
     image: NDArray[np.uint8], mask: NDArray[np.uint8], detector: str
 ) -> tuple[NDArray[np.float32], NDArray, int]:
     """Keypoints and descriptors of an 8-bit image.
+
+    Parameters
+    ----------
+    image : ndarray of uint8, shape (height, width)
+        The grey image.
+    mask : ndarray of uint8, shape (height, width)
+        Where to detect (nonzero), e.g. from :func:`detection_mask`.
+    detector : str
+        ``"sift"``, ``"orb"`` or ``"akaze"`` (any other name gives AKAZE).
 
     Returns
     -------
@@ -69,10 +91,21 @@ def detect(
 def match(a: NDArray, b: NDArray, norm: int, ratio: float) -> NDArray[np.int_]:
     """Mutual nearest neighbours of two descriptor sets that pass the ratio test.
 
+    Parameters
+    ----------
+    a, b : ndarray, shape (n_a, d) and (n_b, d)
+        Descriptors, as :func:`detect` returns them.
+    norm : int
+        The OpenCV norm of the descriptors (from :func:`detect`).
+    ratio : float
+        Lowe's ratio: a match is kept when its distance is below ``ratio`` times that
+        of the second-nearest neighbour (dimensionless, in (0, 1]).
+
     Returns
     -------
     ndarray of int, shape (m, 2)
-        Index pairs ``(i in a, j in b)``.
+        Index pairs ``(i in a, j in b)``; empty when either set has fewer than 2
+        descriptors.
     """
     if len(a) < 2 or len(b) < 2:
         return np.zeros((0, 2), int)

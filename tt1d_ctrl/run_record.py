@@ -65,6 +65,17 @@ def json_safe(value: Any) -> Any:
     """``value`` with NumPy scalars and arrays turned into plain, rounded JSON types.
 
     Floats keep 6 significant digits; NaN and infinities become ``None``.
+
+    Parameters
+    ----------
+    value : Any
+        A number, array, mapping, list or tuple (nested), or any other value (returned
+        as it is).
+
+    Returns
+    -------
+    Any
+        The same structure with dicts (string keys), lists, bool, int, float and None.
     """
     if isinstance(value, Mapping):
         return {str(k): json_safe(v) for k, v in value.items()}

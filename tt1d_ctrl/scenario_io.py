@@ -138,6 +138,16 @@ def _check_values(obj: Any, prefix: str) -> None:
 def validate(sc: Scenario) -> Scenario:
     """Check a scenario's values and cross-field rules; return it or raise.
 
+    Parameters
+    ----------
+    sc : Scenario
+        The scenario to check (SI units, radians).
+
+    Returns
+    -------
+    Scenario
+        ``sc`` itself, unchanged.
+
     Raises
     ------
     ValueError
@@ -187,7 +197,24 @@ def validate(sc: Scenario) -> Scenario:
 
 
 def parse_scenario(data: dict[str, Any]) -> Scenario:
-    """Build a :class:`Scenario` from parsed TOML; ``ValueError`` names a bad key."""
+    """Build a :class:`Scenario` from parsed TOML; ``ValueError`` names a bad key.
+
+    Parameters
+    ----------
+    data : dict
+        The parsed TOML document, keys in the file's units (``*_m``, ``*_deg``,
+        ``*_s``, ...), converted here to SI units and radians.
+
+    Returns
+    -------
+    Scenario
+        The scenario, checked by :func:`validate`.
+
+    Raises
+    ------
+    ValueError
+        Naming the bad key and what is expected.
+    """
     return validate(_build(Scenario, data, ""))
 
 
@@ -230,6 +257,22 @@ def scenario_from_dict(data: dict[str, Any]) -> Scenario:
     This is the inverse of what ``scenario.json`` in a run folder holds; lists become
     tuples again. A table missing from ``data`` (a run folder written before that
     table existed) takes its defaults. Use :func:`load_scenario` for user-written TOML.
+
+    Parameters
+    ----------
+    data : dict
+        The output of ``dataclasses.asdict(scenario)`` (or its JSON round trip), in
+        SI units and radians.
+
+    Returns
+    -------
+    Scenario
+        The scenario, checked by :func:`validate`.
+
+    Raises
+    ------
+    ValueError
+        If ``data`` does not describe a scenario or fails :func:`validate`.
     """
 
     def tup(v: Any) -> Any:

@@ -273,6 +273,14 @@ def make_filter(sc: Scenario, camera1: NDArray[np.float64]):
     Camera 1 as the filter knows it: the stated prior when camera 1 is the start
     view (``scene.camera1 = "initial"``), else the stated auxiliary pose ``camera1``.
 
+    Parameters
+    ----------
+    sc : Scenario
+        The scenario: its ``pb`` table (filter kind, period, noise and prior
+        standard deviations), ``robot.ell`` (m) and ``scene.camera1``.
+    camera1 : ndarray, shape (3,)
+        The pose of camera 1 (m, m, rad), used when it is not the start view.
+
     Returns
     -------
     filter : TensorEKF or FusedEKF
