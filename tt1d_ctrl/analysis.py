@@ -90,14 +90,37 @@ class Analysis:
         return all(v.passed for v in self.verdicts)
 
     def verdict(self, key: str) -> Verdict:
-        """The verdict with this key (``KeyError`` listing the keys otherwise)."""
+        """The verdict with this key (``KeyError`` listing the keys otherwise).
+
+        Parameters
+        ----------
+        key : str
+            Stable identifier of the verdict (``"ib.reaching"``).
+
+        Returns
+        -------
+        Verdict
+
+        Raises
+        ------
+        KeyError
+            If no verdict has this key; the message lists the keys.
+        """
         for v in self.verdicts:
             if v.key == key:
                 return v
         raise KeyError(f"no verdict {key!r}; have {[v.key for v in self.verdicts]}")
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-ready content of ``analysis.json`` (without the figure list)."""
+        """JSON-ready content of ``analysis.json`` (without the figure list).
+
+        Returns
+        -------
+        dict
+            ``run``, ``scheme``, ``passed``, ``verdicts`` (each from
+            :meth:`Verdict.to_dict`), ``summary`` and the sections of
+            :attr:`details`, passed through :func:`json_safe`.
+        """
         rec = self.record
         return json_safe(
             {

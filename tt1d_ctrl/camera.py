@@ -79,23 +79,79 @@ class Camera(Protocol):
         ...
 
     def project_local(self, d: NDArray[np.float64]) -> tuple[NDArray, NDArray]:
-        """Pixels (n, 2) of local points ``d`` (n, 3) and which of them are seen."""
+        """Pixels (n, 2) of local points ``d`` (n, 3) and which of them are seen.
+
+        Parameters
+        ----------
+        d : ndarray, shape (n, 3)
+            Local coordinates (right, forward, up) from the viewpoint (m).
+
+        Returns
+        -------
+        uv : ndarray, shape (n, 2)
+            Pixels (px); nan where the point cannot be imaged.
+        visible : ndarray of bool, shape (n,)
+            The point is imaged inside the camera's view.
+        """
         ...
 
     def project(self, pose: ArrayLike, points: ArrayLike) -> tuple[NDArray, NDArray]:
-        """Pixels (n, 2) and visibility (n,) of world points (n, 3) from ``pose``."""
+        """Pixels (n, 2) and visibility (n,) of world points (n, 3) from ``pose``.
+
+        Parameters
+        ----------
+        pose : array_like, shape (3,)
+            Robot pose ``(x, y, phi)`` (m, m, rad).
+        points : array_like, shape (n, 3)
+            World points (m); the third column is the height above the ground.
+
+        Returns
+        -------
+        uv : ndarray, shape (n, 2)
+            Pixels (px); nan where the point cannot be imaged.
+        visible : ndarray of bool, shape (n,)
+            The point is imaged inside the camera's view.
+        """
         ...
 
     def rays(self, uv: ArrayLike) -> NDArray[np.float64]:
-        """Unit local directions (n, 3) of pixels (n, 2)."""
+        """Unit local directions (n, 3) of pixels (n, 2).
+
+        Parameters
+        ----------
+        uv : array_like, shape (n, 2)
+            Pixel coordinates (px).
+
+        Returns
+        -------
+        ndarray, shape (n, 3)
+            Unit directions (right, forward, up) in the local frame.
+        """
         ...
 
     def bearing(self, uv: ArrayLike) -> NDArray[np.float64]:
-        """Bearings (rad, SPEC §1) of pixels (n, 2), from the weak calibration."""
+        """Bearings (rad, SPEC §1) of pixels (n, 2), from the weak calibration.
+
+        Parameters
+        ----------
+        uv : array_like, shape (n, 2)
+            Pixel coordinates (px).
+
+        Returns
+        -------
+        ndarray, shape (n,)
+            Bearings (rad), positive to the robot's right (SPEC §1).
+        """
         ...
 
     def view_mask(self) -> NDArray[np.uint8]:
-        """8-bit mask (height, width): 255 where the scene can appear."""
+        """8-bit mask (height, width): 255 where the scene can appear.
+
+        Returns
+        -------
+        ndarray of uint8, shape (height, width)
+            255 where the scene can appear, 0 elsewhere.
+        """
         ...
 
 
@@ -313,11 +369,34 @@ class OmniCamera:
         return M
 
     def to_model(self, d: ArrayLike) -> NDArray[np.float64]:
-        """Model-frame coordinates (n, 3) of local points ``d`` (n, 3) (m)."""
+        """Model-frame coordinates (n, 3) of local points ``d`` (n, 3) (m).
+
+        Parameters
+        ----------
+        d : array_like, shape (n, 3)
+            Local coordinates (right, forward, up) from the viewpoint (m).
+
+        Returns
+        -------
+        ndarray, shape (n, 3)
+            The same points in the unified model's frame (m), ``d @ mount.T``.
+        """
         return np.atleast_2d(np.asarray(d, dtype=float)) @ self.mount.T
 
     def from_model(self, X: ArrayLike) -> NDArray[np.float64]:
-        """Local coordinates (n, 3) of model-frame points or rays ``X`` (n, 3)."""
+        """Local coordinates (n, 3) of model-frame points or rays ``X`` (n, 3).
+
+        Parameters
+        ----------
+        X : array_like, shape (n, 3)
+            Points (m) or directions in the unified model's frame.
+
+        Returns
+        -------
+        ndarray, shape (n, 3)
+            The same points or directions in the local frame (right, forward, up),
+            ``X @ mount``.
+        """
         return np.atleast_2d(np.asarray(X, dtype=float)) @ self.mount
 
     def project_model(self, X: ArrayLike) -> tuple[NDArray, NDArray[np.bool_]]:
@@ -355,7 +434,21 @@ class OmniCamera:
         return uv, visible
 
     def unproject_model(self, uv: ArrayLike) -> NDArray[np.float64]:
-        """Unit rays (n, 3) in the model frame of pixels (n, 2): the inverse map."""
+        """Unit rays (n, 3) in the model frame of pixels (n, 2): the inverse map.
+
+        Undoes ``K``, then the distortion ``D`` (by fixed-point iteration), then lifts
+        the normalised point to the unit sphere.
+
+        Parameters
+        ----------
+        uv : array_like, shape (n, 2)
+            Pixel coordinates (px).
+
+        Returns
+        -------
+        ndarray, shape (n, 3)
+            Unit rays in the unified model's frame.
+        """
         p = np.atleast_2d(np.asarray(uv, dtype=float))
         K = self.K
         yd = (p[:, 1] - K[1, 2]) / K[1, 1]
@@ -366,25 +459,84 @@ class OmniCamera:
         return np.column_stack((lam * x[:, 0], lam * x[:, 1], lam - self.xi))
 
     def project_local(self, d: NDArray[np.float64]) -> tuple[NDArray, NDArray]:
-        """Pixels (n, 2) and visibility (n,) of local points ``d`` (n, 3) (m)."""
+        """Pixels (n, 2) and visibility (n,) of local points ``d`` (n, 3) (m).
+
+        Parameters
+        ----------
+        d : ndarray, shape (n, 3)
+            Local coordinates (right, forward, up) from the viewpoint (m).
+
+        Returns
+        -------
+        uv : ndarray, shape (n, 2)
+            Pixels (px); nan where the point cannot be imaged (``Xs_z + xi <= 0``).
+        visible : ndarray of bool, shape (n,)
+            Imaged, and between the blind and rim radii.
+        """
         return self.project_model(self.to_model(d))
 
     def project(self, pose: ArrayLike, points: ArrayLike) -> tuple[NDArray, NDArray]:
-        """Pixels (n, 2) and visibility (n,) of world points (n, 3) from ``pose``."""
+        """Pixels (n, 2) and visibility (n,) of world points (n, 3) from ``pose``.
+
+        Parameters
+        ----------
+        pose : array_like, shape (3,)
+            Robot pose ``(x, y, phi)`` (m, m, rad).
+        points : array_like, shape (n, 3)
+            World points (m); the third column is the height above the ground.
+
+        Returns
+        -------
+        uv : ndarray, shape (n, 2)
+            Pixels (px); nan where the point cannot be imaged.
+        visible : ndarray of bool, shape (n,)
+            The point is imaged inside the camera's view.
+        """
         return self.project_local(local_coordinates(pose, points, self.height))
 
     def rays(self, uv: ArrayLike) -> NDArray[np.float64]:
-        """Unit local directions (n, 3) (right, forward, up) of pixels (n, 2)."""
+        """Unit local directions (n, 3) (right, forward, up) of pixels (n, 2).
+
+        Parameters
+        ----------
+        uv : array_like, shape (n, 2)
+            Pixel coordinates (px).
+
+        Returns
+        -------
+        ndarray, shape (n, 3)
+            Unit directions (right, forward, up) in the local frame.
+        """
         return self.from_model(self.unproject_model(uv))
 
     def bearing(self, uv: ArrayLike) -> NDArray[np.float64]:
-        """Bearings (rad) of pixels (n, 2), from the projection centre only."""
+        """Bearings (rad) of pixels (n, 2), from the projection centre only.
+
+        Uses :func:`bearing_from_pixel` with this camera's ``forward`` and
+        ``mirrored``.
+
+        Parameters
+        ----------
+        uv : array_like, shape (n, 2)
+            Pixel coordinates (px).
+
+        Returns
+        -------
+        ndarray, shape (n,)
+            Bearings (rad) in (-pi, pi], positive to the robot's right (SPEC §1).
+        """
         return bearing_from_pixel(
             uv, self.center, forward=self.forward, mirrored=self.mirrored
         )
 
     def view_mask(self) -> NDArray[np.uint8]:
-        """255 inside the mirror's annulus (blind to rim radius), 0 elsewhere."""
+        """255 inside the mirror's annulus (blind to rim radius), 0 elsewhere.
+
+        Returns
+        -------
+        ndarray of uint8, shape (height, width)
+            The annulus about the projection centre, drawn anti-aliased.
+        """
         w, h = self.image_size
         m = np.zeros((h, w), np.uint8)
         c = (round(self.K[0, 2]), round(self.K[1, 2]))
@@ -441,7 +593,20 @@ class PerspectiveCamera:
         return float(np.arctan((w - 0.5 - cx) / fx) + np.arctan((cx + 0.5) / fx))
 
     def project_local(self, d: NDArray[np.float64]) -> tuple[NDArray, NDArray]:
-        """Pixels (n, 2) and visibility (n,) of local points ``d`` (n, 3) (m)."""
+        """Pixels (n, 2) and visibility (n,) of local points ``d`` (n, 3) (m).
+
+        Parameters
+        ----------
+        d : ndarray, shape (n, 3)
+            Local coordinates (right, forward, up) from the optical centre (m).
+
+        Returns
+        -------
+        uv : ndarray, shape (n, 2)
+            Pixels (px); nan where the depth is not beyond ``near``.
+        visible : ndarray of bool, shape (n,)
+            Depth beyond ``near`` and the pixel inside the image.
+        """
         d = np.atleast_2d(np.asarray(d, dtype=float))
         z = d[:, 1]
         ok = z > self.near
@@ -456,11 +621,37 @@ class PerspectiveCamera:
         return uv, ok & inside
 
     def project(self, pose: ArrayLike, points: ArrayLike) -> tuple[NDArray, NDArray]:
-        """Pixels (n, 2) and visibility (n,) of world points (n, 3) from ``pose``."""
+        """Pixels (n, 2) and visibility (n,) of world points (n, 3) from ``pose``.
+
+        Parameters
+        ----------
+        pose : array_like, shape (3,)
+            Robot pose ``(x, y, phi)`` (m, m, rad).
+        points : array_like, shape (n, 3)
+            World points (m); the third column is the height above the ground.
+
+        Returns
+        -------
+        uv : ndarray, shape (n, 2)
+            Pixels (px); nan where the point cannot be imaged.
+        visible : ndarray of bool, shape (n,)
+            The point is imaged inside the camera's view.
+        """
         return self.project_local(local_coordinates(pose, points, self.height))
 
     def rays(self, uv: ArrayLike) -> NDArray[np.float64]:
-        """Unit local directions (n, 3) (right, forward, up) of pixels (n, 2)."""
+        """Unit local directions (n, 3) (right, forward, up) of pixels (n, 2).
+
+        Parameters
+        ----------
+        uv : array_like, shape (n, 2)
+            Pixel coordinates (px).
+
+        Returns
+        -------
+        ndarray, shape (n, 3)
+            Unit directions (right, forward, up) in the local frame.
+        """
         p = np.atleast_2d(np.asarray(uv, dtype=float))
         K = self.K
         r = np.column_stack(
@@ -473,18 +664,46 @@ class PerspectiveCamera:
         return r / np.linalg.norm(r, axis=1, keepdims=True)
 
     def points_1d(self, uv: ArrayLike) -> NDArray[np.float64]:
-        """1D projective points ``(u_n, 1)`` (n, 2) of pixels (SPEC §1)."""
+        """1D projective points ``(u_n, 1)`` (n, 2) of pixels (SPEC §1).
+
+        Parameters
+        ----------
+        uv : array_like, shape (n, 2)
+            Pixel coordinates (px); only ``u`` is used.
+
+        Returns
+        -------
+        ndarray, shape (n, 2)
+            ``(u_n, 1)`` with ``u_n = (u - cx) / fx`` (dimensionless).
+        """
         p = np.atleast_2d(np.asarray(uv, dtype=float))
         un = (p[:, 0] - self.K[0, 2]) / self.K[0, 0]
         return np.column_stack((un, np.ones_like(un)))
 
     def bearing(self, uv: ArrayLike) -> NDArray[np.float64]:
-        """Bearings ``atan(u_n)`` (rad) of pixels (n, 2): needs ``cx`` and ``fx``."""
+        """Bearings ``atan(u_n)`` (rad) of pixels (n, 2): needs ``cx`` and ``fx``.
+
+        Parameters
+        ----------
+        uv : array_like, shape (n, 2)
+            Pixel coordinates (px); only ``u`` is used.
+
+        Returns
+        -------
+        ndarray, shape (n,)
+            Bearings (rad) in (-pi/2, pi/2), positive to the robot's right (SPEC §1).
+        """
         p = self.points_1d(uv)
         return np.arctan2(p[:, 0], p[:, 1])
 
     def view_mask(self) -> NDArray[np.uint8]:
-        """The whole image (255)."""
+        """The whole image (255).
+
+        Returns
+        -------
+        ndarray of uint8, shape (height, width)
+            255 everywhere.
+        """
         w, h = self.image_size
         return np.full((h, w), 255, np.uint8)
 

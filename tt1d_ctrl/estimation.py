@@ -124,7 +124,14 @@ class TensorEstimate:
         return normalize_tensor(self.T)
 
     def to_dict(self) -> dict[str, Any]:
-        """Plain JSON-serialisable summary; ``normalized`` is None when undefined."""
+        """Plain JSON-serialisable summary; ``normalized`` is None when undefined.
+
+        Returns
+        -------
+        dict
+            Every field (arrays as lists), plus ``normalized`` (list of 8, or None
+            when the normalisation is degenerate) and ``n_inliers`` (int).
+        """
         out = {f.name: getattr(self, f.name) for f in fields(self)}
         out = {
             k: v.tolist() if isinstance(v, np.ndarray) else v for k, v in out.items()

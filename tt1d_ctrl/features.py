@@ -147,7 +147,19 @@ class ImageMotion:
         self._far = lag > limit
 
     def profile(self, image: NDArray[np.uint8]) -> NDArray[np.float64]:
-        """The 1D profile of an image, mean removed."""
+        """The 1D profile of an image, mean removed.
+
+        Parameters
+        ----------
+        image : ndarray of uint8, shape (height, width)
+            Grey image of the ``shape`` given at construction.
+
+        Returns
+        -------
+        ndarray, shape (1024,) or (width,)
+            Omnidirectional: mean grey level along each of 1024 rays, at image angles
+            ``2 pi k / 1024`` (rad, from +u towards +v); pinhole: the column means.
+        """
         if self.omni:
             prof = image.ravel()[self._flat].reshape(self.bins, -1).mean(1)
         else:
@@ -155,7 +167,20 @@ class ImageMotion:
         return prof - prof.mean()
 
     def shift(self, a: NDArray[np.float64], b: NDArray[np.float64]) -> float:
-        """Motion from profile ``a`` to ``b``: rad of image angle, or px."""
+        """Motion from profile ``a`` to ``b``: rad of image angle, or px.
+
+        Parameters
+        ----------
+        a, b : ndarray
+            Profiles from :meth:`profile` of the earlier and the later frame.
+
+        Returns
+        -------
+        float
+            Shift of ``b`` relative to ``a``: image angle (rad, from +u towards +v)
+            for the omnidirectional camera, columns (px) for the pinhole; at most
+            0.6 rad or 80 px in magnitude.
+        """
         n = len(a) if self.omni else 2 * len(a)  # zero-padded: no wrap for columns
         c = np.fft.irfft(np.fft.rfft(b, n) * np.conj(np.fft.rfft(a, n)), n)
         c[self._far[: len(c)]] = -np.inf  # a frame's motion is bounded
@@ -168,7 +193,19 @@ class ImageMotion:
         return s * 2 * np.pi / self.bins if self.omni else s
 
     def rotation(self, angle: float) -> NDArray[np.float64]:
-        """2x3 affine map turning the image by ``angle`` (rad of image angle)."""
+        """2x3 affine map turning the image by ``angle`` (rad of image angle).
+
+        Parameters
+        ----------
+        angle : float
+            Rotation (rad) about the projection centre, from +u towards +v.
+
+        Returns
+        -------
+        ndarray, shape (2, 3)
+            ``[R | c - R c]``, mapping a pixel ``p`` (px) to ``c + R (p - c)``
+            (the form ``cv2.warpAffine`` takes).
+        """
         c, s = np.cos(angle), np.sin(angle)
         R = np.array([[c, -s], [s, c]])
         return np.column_stack((R, self.center - R @ self.center))

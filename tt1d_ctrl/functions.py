@@ -114,12 +114,36 @@ class Evaluator:
         ]
 
     def run(self) -> list[NDArray[np.float64]]:
-        """Evaluate on the current :attr:`inputs`; return :attr:`outputs`."""
+        """Evaluate on the current :attr:`inputs`; return :attr:`outputs`.
+
+        Returns
+        -------
+        list of ndarray
+            :attr:`outputs` itself: views overwritten by the next evaluation.
+        """
         self._eval()
         return self.outputs
 
     def __call__(self, *args: ArrayLike) -> list[NDArray[np.float64]]:
-        """Copy ``args`` into the input buffers, evaluate, return the output views."""
+        """Copy ``args`` into the input buffers, evaluate, return the output views.
+
+        Parameters
+        ----------
+        *args : array_like
+            One value per input, in the function's input order, each broadcastable
+            to the shape of its buffer in :attr:`inputs`.
+
+        Returns
+        -------
+        list of ndarray
+            :attr:`outputs` itself: views overwritten by the next evaluation (copy
+            them to keep the values).
+
+        Raises
+        ------
+        ValueError
+            If the number of arguments differs from the number of inputs.
+        """
         for buf, a in zip(self.inputs, args, strict=True):
             buf[...] = a
         self._eval()

@@ -57,7 +57,13 @@ class Verdict:
     detail: str = ""
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-ready form (numbers rounded to 6 significant digits)."""
+        """JSON-ready form (numbers rounded to 6 significant digits).
+
+        Returns
+        -------
+        dict
+            The fields by name, passed through :func:`json_safe`.
+        """
         return json_safe(dataclasses.asdict(self))
 
 
@@ -118,7 +124,20 @@ class RunRecord:
 
     @classmethod
     def from_result(cls, res: Any, name: str = "run") -> RunRecord:
-        """Record of a :class:`~tt1d_ctrl.simulation.SimulationResult`."""
+        """Record of a :class:`~tt1d_ctrl.simulation.SimulationResult`.
+
+        Parameters
+        ----------
+        res : SimulationResult
+            The finished run; its array fields become :attr:`arrays`, with the
+            scene's ``landmarks`` (m, 3) (m) added.
+        name : str
+            Short label of the run.
+
+        Returns
+        -------
+        RunRecord
+        """
         arrays = {
             f.name: getattr(res, f.name)
             for f in dataclasses.fields(res)
@@ -129,7 +148,25 @@ class RunRecord:
 
     @classmethod
     def from_folder(cls, folder: str | Path, name: str | None = None) -> RunRecord:
-        """Record of a run folder written by ``tt1d simulate`` (``write_run``)."""
+        """Record of a run folder written by ``tt1d simulate`` (``write_run``).
+
+        Parameters
+        ----------
+        folder : str or Path
+            The run folder, with ``summary.json``, ``scenario.json`` and
+            ``arrays.npz``.
+        name : str, optional
+            Short label of the run; the folder's name by default.
+
+        Returns
+        -------
+        RunRecord
+
+        Raises
+        ------
+        ValueError
+            If a file is missing or ``scenario.json`` does not describe a scenario.
+        """
         from tt1d_ctrl.outputs import load_run
 
         summary, scenario, arrays = load_run(Path(folder))
@@ -159,7 +196,23 @@ class RunRecord:
         return int(self.arrays["u"].shape[0])
 
     def get(self, name: str) -> NDArray[Any]:
-        """Array ``name`` (``KeyError`` naming the run if it was not logged)."""
+        """Array ``name`` (``KeyError`` naming the run if it was not logged).
+
+        Parameters
+        ----------
+        name : str
+            Array name, as in :attr:`arrays` (``"x"``, ``"u"``, ``"phase"``, ...).
+
+        Returns
+        -------
+        ndarray
+            The logged array, time-major.
+
+        Raises
+        ------
+        KeyError
+            If the run has no array ``name``.
+        """
         try:
             return self.arrays[name]
         except KeyError:
@@ -178,6 +231,12 @@ class RunRecord:
 
         Ground truth for the analysis (generated ``tensor_from_poses``); rows where
         ``T121`` vanishes are NaN.
+
+        Returns
+        -------
+        ndarray, shape (n, 8)
+            Row ``k`` from :attr:`camera1` and the true pose ``x[k]``, divided by
+            its ``T121`` (dimensionless).
         """
         ev = Evaluator("tensor_from_poses")
         x = self.get("x")
@@ -193,6 +252,11 @@ class RunRecord:
 
         IB: the first step out of the bootstrap phase; PB: the first determined
         tensor (the first EKF update). 0 if that never happened.
+
+        Returns
+        -------
+        int
+            Control-step index in ``[0, n)``.
         """
         if self.scheme == "ib":
             idx = np.flatnonzero(self.get("phase") > 0)
