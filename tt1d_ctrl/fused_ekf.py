@@ -94,7 +94,19 @@ class FusedEKF:
         return self._belief
 
     def predict(self, u: ArrayLike) -> Belief:
-        """Propagate through eq. (2) for one period with command ``u`` (m/s, rad/s)."""
+        """Propagate through eq. (2) for one period with command ``u`` (m/s, rad/s).
+
+        Parameters
+        ----------
+        u : array_like, shape (2,)
+            Command ``(v, omega)`` (m/s, rad/s) held over the period ``params.Ts``.
+
+        Returns
+        -------
+        Belief
+            The prior (heading wrapped to (-pi, pi]), with ``updated=False`` and no
+            innovation.
+        """
         ev = self._p
         ev.inputs[0][...], ev.inputs[1][...], ev.inputs[2][...] = self.x, self.P, u
         x, P = ev.run()
@@ -109,6 +121,22 @@ class FusedEKF:
 
         ``R`` (3, 3), if given, is this measurement's noise covariance instead of
         ``params.R``.
+
+        Parameters
+        ----------
+        z : array_like, shape (3,), or None
+            ``(T122, T211, T111) / T121`` (dimensionless); None when no tensor was
+            estimated this step.
+        R : array_like, shape (3, 3), optional
+            Measurement noise covariance of this z; ``params.R`` when omitted.
+
+        Returns
+        -------
+        Belief
+            The posterior (Joseph form, heading wrapped); the prior with
+            ``updated=False`` if the NIS exceeds ``params.gate_nis`` (innovation,
+            ``S``, NIS and log-likelihood still reported); the last belief unchanged
+            if z is None.
         """
         if z is None:
             return self._belief

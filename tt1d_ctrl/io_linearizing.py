@@ -60,13 +60,44 @@ class IOLinearizingController:
         self.start_xy = np.zeros(2)
 
     def start(self, t: float, x_hat: NDArray[np.float64]) -> None:
-        """Start the reference at time ``t`` (s) from the estimated position."""
+        """Start the reference at time ``t`` (s) from the estimated position.
+
+        Parameters
+        ----------
+        t : float
+            Start time of the reference (s).
+        x_hat : ndarray, shape (3,)
+            Estimated pose ``(x, y, phi)`` (m, m, rad); its position is the path's
+            start.
+
+        Raises
+        ------
+        ValueError
+            If the start has ``y == 0`` (no path from abeam of the target).
+        """
         self.t0 = t
         self.start_xy = np.array(x_hat[:2], dtype=float)
         self.reference(t)  # validates the start (y0 != 0)
 
     def reference(self, t: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """Reference position (m) and velocity (m/s) at time ``t`` (s)."""
+        """Reference position (m) and velocity (m/s) at time ``t`` (s).
+
+        Parameters
+        ----------
+        t : float
+            Time (s), on the clock passed to :meth:`start`.
+
+        Returns
+        -------
+        value, rate : ndarray, shape (2,)
+            Reference position (m) and velocity (m/s) of
+            :func:`~tt1d_ctrl.references.path_reference`, ``t - t0`` after the start.
+
+        Raises
+        ------
+        RuntimeError
+            If :meth:`start` was not called.
+        """
         if self.t0 is None:
             raise RuntimeError("IOLinearizingController.start() must be called first")
         p = self.params
@@ -76,6 +107,13 @@ class IOLinearizingController:
         self, t: float, x_hat: NDArray[np.float64]
     ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
         """Command ``(v, omega)`` from the estimated pose ``x_hat`` (3,) at ``t``.
+
+        Parameters
+        ----------
+        t : float
+            Time (s), on the clock passed to :meth:`start`.
+        x_hat : ndarray, shape (3,)
+            Estimated pose ``(x, y, phi)`` (m, m, rad).
 
         Returns
         -------

@@ -81,7 +81,28 @@ class PosePrior:
     c2: ArrayLike | None = None
 
     def cost(self, cand: PoseCandidate) -> float:
-        """Squared heading errors (rad²) plus relative squared position error."""
+        """Squared heading errors (rad²) plus relative squared position error.
+
+        The candidate's positions are first scaled by the factor ``s >= 0`` that best
+        fits the prior positions (least squares); the position term is the squared
+        error of the scaled positions divided by the squared norm of the prior ones.
+
+        Parameters
+        ----------
+        cand : PoseCandidate
+            The candidate compared with the prior poses that are given.
+
+        Returns
+        -------
+        float
+            The cost, >= 0; smaller is closer to the prior.
+
+        Raises
+        ------
+        ValueError
+            If neither ``c1`` nor ``c2`` is given, or a given pose is not a finite
+            ``(x, y, phi)``.
+        """
         pairs = [
             (np.asarray(p, dtype=float), c, phi)
             for p, c, phi in (

@@ -246,7 +246,23 @@ class Renderer:
         return np.column_stack((s, t)), lam
 
     def world_points(self, markers: ArrayLike, st: ArrayLike) -> NDArray[np.float64]:
-        """World points (n, 3) (m) at marker coordinates ``st`` (n, 2) (m)."""
+        """World points (n, 3) (m) at marker coordinates ``st`` (n, 2) (m).
+
+        The inverse of :meth:`texture_coordinates` on each marker's plane.
+
+        Parameters
+        ----------
+        markers : array_like of int, shape (n,)
+            The marker of each point.
+        st : array_like, shape (n, 2)
+            ``(s, t)`` (m) on the marker, from its centre: s to the right seen from
+            the front, t up.
+
+        Returns
+        -------
+        ndarray, shape (n, 3)
+            World points (m).
+        """
         idx = np.asarray(markers, dtype=int)
         st = np.atleast_2d(np.asarray(st, dtype=float))
         P = self.landmarks[idx] + st[:, :1] * self.axis_s[idx]
@@ -315,7 +331,21 @@ class Renderer:
         return [i for i in order if vis[i]], uv
 
     def texture(self, i: int, size: float) -> NDArray[np.uint8]:
-        """Marker i's mipmap level for a box of ``size`` px: minified at most 2x."""
+        """Marker i's mipmap level for a box of ``size`` px: minified at most 2x.
+
+        Parameters
+        ----------
+        i : int
+            Marker index.
+        size : float
+            Side (px) of the marker's box in the image.
+
+        Returns
+        -------
+        ndarray of uint8, shape (k, k)
+            The smallest level (``k`` from 64 down to 8, halving) with ``k >= size``;
+            the full 64x64 texture if none is smaller.
+        """
         levels = self.textures[i]
         lvl = 0
         while lvl + 1 < len(levels) and levels[lvl + 1].shape[0] >= size:

@@ -174,6 +174,11 @@ class RenderedSensor:
     ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray]:
         """Render the current view, track it and return the verified triplets.
 
+        Parameters
+        ----------
+        pose : ndarray, shape (3,)
+            True pose of the current view, camera 2 (m, m, rad).
+
         Returns
         -------
         theta1, theta2, theta3 : ndarray, shape (m,)
@@ -227,7 +232,16 @@ class RenderedSensor:
         self._frames(self.steps, t.annotate(image, text))
 
     def figures(self) -> dict[str, float | int | None]:
-        """Tracking figures for ``summary.json`` (units in the key names)."""
+        """Tracking figures for ``summary.json`` (units in the key names).
+
+        Returns
+        -------
+        dict of str to float, int or None
+            Counts (correspondences, correct matches, tracks alive, losses,
+            redetections, rejections), bearing errors (deg) and reprojection errors
+            (px) as median and 90th percentile (None before any frame), and the mean
+            render, track, verify and redetect times per frame (ms).
+        """
         t = self.tracker
         n = max(self.steps, 1)
 
@@ -295,7 +309,20 @@ class FrameWriter:
         self.count = 0
 
     def __call__(self, step: int, image: NDArray[np.uint8]) -> None:
-        """Write one frame."""
+        """Write one frame.
+
+        Parameters
+        ----------
+        step : int
+            Control step of the frame; names the PNG file ``frame_{step:04d}.png``.
+        image : ndarray of uint8, shape (height, width, 3)
+            Annotated BGR image; the first one fixes the video's frame size.
+
+        Raises
+        ------
+        ValueError
+            If the video file cannot be opened for writing.
+        """
         if self.folder is not None:
             cv2.imwrite(str(self.folder / f"frame_{step:04d}.png"), image)
         if self.video is not None:

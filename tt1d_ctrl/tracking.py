@@ -390,6 +390,18 @@ class FeatureTracker:
         Target positions as blue circles, initial positions as grey dots, live tracks
         as green crosses joined to their target position (like the paper's Fig. 4a),
         rejected ones in red where they were last seen; ``text`` at the top left.
+
+        Parameters
+        ----------
+        image : ndarray of uint8, shape (height, width)
+            Grey image, usually the frame just tracked.
+        text : str
+            Caption drawn at the top left; none if empty.
+
+        Returns
+        -------
+        ndarray of uint8, shape (height, width, 3)
+            The annotated BGR copy; ``image`` is not modified.
         """
         out = cv2.cvtColor(image, cv2.COLOR_GRAY2BGR)
 
