@@ -63,6 +63,23 @@ class Robot:
 
         A command arriving less than one actuation period after the last accepted
         one is ignored (the robot keeps executing the previous command).
+
+        Parameters
+        ----------
+        u : sequence of float or ndarray, shape (2,)
+            ``(v, omega)`` (m/s, rad/s); clipped to ``v_max`` and ``omega_max``, then,
+            if configured, perturbed by Gaussian actuator noise.
+
+        Returns
+        -------
+        bool
+            True if the command was accepted (it is now :attr:`u`), False if it was
+            ignored.
+
+        Raises
+        ------
+        ValueError
+            If an accepted command is not finite.
         """
         if self.t + 1e-9 < self._next_accept:
             self.ignored += 1
@@ -83,7 +100,19 @@ class Robot:
         return True
 
     def advance(self, dt: float) -> NDArray[np.float64]:
-        """Execute the held command for ``dt`` seconds; return the new true pose."""
+        """Execute the held command for ``dt`` seconds; return the new true pose.
+
+        Parameters
+        ----------
+        dt : float
+            Duration (s); the pose follows eq. (1) exactly under the held :attr:`u`.
+
+        Returns
+        -------
+        ndarray, shape (3,)
+            :attr:`x` itself (not a copy): the true camera pose (m, m, rad), heading
+            wrapped to (-pi, pi].
+        """
         ev = self._flow
         ev.inputs[0][...] = self.x
         ev.inputs[1][...] = self.u

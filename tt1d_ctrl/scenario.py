@@ -92,7 +92,15 @@ class SceneParams:
     )
 
     def landmarks(self) -> np.ndarray:
-        """Landmark positions, shape (n, 3), metres."""
+        """Landmark positions, shape (n, 3), metres.
+
+        Returns
+        -------
+        ndarray, shape (n, 3)
+            ``points`` if given; otherwise ``count`` points drawn with ``seed``,
+            uniform in area in the annulus ``radius_min`` to ``radius_max`` (m) about
+            the origin, heights uniform in ``height`` (m). The same on every call.
+        """
         if self.points:
             return np.array(self.points, dtype=float)
         rng = np.random.default_rng(self.seed)
@@ -362,7 +370,27 @@ class Scenario:
     tolerances: Tolerances = field(default_factory=Tolerances)
 
     def with_overrides(self, **changes: Any) -> Scenario:
-        """A copy with top-level fields or ``robot__x0``-style nested fields changed."""
+        """A copy with top-level fields or ``robot__x0``-style nested fields changed.
+
+        Parameters
+        ----------
+        **changes
+            New field values in the dataclasses' own units (SI, radians): a
+            top-level field by name (``scheme="pb"``, ``duration=20.0``), or a field
+            of a table as ``table__field`` (``robot__x0=(1.0, -2.0, 0.3)``,
+            ``pb__k=(0.8, 0.8)``).
+
+        Returns
+        -------
+        Scenario
+            The changed copy, validated; ``self`` is unchanged.
+
+        Raises
+        ------
+        ValueError
+            If a table or field does not exist, or the result is not a valid
+            scenario (the message names the key).
+        """
         top: dict[str, Any] = {}
         nested: dict[str, dict[str, Any]] = {}
         for name, value in changes.items():

@@ -76,6 +76,11 @@ class BearingSensor:
     ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray]:
         """Bearing triplets of the landmarks seen from the current ``pose``.
 
+        Parameters
+        ----------
+        pose : ndarray, shape (3,)
+            True pose of the current view, camera 2 (m, m, rad).
+
         Returns
         -------
         theta1, theta2, theta3 : ndarray, shape (m,)
@@ -166,7 +171,25 @@ class TensorMeter:
         return bool(np.sign(unit[I121]) == -self._sign)
 
     def analytic(self, pose: NDArray[np.float64]) -> TensorMeasurement:
-        """The exact normalised tensor of the true ``pose`` (analysis only)."""
+        """The exact normalised tensor of the true ``pose`` (analysis only).
+
+        Parameters
+        ----------
+        pose : ndarray, shape (3,)
+            True pose of the current view, camera 2 (m, m, rad).
+
+        Returns
+        -------
+        TensorMeasurement
+            ``N = T / T121`` of the generated ``tensor_from_poses`` (camera 1 from
+            the constructor), ``determined`` True, ``gap`` infinite, ``n_used`` 0;
+            ``t121_crossed`` tracked along the calls.
+
+        Raises
+        ------
+        DegenerateGeometryError
+            If ``T121`` vanishes (the normalisation is undefined).
+        """
         self._analytic.inputs[1][...] = pose
         (T,) = self._analytic.run()
         if abs(T[I121]) < 1e-12 * max(1.0, float(np.abs(T).max())):
@@ -179,7 +202,30 @@ class TensorMeter:
         theta2: NDArray[np.float64],
         theta3: NDArray[np.float64],
     ) -> TensorMeasurement:
-        """Estimate ``N`` from bearing triplets (rad), flagging an undetermined one."""
+        """Estimate ``N`` from bearing triplets (rad), flagging an undetermined one.
+
+        Calibrated 5-point estimate (:func:`~tt1d_ctrl.estimation.estimate_tensor`),
+        with RANSAC when ``params.outlier_fraction > 0``.
+
+        Parameters
+        ----------
+        theta1, theta2, theta3 : ndarray, shape (m,)
+            Bearings (rad) of the same points in cameras 1, 2 (current) and 3.
+
+        Returns
+        -------
+        TensorMeasurement
+            ``determined`` when the two smallest singular values differ by at least
+            ``params.min_gap``; an undetermined estimate with ``T121 = 0`` has
+            ``N = 0``. ``cov`` only when determined and the meter was built with
+            ``covariance=True``.
+
+        Raises
+        ------
+        DegenerateGeometryError
+            If fewer than 5 triplets are given, or a determined estimate has
+            ``T121 = 0``.
+        """
         p = self.params
         if theta1.shape[0] < 5:
             raise DegenerateGeometryError(

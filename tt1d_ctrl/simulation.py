@@ -80,7 +80,16 @@ class SimulationResult:
     summary: dict = field(default_factory=dict)
 
     def truncate(self, steps: int) -> None:
-        """Keep the first ``steps`` control steps (after a stop)."""
+        """Keep the first ``steps`` control steps (after a stop).
+
+        In place: arrays of ``n + 1`` samples (``t``, ``x``, ...) keep ``steps + 1``
+        rows, arrays of ``n`` steps keep ``steps`` rows.
+
+        Parameters
+        ----------
+        steps : int
+            Number of control steps to keep, ``0 <= steps <= n``.
+        """
         n = self.u.shape[0]
         for f in fields(self):
             a = getattr(self, f.name)

@@ -96,7 +96,24 @@ class SlidingModeController:
         self.step2_time: float | None = None
 
     def start(self, t: float, N: NDArray[np.float64]) -> None:
-        """Start the references at time ``t`` (s) from the outputs of ``N`` (8,)."""
+        """Start the references at time ``t`` (s) from the outputs of ``N`` (8,).
+
+        Also resets the commutation and second-step times and the switching
+        function's state.
+
+        Parameters
+        ----------
+        t : float
+            Time (s) of the first determined tensor, on the run's clock.
+        N : ndarray, shape (8,)
+            Normalised tensor ``T / T121`` at ``t``; its outputs ``xi`` start the
+            references.
+
+        Raises
+        ------
+        DegenerateGeometryError
+            If ``t >= tau``: no time is left for the first step.
+        """
         if t >= self.params.tau:
             raise DegenerateGeometryError(
                 f"the tensor was first determined at t = {t:.3g} s, after the end of "
@@ -113,7 +130,32 @@ class SlidingModeController:
     def __call__(
         self, t: float, N: NDArray[np.float64]
     ) -> tuple[NDArray[np.float64], SlidingModeState]:
-        """Command ``(v, omega)`` (m/s, rad/s) at time ``t`` (s) from ``N`` (8,)."""
+        """Command ``(v, omega)`` (m/s, rad/s) at time ``t`` (s) from ``N`` (8,).
+
+        Law (7) while ``|det D|`` stays above ``switch_det / T_N``, then law (8) for
+        the rest of the first step; law (9) with ``v`` of (8) from ``t = tau``.
+
+        Parameters
+        ----------
+        t : float
+            Time (s) since the run's start.
+        N : ndarray, shape (8,)
+            Normalised tensor ``T / T121`` measured at ``t``.
+
+        Returns
+        -------
+        u : ndarray, shape (2,)
+            ``(v, omega)`` in m/s and rad/s.
+        state : SlidingModeState
+            Outputs, references, sliding surfaces, ``det D`` and the phase.
+
+        Raises
+        ------
+        RuntimeError
+            If :meth:`start` was not called.
+        DegenerateGeometryError
+            If law (9) is singular (``N112 = 0``).
+        """
         if self.t0 is None:
             raise RuntimeError("SlidingModeController.start() must be called first")
         p = self.params

@@ -44,13 +44,41 @@ class Switching:
         self.z = np.zeros_like(self.kappa)
 
     def unit(self, s: NDArray[np.float64]) -> NDArray[np.float64]:
-        """The memoryless switching function: ``sign(s)`` or ``sat(s / width)``."""
+        """The memoryless switching function: ``sign(s)`` or ``sat(s / width)``.
+
+        Parameters
+        ----------
+        s : ndarray, shape (m,)
+            Sliding surfaces.
+
+        Returns
+        -------
+        ndarray, shape (m,)
+            ``sign(s)`` for ``"sign"``; ``sat(s / width)``, in [-1, 1], for
+            ``"saturation"`` and ``"super_twisting"``. No state is changed.
+        """
         if self.kind == "sign":
             return np.sign(s)
         return np.clip(s / self.width, -1.0, 1.0)
 
     def term(self, s: NDArray[np.float64], dt: float) -> NDArray[np.float64]:
-        """Robust term to add to ``s'`` (a decrease of ``|s|``), advancing ``dt`` s."""
+        """Robust term to add to ``s'`` (a decrease of ``|s|``), advancing ``dt`` s.
+
+        Parameters
+        ----------
+        s : ndarray, shape (m,)
+            Sliding surfaces.
+        dt : float
+            Time step (s) over which the super-twisting integrator ``z`` advances
+            (explicit Euler); unused by the memoryless kinds.
+
+        Returns
+        -------
+        ndarray, shape (m,)
+            ``-kappa * unit(s)``, or for ``"super_twisting"``
+            ``-alpha sqrt|s| sign(s) + z`` with ``z`` before this step (units of
+            ``s`` per second).
+        """
         if self.kind != "super_twisting":
             return -self.kappa * self.unit(s)
         alpha, beta = 1.5 * np.sqrt(self.kappa), 1.1 * self.kappa
