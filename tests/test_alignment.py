@@ -12,7 +12,6 @@ from tt1d_ctrl.geometry import tensor_from_poses
 
 
 def test_bearing_matches_the_truth_for_random_straight_motions(rng):
-    checked = 0
     for _ in range(200):
         phi = rng.uniform(-1.2, 1.2)
         c1 = np.array([*rng.uniform([-1.5, -3.0], [1.5, -0.8]), phi])
@@ -25,8 +24,6 @@ def test_bearing_matches_the_truth_for_random_straight_motions(rng):
         np.testing.assert_allclose(
             target_bearing_after_straight_motion(T), true, rtol=0, atol=1e-7
         )
-        checked += 1
-    assert checked == 200
 
 
 def test_camera_2_at_camera_1_is_degenerate():

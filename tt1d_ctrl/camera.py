@@ -255,8 +255,51 @@ def _as_K(K: ArrayLike) -> NDArray[np.float64]:
     return k
 
 
+class _WorldProjection:
+    """``project`` of world points, shared by the camera models (``project_local``)."""
+
+    __slots__ = ()
+    height: float
+
+    def project_local(self, d: NDArray[np.float64]) -> tuple[NDArray, NDArray]:
+        """Pixels and visibility of local directions; each camera model defines it.
+
+        Parameters
+        ----------
+        d : ndarray, shape (n, 3)
+            Directions (right, forward, up) from the viewpoint.
+
+        Returns
+        -------
+        uv : ndarray, shape (n, 2)
+            Pixels (px).
+        visible : ndarray of bool, shape (n,)
+            The point is imaged inside the camera's view.
+        """
+        raise NotImplementedError
+
+    def project(self, pose: ArrayLike, points: ArrayLike) -> tuple[NDArray, NDArray]:
+        """Pixels (n, 2) and visibility (n,) of world points (n, 3) from ``pose``.
+
+        Parameters
+        ----------
+        pose : array_like, shape (3,)
+            Robot pose ``(x, y, phi)`` (m, m, rad).
+        points : array_like, shape (n, 3)
+            World points (m); the third column is the height above the ground.
+
+        Returns
+        -------
+        uv : ndarray, shape (n, 2)
+            Pixels (px); nan where the point cannot be imaged.
+        visible : ndarray of bool, shape (n,)
+            The point is imaged inside the camera's view.
+        """
+        return self.project_local(local_coordinates(pose, points, self.height))
+
+
 @dataclass(frozen=True, slots=True, eq=False)
-class OmniCamera:
+class OmniCamera(_WorldProjection):
     """Central catadioptric camera, unified sphere model in ``cv2.omnidir`` form.
 
     A model-frame point ``X`` goes to the unit sphere, ``Xs = X / |X|``, then to the
@@ -475,25 +518,6 @@ class OmniCamera:
         """
         return self.project_model(self.to_model(d))
 
-    def project(self, pose: ArrayLike, points: ArrayLike) -> tuple[NDArray, NDArray]:
-        """Pixels (n, 2) and visibility (n,) of world points (n, 3) from ``pose``.
-
-        Parameters
-        ----------
-        pose : array_like, shape (3,)
-            Robot pose ``(x, y, phi)`` (m, m, rad).
-        points : array_like, shape (n, 3)
-            World points (m); the third column is the height above the ground.
-
-        Returns
-        -------
-        uv : ndarray, shape (n, 2)
-            Pixels (px); nan where the point cannot be imaged.
-        visible : ndarray of bool, shape (n,)
-            The point is imaged inside the camera's view.
-        """
-        return self.project_local(local_coordinates(pose, points, self.height))
-
     def rays(self, uv: ArrayLike) -> NDArray[np.float64]:
         """Unit local directions (n, 3) (right, forward, up) of pixels (n, 2).
 
@@ -546,7 +570,7 @@ class OmniCamera:
 
 
 @dataclass(frozen=True, slots=True, eq=False)
-class PerspectiveCamera:
+class PerspectiveCamera(_WorldProjection):
     """Pinhole camera looking forward, optical axis along the heading.
 
     Optical frame as in OpenCV: x to the right, y down, z forward. A local point ``d``
@@ -619,25 +643,6 @@ class PerspectiveCamera:
             inside = (uv[:, 0] > -0.5) & (uv[:, 0] < w - 0.5)
             inside &= (uv[:, 1] > -0.5) & (uv[:, 1] < h - 0.5)
         return uv, ok & inside
-
-    def project(self, pose: ArrayLike, points: ArrayLike) -> tuple[NDArray, NDArray]:
-        """Pixels (n, 2) and visibility (n,) of world points (n, 3) from ``pose``.
-
-        Parameters
-        ----------
-        pose : array_like, shape (3,)
-            Robot pose ``(x, y, phi)`` (m, m, rad).
-        points : array_like, shape (n, 3)
-            World points (m); the third column is the height above the ground.
-
-        Returns
-        -------
-        uv : ndarray, shape (n, 2)
-            Pixels (px); nan where the point cannot be imaged.
-        visible : ndarray of bool, shape (n,)
-            The point is imaged inside the camera's view.
-        """
-        return self.project_local(local_coordinates(pose, points, self.height))
 
     def rays(self, uv: ArrayLike) -> NDArray[np.float64]:
         """Unit local directions (n, 3) (right, forward, up) of pixels (n, 2).
