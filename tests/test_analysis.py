@@ -98,7 +98,8 @@ def test_ib_commutes_near_the_target(ib):
     assert v["switch_time_s"] < 9.4  # before tau
     assert v["abs_det_at_switch"] < v["threshold"]
     assert v["distance_to_target_at_switch_m"] < 0.05
-    assert v["max_abs_omega_bounded_radps"] <= 0.3 + 1e-12  # k_omega
+    k_omega = load_scenario(ROOT / "sims" / "paper_ib.toml").ib.k_omega
+    assert v["max_abs_omega_bounded_radps"] <= k_omega + 1e-12  # law (8) is bounded
 
 
 def test_ib_surfaces_stay_near_the_band(ib):
