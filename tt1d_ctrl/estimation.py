@@ -31,11 +31,13 @@ all with ``xi1 = xi2 = 0`` (camera 2 at the target position), to
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, fields
 from typing import Any, Final, Literal, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from scipy.linalg.lapack import dgesvd as _dgesvd
 
 from tt1d_ctrl.bearing_errors import _TH, _Design, _errors, _points, transfer_errors
 from tt1d_ctrl.conventions import CALIBRATION_CONSTRAINTS, I121
@@ -180,6 +182,11 @@ def normalize_tensor(T: ArrayLike) -> NDArray[np.float64]:
 def _null_vectors(M: NDArray) -> tuple[NDArray, NDArray]:
     """Singular values (descending, zero-padded to M's column count) and Vt."""
     k, m = M.shape[-2:]
+    if M.ndim == 2 and k >= m:  # one system (the control loop's case): LAPACK directly
+        _, s, vt, info = _dgesvd(M, compute_uv=1, full_matrices=0)
+        if info:
+            raise np.linalg.LinAlgError(f"SVD did not converge (LAPACK info {info})")
+        return s, vt
     if k < m:  # pad with zero rows so the SVD also returns the null directions
         pad = np.zeros((*M.shape[:-2], m - k, m))
         M = np.concatenate((M, pad), axis=-2)
@@ -194,7 +201,12 @@ def _fix_sign(T: NDArray) -> NDArray:
 
 def _fit(A: NDArray, calibrated: bool, rank_tol: float) -> tuple:
     """Least-squares null vector, singular values, dimension and degeneracy."""
-    s, vt = _null_vectors(A @ NULL_K if calibrated else A)
+    return _fit_system(A @ NULL_K if calibrated else A, calibrated, rank_tol)
+
+
+def _fit_system(M: NDArray, calibrated: bool, rank_tol: float) -> tuple:
+    """:func:`_fit` on the system ``M`` solved: ``A Nk`` (calibrated) or ``A``."""
+    s, vt = _null_vectors(M)
     dim = max(1, int(np.count_nonzero(s <= rank_tol * s[0]))) if s[0] > 0 else len(s)
     T = vt[-1] @ NULL_K.T if calibrated else vt[-1]
     degeneracy = None
@@ -207,7 +219,7 @@ def _fit(A: NDArray, calibrated: bool, rank_tol: float) -> tuple:
             degeneracy = "camera2_at_target"
         else:
             degeneracy = "unknown"
-    return _fix_sign(T / np.linalg.norm(T)), s, dim, degeneracy, vt
+    return _fix_sign(T / math.sqrt(T @ T)), s, dim, degeneracy, vt
 
 
 def _covariance(fit: tuple, n: int, calibrated: bool) -> NDArray[np.float64]:
@@ -220,13 +232,14 @@ def _covariance(fit: tuple, n: int, calibrated: bool) -> NDArray[np.float64]:
             f"no covariance: solution space of dimension {dim}, "
             f"{n} inliers for {dof} unknowns"
         )
-    s2 = s[-1] ** 2 / (n - dof)
-    v = vt[:-1]
-    cov_z = (v.T * (s2 / s[:-1] ** 2)) @ v
-    N = normalize_tensor(T)
-    J = (np.eye(8) - np.outer(N, np.eye(8)[I121])) / T[I121]
-    cov_T = basis @ cov_z @ basis.T
-    return J @ cov_T @ J.T
+    if not abs(T[I121]) > NORMALIZE_RTOL * math.sqrt(T @ T):
+        raise DegenerateGeometryError("no covariance: T121 vanishes, N is undefined")
+    # z moves along the other right singular vectors v_i by (v_i . noise) / s_i, with
+    # a row noise of variance s_min^2 / (n - dof): cov_T = B B^T, and the covariance
+    # of N = T / T121 is J B B^T J^T with J = (I - N e_121^T) / T121.
+    B = basis @ (vt[:-1].T * (s[-1] / math.sqrt(n - dof) / s[:-1]))
+    L = (B - (T / T[I121])[:, None] * B[I121]) / T[I121]
+    return L @ L.T
 
 
 def _ransac(d: _Design, o: _Options, rng: np.random.Generator) -> tuple[NDArray, int]:

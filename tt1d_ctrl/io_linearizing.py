@@ -18,7 +18,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from tt1d_ctrl.functions import Evaluator
-from tt1d_ctrl.references import path_reference
+from tt1d_ctrl.references import path_point, path_reference
 from tt1d_ctrl.scenario import PBParams
 
 __all__ = ["IOLinearizingController"]
@@ -53,7 +53,7 @@ class IOLinearizingController:
                     "must lie in (0, 2) (SPEC E11)"
                 )
         self.params = params
-        self._k = np.asarray(params.k, dtype=float)
+        self._kx, self._ky = (float(k) for k in params.k)
         self._io = Evaluator("io_linearization")
         self._io.inputs[1][...] = ell
         self.t0: float | None = None
@@ -77,6 +77,7 @@ class IOLinearizingController:
         """
         self.t0 = t
         self.start_xy = np.array(x_hat[:2], dtype=float)
+        self._x0, self._y0 = float(x_hat[0]), float(x_hat[1])
         self.reference(t)  # validates the start (y0 != 0)
 
     def reference(self, t: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -124,11 +125,26 @@ class IOLinearizingController:
         ref : ndarray, shape (2,)
             Reference position (m).
         """
-        ref, ref_rate = self.reference(t)
-        if self.params.feedforward == "increment":
-            ref_rate = (self.reference(t + self.params.Ts)[0] - ref) / self.params.Ts
-        err = x_hat[:2] - ref
-        nu = -self._k * err + ref_rate
+        if self.t0 is None:
+            raise RuntimeError("IOLinearizingController.start() must be called first")
+        p = self.params
+        t -= self.t0  # scalar arithmetic: this runs every control step
+        xd, yd, xd_dot, yd_dot = path_point(
+            t, self._x0, self._y0, p.tau, p.path_exponent
+        )
+        if p.feedforward == "increment":
+            xn, yn, _, _ = path_point(
+                t + p.Ts, self._x0, self._y0, p.tau, p.path_exponent
+            )
+            xd_dot, yd_dot = (xn - xd) / p.Ts, (yn - yd) / p.Ts
+        ex, ey = float(x_hat[0]) - xd, float(x_hat[1]) - yd
         self._io.inputs[0][...] = x_hat[2]
         _, m_inv = self._io.run()
-        return m_inv @ nu, err, ref
+        nu_x, nu_y = xd_dot - self._kx * ex, yd_dot - self._ky * ey
+        u = np.array(
+            [
+                m_inv[0, 0] * nu_x + m_inv[0, 1] * nu_y,
+                m_inv[1, 0] * nu_x + m_inv[1, 1] * nu_y,
+            ]
+        )
+        return u, np.array([ex, ey]), np.array([xd, yd])

@@ -7,7 +7,7 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-__all__ = ["cosine_reference", "path_reference"]
+__all__ = ["cosine_profile", "cosine_reference", "path_point", "path_reference"]
 
 
 def cosine_reference(
@@ -33,10 +33,31 @@ def cosine_reference(
         The reference and its time derivative (per second).
     """
     s = np.asarray(start, dtype=float)
+    c, c_dot = cosine_profile(t, tau)
+    return s * c, s * c_dot
+
+
+def cosine_profile(t: float, tau: float) -> tuple[float, float]:
+    """The unit profile of :func:`cosine_reference`: ``(1 + cos(pi t / tau)) / 2``.
+
+    Scalar arithmetic only (the control loop calls it every step).
+
+    Parameters
+    ----------
+    t : float
+        Time since the reference started (s); clamped to ``[0, tau]``.
+    tau : float
+        Arrival time (s), positive.
+
+    Returns
+    -------
+    value, rate : float
+        The profile (1 at ``t <= 0``, 0 at ``t >= tau``) and its rate (1/s).
+    """
     if t >= tau:
-        return np.zeros_like(s), np.zeros_like(s)
+        return 0.0, 0.0
     a = math.pi * max(t, 0.0) / tau
-    return s * (1.0 + math.cos(a)) / 2.0, -s * math.pi * math.sin(a) / (2.0 * tau)
+    return (1.0 + math.cos(a)) / 2.0, -math.pi * math.sin(a) / (2.0 * tau)
 
 
 def path_reference(
@@ -67,7 +88,39 @@ def path_reference(
     value, rate : ndarray, shape (2,)
         Reference position (m) and velocity (m/s).
     """
-    x0, y0 = np.asarray(start, dtype=float)
+    x0, y0 = (float(v) for v in start)  # type: ignore[union-attr]
+    xd, yd, xd_dot, yd_dot = path_point(t, x0, y0, tau, exponent)
+    return np.array([xd, yd]), np.array([xd_dot, yd_dot])
+
+
+def path_point(
+    t: float, x0: float, y0: float, tau: float, exponent: float = 2.0
+) -> tuple[float, float, float, float]:
+    """Scalar form of :func:`path_reference`: ``(x_d, y_d, x_d', y_d')``.
+
+    Parameters
+    ----------
+    t : float
+        Time since the reference started (s).
+    x0, y0 : float
+        Start position (m); ``y0`` must not be 0.
+    tau : float
+        Arrival time (s).
+    exponent : float
+        ``p >= 2``.
+
+    Returns
+    -------
+    xd, yd : float
+        Reference position (m).
+    xd_dot, yd_dot : float
+        Reference velocity (m/s).
+
+    Raises
+    ------
+    ValueError
+        If ``y0`` is 0 or ``exponent < 2``.
+    """
     if abs(y0) < 1e-9:
         raise ValueError(
             f"the path reference needs a start with y0 != 0 (abeam of the target "
@@ -77,8 +130,6 @@ def path_reference(
         raise ValueError(
             f"path exponent must be >= 2 (tangent arrival), got {exponent}"
         )
-    (yd,), (yd_dot,) = cosine_reference(t, [y0], tau)
-    r = yd / y0
-    xd = x0 * r**exponent
-    xd_dot = exponent * x0 * r ** (exponent - 1) * yd_dot / y0
-    return np.array([xd, yd]), np.array([xd_dot, yd_dot])
+    r, r_dot = cosine_profile(t, tau)  # y_d / y0 and its rate
+    rp = r ** (exponent - 1)
+    return x0 * rp * r, y0 * r, exponent * x0 * rp * r_dot, y0 * r_dot

@@ -23,7 +23,8 @@ from numpy.typing import NDArray
 
 from tt1d_ctrl.conventions import I121, bearings, wrap_angle
 from tt1d_ctrl.errors import DegenerateGeometryError
-from tt1d_ctrl.estimation import estimate_tensor
+from tt1d_ctrl.estimation import TensorEstimate, estimate_tensor
+from tt1d_ctrl.fixed_views import FixedViewsEstimator
 from tt1d_ctrl.functions import Evaluator
 from tt1d_ctrl.scenario import SensorParams
 
@@ -71,6 +72,27 @@ class BearingSensor:
             theta = theta + self.params.noise * self._rng.standard_normal(theta.shape)
         return wrap_angle(theta)
 
+    @property
+    def complete(self) -> bool:
+        """Every landmark is seen, and matched, in every view (no outliers or drops)."""
+        return self.params.outlier_fraction == 0 and self.params.dropout_fraction == 0
+
+    def current(self, pose: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Bearings (rad) of all the landmarks from ``pose``, with bearing noise only.
+
+        Parameters
+        ----------
+        pose : ndarray, shape (3,)
+            True pose of the current view, camera 2 (m, m, rad).
+
+        Returns
+        -------
+        ndarray, shape (n,)
+            One bearing per landmark, in (-pi, pi]; what :meth:`measure` returns as
+            ``theta2`` when the sensor is :attr:`complete`.
+        """
+        return self._view(pose)
+
     def measure(
         self, pose: NDArray[np.float64]
     ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray]:
@@ -90,7 +112,7 @@ class BearingSensor:
             its index but its current bearing is a random direction).
         """
         p = self.params
-        theta2 = self._view(pose)
+        theta2 = self.current(pose)
         n = theta2.shape[0]
         index = np.arange(n)
         if p.dropout_fraction > 0:
@@ -152,6 +174,7 @@ class TensorMeter:
         self._rng = np.random.default_rng(seed)
         self._analytic = Evaluator("tensor_from_poses")
         self._analytic.inputs[0][...] = camera1
+        self._fixed: FixedViewsEstimator | None = None
         self._last: NDArray[np.float64] | None = None  # last determined T, sign-tracked
         self._sign = 0.0  # sign of T121 in the first determined measurement
 
@@ -162,7 +185,7 @@ class TensorMeter:
         with each other (their dot product is positive when the pose moves little
         between steps), so the sign of the aligned T121 follows the metric one.
         """
-        unit = T / np.linalg.norm(T)
+        unit = T / np.sqrt(T @ T)
         if self._last is None:
             self._sign = np.sign(unit[I121]) or 1.0
         elif unit @ self._last < 0:
@@ -242,15 +265,69 @@ class TensorMeter:
             covariance=self.covariance,
             residuals=False,
         )
+        return self._measurement(est)
+
+    def fix_views(
+        self, theta1: NDArray[np.float64], theta3: NDArray[np.float64]
+    ) -> None:
+        """Fix the bearings of cameras 1 and 3 for :meth:`estimate_current`.
+
+        For a sensor whose every landmark is seen in every view (no outliers, no
+        dropped points): the estimate is then that of :meth:`estimate` on the same
+        triplets, computed with :class:`~tt1d_ctrl.fixed_views.FixedViewsEstimator`.
+
+        Parameters
+        ----------
+        theta1, theta3 : ndarray, shape (n,)
+            Bearings (rad) of the landmarks in camera 1 and camera 3.
+
+        Raises
+        ------
+        DegenerateGeometryError
+            If fewer than 5 landmarks are given.
+        """
+        self._fixed = FixedViewsEstimator(theta1, theta3, covariance=self.covariance)
+
+    def estimate_current(self, theta2: NDArray[np.float64]) -> TensorMeasurement:
+        """:meth:`estimate` from the current bearings, views 1 and 3 fixed before.
+
+        Parameters
+        ----------
+        theta2 : ndarray, shape (n,)
+            Bearings (rad) of the landmarks in camera 2, in the order given to
+            :meth:`fix_views`.
+
+        Returns
+        -------
+        TensorMeasurement
+            As :meth:`estimate`.
+
+        Raises
+        ------
+        RuntimeError
+            If :meth:`fix_views` was not called.
+        """
+        if self._fixed is None:
+            raise RuntimeError("TensorMeter.fix_views() must be called first")
+        return self._measurement(self._fixed.estimate(theta2))
+
+    def _measurement(self, est: TensorEstimate) -> TensorMeasurement:
+        """The measurement of an estimate: determined, normalised, sign-tracked."""
         sv = est.singular_values
         gap = float(sv[-2] / max(sv[-1], 1e-15 * sv[0]))
-        determined = gap >= p.min_gap
+        determined = gap >= self.params.min_gap
         T = est.T
+        n_used = self._n_used(est)
         if abs(T[I121]) < 1e-9:
             if determined:
                 raise DegenerateGeometryError("estimated T121 = 0: cannot normalise")
-            return TensorMeasurement(np.zeros(8), False, gap, int(est.inliers.sum()))
+            return TensorMeasurement(np.zeros(8), False, gap, n_used)
         crossed = self._crossed(T) if determined else False
-        n_used = int(est.inliers.sum())
         cov = est.covariance if determined else None
         return TensorMeasurement(T / T[I121], determined, gap, n_used, crossed, cov)
+
+    def _n_used(self, est: TensorEstimate) -> int:
+        fixed = self._fixed
+        if fixed is not None and est.inliers is fixed.inliers:
+            return fixed.n
+        return int(est.inliers.sum())

@@ -39,6 +39,7 @@ ALIGNED = math.radians(1.0)
 
 #: Measured elements of the EKF: (T122, T211, T111) / T121.
 MEASURED = np.array([I122, I211, I111])
+_MEASURED_BLOCK = np.ix_(MEASURED, MEASURED)
 
 
 @dataclass(slots=True)
@@ -149,10 +150,17 @@ class _Measure:
         with_cov = sc.scheme == "pb" and sc.pb.measurement_noise == "estimated"
         self.meter = TensorMeter(sc.sensor, camera1, seed=sc.seed, covariance=with_cov)
         self.analytic = sc.sensor.mode == "analytic"
+        # Every landmark in every view: views 1 and 3 are contracted once.
+        self.fixed = isinstance(self.sensor, BearingSensor) and self.sensor.complete
+        if self.fixed and not self.analytic:
+            self.meter.fix_views(self.sensor.theta1, self.sensor.theta3)
 
     def __call__(self, pose: NDArray[np.float64]) -> TensorMeasurement:
         if self.analytic:
             return self.meter.analytic(pose)
+        if self.fixed:
+            assert isinstance(self.sensor, BearingSensor)
+            return self.meter.estimate_current(self.sensor.current(pose))
         th1, th2, th3, _ = self.sensor.measure(pose)
         m = self.meter.estimate(th1, th2, th3)
         if m.determined and not getattr(self.sensor, "determined", True):
@@ -332,7 +340,7 @@ def _pb_stepper(
         if m.determined:
             R = None
             if m.cov is not None:
-                R = m.cov[np.ix_(MEASURED, MEASURED)] + floor
+                R = m.cov[_MEASURED_BLOCK] + floor
             b = ekf.update(m.N[MEASURED], R)
             assert res.nis is not None
             res.nis[k] = np.nan if b.nis is None else b.nis

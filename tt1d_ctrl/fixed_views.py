@@ -1,0 +1,132 @@
+"""Tensor estimation when views 1 and 3 stay fixed: the control loop's path.
+
+In the closed loop, camera 1 (the auxiliary view) and camera 3 (the target) are
+imaged once; only the current view, camera 2, changes from step to step. A row of
+the calibrated system is ``M_n = (u_n ⊗ v_n ⊗ w_n)^T Nk`` (module
+:mod:`tt1d_ctrl.estimation`), linear in the current point ``v_n``, so everything
+that involves ``u`` and ``w`` is contracted once::
+
+    M_n = v_n1 C_n1 + v_n2 C_n2,    C_nj = sum_ik u_ni w_nk Nk[(i, j, k), :]
+
+and each step costs two products instead of building the rows and projecting them.
+The fit itself (SVD, null vector, dimension, degeneracy, covariance) is the one of
+:func:`~tt1d_ctrl.estimation.estimate_tensor`, so the result equals
+``estimate_tensor(theta1, theta2, theta3, residuals=False)`` to round-off (tested).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from tt1d_ctrl.bearing_errors import _TH, _points
+from tt1d_ctrl.estimation import (
+    NULL_K,
+    TensorEstimate,
+    _fit_system,
+    _Options,
+    _result,
+)
+
+__all__ = ["FixedViewsEstimator"]
+
+
+class FixedViewsEstimator:
+    """Least-squares tensor from the current bearings, views 1 and 3 given once.
+
+    Parameters
+    ----------
+    theta1, theta3 : array_like, shape (n,)
+        Bearings (rad) of the same n features in camera 1 and camera 3.
+    calibrated : bool, optional
+        5-point method with (K1), (K2) imposed (default), or the 7-point method.
+    rank_tol : float, optional
+        Relative singular-value bound of the dimension test (as
+        :func:`~tt1d_ctrl.estimation.estimate_tensor`).
+    covariance : bool, optional
+        Also compute the first-order covariance of the normalised tensor.
+
+    Attributes
+    ----------
+    n : int
+        Number of features.
+    inliers : ndarray of bool, shape (n,)
+        All True (read-only): the ``inliers`` of every estimate.
+
+    Raises
+    ------
+    ValueError
+        Bad shapes or non-finite bearings.
+    DegenerateGeometryError
+        Fewer features than the method needs (5 or 7).
+    """
+
+    __slots__ = ("_C", "_cos", "_opts", "_sin", "inliers", "n")
+
+    def __init__(
+        self,
+        theta1: ArrayLike,
+        theta3: ArrayLike,
+        *,
+        calibrated: bool = True,
+        rank_tol: float = 1e-10,
+        covariance: bool = False,
+    ) -> None:
+        t1 = np.asarray(theta1, dtype=float)
+        x = _points((t1, t1, theta3), _TH, True)  # validates both views
+        self.n = x.shape[1]
+        self._opts = _Options(
+            calibrated,
+            False,
+            1.0,
+            0.5,
+            1,
+            "sampson",
+            False,
+            rank_tol,
+            covariance,
+            False,
+        )
+        self._opts.check(self.n)
+        basis = NULL_K if calibrated else np.eye(8)
+        K = basis.reshape(2, 2, 2, basis.shape[1])  # (i, j, k, unknown)
+        self._C = np.einsum("ni,nk,ijkc->jnc", x[0], x[2], K)  # (2, n, unknowns)
+        self._sin, self._cos = np.empty((self.n, 1)), np.empty((self.n, 1))
+        self.inliers = np.ones(self.n, dtype=bool)
+        self.inliers.setflags(write=False)
+
+    def estimate(self, theta2: NDArray[np.float64]) -> TensorEstimate:
+        """Estimate the tensor from the current bearings ``theta2`` (n,), rad.
+
+        Parameters
+        ----------
+        theta2 : ndarray, shape (n,)
+            Bearings (rad) of the features in camera 2, same order as the views
+            given at construction.
+
+        Returns
+        -------
+        TensorEstimate
+            As :func:`~tt1d_ctrl.estimation.estimate_tensor` with
+            ``residuals=False``: unit-norm tensor, singular values, dimension,
+            degeneracy, and the covariance if asked for.
+
+        Raises
+        ------
+        ValueError
+            If ``theta2`` is not a finite array of shape (n,).
+        """
+        if theta2.shape != (self.n,) or not math.isfinite(float(theta2.sum())):
+            raise ValueError(
+                f"theta2 must be a finite array of shape ({self.n},) (rad), got "
+                f"shape {np.shape(theta2)}"
+            )
+        np.sin(theta2, out=self._sin[:, 0])
+        np.cos(theta2, out=self._cos[:, 0])
+        M = self._sin * self._C[0]
+        M += self._cos * self._C[1]
+        o = self._opts
+        fit = _fit_system(M, o.calibrated, o.rank_tol)
+        return _result(fit, self.inliers, None, o, 0)
