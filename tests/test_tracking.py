@@ -15,7 +15,13 @@ from tt1d_ctrl.camera import OmniCamera, PerspectiveCamera
 from tt1d_ctrl.conventions import bearings, wrap_angle
 from tt1d_ctrl.errors import TrackingLostError
 from tt1d_ctrl.estimation import estimate_tensor
-from tt1d_ctrl.features import ImageMotion, detect, detection_mask, match
+from tt1d_ctrl.features import (
+    ImageMotion,
+    detect,
+    detect_in_windows,
+    detection_mask,
+    match,
+)
 from tt1d_ctrl.geometry import tensor_from_poses
 from tt1d_ctrl.render import Renderer, RenderParams
 from tt1d_ctrl.scenario import SceneParams
@@ -193,6 +199,23 @@ def test_lost_tracks_are_detected_and_recovered(views):
     pose, _, th2, _, ids = steps[-1]
     e2 = np.abs(wrap_angle(th2 - bearings(pose, P[ids])))
     assert np.median(e2) < 0.1 * DEG
+
+
+def test_detection_in_windows_finds_the_full_images_keypoints(views):
+    # Windows of 41 px around keypoints of the full detection (the tracker's
+    # live-track windows): nearly all of them come back from the mosaic at the
+    # same place (measured: 97 % within 0.01 px), at a fraction of the area.
+    r, f1, _ = views
+    mask = detection_mask(r.camera, 8)
+    pts, _, _ = detect(f1.image, mask, "sift")
+    some = pts[:: max(1, len(pts) // 40)]
+    windows = np.column_stack((np.floor(some - 20), np.ceil(some + 21))).astype(int)
+    got, desc, _ = detect_in_windows(f1.image, mask, "sift", windows)
+    assert len(desc) == len(got)
+    d = np.linalg.norm(got[:, None] - some[None], axis=2).min(0)
+    assert np.mean(d < 0.01) >= 0.9
+    inside = np.all((got[:, None] >= windows[None, :, :2] - 1), axis=2).any(1)
+    assert inside.all()  # image coordinates, not the mosaic's
 
 
 def test_too_few_tracks_raise_a_clear_error(views):

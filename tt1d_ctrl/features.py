@@ -15,7 +15,7 @@ from numpy.typing import NDArray
 
 from tt1d_ctrl.camera import Camera, OmniCamera
 
-__all__ = ["ImageMotion", "detect", "detection_mask", "match"]
+__all__ = ["ImageMotion", "detect", "detect_in_windows", "detection_mask", "match"]
 
 
 def _detector(name: str) -> tuple[Any, int]:
@@ -85,6 +85,113 @@ def detect(
     if desc is None:
         dtype = np.float32 if norm == cv2.NORM_L2 else np.uint8
         desc = np.zeros((0, det.descriptorSize()), dtype)
+    return pts, desc, norm
+
+
+_GAP = 16  # px of blank between tiles of the mosaic
+
+
+def _area(r: NDArray[np.int_]) -> NDArray[np.int_]:
+    return np.prod(np.maximum(r[..., 2:] - r[..., :2], 0), axis=-1)
+
+
+def _tiles(windows: NDArray[np.int_], shape: tuple[int, ...]) -> NDArray[np.int_]:
+    """Rectangles ``(x0, y0, x1, y1)`` (px) that cover the windows, each whole.
+
+    Greedy: a window joins the first tile whose bounding box with it is no larger
+    than the two apart (they overlap enough), else starts a tile; repeated until
+    no two tiles merge. Windows are clipped to the image.
+    """
+    h, w = shape[:2]
+    rects = np.clip(windows, 0, [w, h, w, h])
+    rects = rects[_area(rects) > 0]
+    while True:
+        tiles: list[NDArray[np.int_]] = []
+        for r in rects:
+            if tiles:
+                t = np.array(tiles)
+                box = np.concatenate(
+                    (np.minimum(t[:, :2], r[:2]), np.maximum(t[:, 2:], r[2:])), axis=1
+                )
+                fits = np.flatnonzero(_area(box) <= _area(t) + _area(r))
+                if len(fits):
+                    tiles[fits[0]] = box[fits[0]]
+                    continue
+            tiles.append(r)
+        if len(tiles) == len(rects):
+            return np.array(tiles, int).reshape(-1, 4)
+        rects = np.array(tiles, int)
+
+
+def detect_in_windows(
+    image: NDArray[np.uint8],
+    mask: NDArray[np.uint8],
+    detector: str,
+    windows: NDArray[np.int_],
+    max_share: float = 0.5,
+) -> tuple[NDArray[np.float32], NDArray, int]:
+    """Keypoints and descriptors of an 8-bit image inside windows only.
+
+    Overlapping windows are merged into tiles (:func:`_tiles`), the tiles packed
+    row by row into one mosaic, 16 px apart, and :func:`detect` runs once on it: a scale
+    pyramid costs in proportion to its area, so this is as many times faster than
+    a full detection as the tiles are smaller than the mask's box. Keypoints keep
+    6 px from the tiles' edges; within a tile they are those of the full image as
+    long as their support lies inside it (the callers' windows leave 16 px around
+    the features they look for).
+
+    Parameters
+    ----------
+    image : ndarray of uint8, shape (height, width)
+        The grey image.
+    mask : ndarray of uint8, shape (height, width)
+        Where to detect (nonzero), e.g. from :func:`detection_mask`.
+    detector : str
+        As for :func:`detect`.
+    windows : ndarray of int, shape (m, 4)
+        Rectangles ``(x0, y0, x1, y1)`` (px, exclusive ends) to detect in.
+    max_share : float
+        When the tiles cover more than this share of the mask's bounding box, the
+        whole box is detected instead (as :func:`detect`; no faster).
+
+    Returns
+    -------
+    points, descriptors, norm
+        As :func:`detect` returns them, with points in image coordinates (px).
+    """
+    tiles = _tiles(np.asarray(windows, dtype=int), image.shape)
+    _, _, bw, bh = cv2.boundingRect(mask)
+    if _area(tiles).sum() > max_share * bw * bh:
+        return detect(image, mask, detector)
+    tiles = tiles[np.argsort(tiles[:, 1] - tiles[:, 3], kind="stable")]  # tall first
+    room = float(
+        (
+            _area(tiles)
+            + _GAP * (tiles[:, 2] - tiles[:, 0] + tiles[:, 3] - tiles[:, 1] + _GAP)
+        ).sum()
+    )
+    width = max(int(np.sqrt(room)), int((tiles[:, 2] - tiles[:, 0]).max(initial=0)))
+    place, x, y, row = [], 0, 0, 0  # shelf packing, row by row
+    for x0, y0, x1, y1 in tiles.tolist():
+        if x + x1 - x0 > width:
+            x, y, row = 0, y + row + _GAP, 0
+        place.append((x, y))
+        x, row = x + x1 - x0 + _GAP, max(row, y1 - y0)
+    mosaic = np.zeros((max(y + row, 1), width), np.uint8)
+    where = np.zeros_like(mosaic)
+    for (x0, y0, x1, y1), (u, v) in zip(tiles.tolist(), place, strict=True):
+        mosaic[v : v + y1 - y0, u : u + x1 - x0] = image[y0:y1, x0:x1]
+        where[v + 6 : v + y1 - y0 - 6, u + 6 : u + x1 - x0 - 6] = mask[
+            y0 + 6 : y1 - 6, x0 + 6 : x1 - 6
+        ]
+    pts, desc, norm = detect(mosaic, where, detector)
+    if len(pts) and len(tiles):
+        # which tile each keypoint lies in: shift it back by that tile's offset
+        pl = np.array(place, np.float32)
+        size = (tiles[:, 2:] - tiles[:, :2]).astype(np.float32)
+        inside = np.all((pts[:, None] >= pl) & (pts[:, None] < pl + size), axis=2)
+        k = np.argmax(inside, axis=1)
+        pts = pts - pl[k] + tiles[k, :2].astype(np.float32)
     return pts, desc, norm
 
 

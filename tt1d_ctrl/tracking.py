@@ -25,10 +25,15 @@
    fewer than ``min_tracks`` are left), the current image is re-detected and the
    target descriptors of the correspondences are re-matched to it; a match counts
    only if its bearing triplet fits the last determined tensor (Sampson error below
-   the RANSAC threshold). Lost correspondences come back; live ones within
-   ``anchor_radius`` of their match move onto it, which resets the drift that
-   frame-to-frame tracking accumulates. Correspondences beyond ``max_tracks`` are
-   kept in reserve and can be recovered the same way.
+   the RANSAC threshold). With an omnidirectional camera and a determined tensor
+   the detection runs only in windows around where each correspondence is
+   predicted (bearing transferred by the tensor, image radius where it was last
+   seen), and a match must lie in its own window: SIFT's cost is its scale
+   pyramid, in proportion to the area (~3x less than the whole annulus). Lost
+   correspondences come back; live ones within ``anchor_radius`` of their match
+   move onto it, which resets the drift that frame-to-frame tracking accumulates.
+   Correspondences beyond ``max_tracks`` are kept in reserve and can be recovered
+   the same way.
 5. **Stop.** Fewer than ``min_tracks`` verified triplets after recovery raise
    :class:`~tt1d_ctrl.errors.TrackingLostError`.
 """
@@ -42,10 +47,16 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
-from tt1d_ctrl.camera import Camera
+from tt1d_ctrl.camera import Camera, OmniCamera
 from tt1d_ctrl.errors import TrackingLostError
 from tt1d_ctrl.estimation import estimate_tensor, transfer_errors
-from tt1d_ctrl.features import ImageMotion, detect, detection_mask, match
+from tt1d_ctrl.features import (
+    ImageMotion,
+    detect,
+    detect_in_windows,
+    detection_mask,
+    match,
+)
 
 __all__ = ["FeatureTracker", "TrackerParams"]
 
@@ -100,6 +111,12 @@ class TrackerParams:
     anchor_radius : float
         At a re-detection, a live track moves onto its re-detected keypoint when
         that lies within this distance (px).
+    window_margin : int
+        Half side (px) of the re-detection window of a live track; a lost one's
+        grows by ``window_growth`` px a frame since it was last tracked, up to
+        ``window_max`` px. 0 re-detects in the whole image.
+    window_growth, window_max : float
+        See ``window_margin`` (px per frame, px).
     """
 
     detector: str = "sift"
@@ -118,6 +135,9 @@ class TrackerParams:
     redetect_every: int = 10
     mask_margin: int = 8
     anchor_radius: float = 3.0
+    window_margin: int = 20
+    window_growth: float = 2.0
+    window_max: float = 56.0
 
     def __post_init__(self) -> None:
         if self.detector not in ("sift", "orb", "akaze"):
@@ -185,6 +205,7 @@ class FeatureTracker:
         self.current_px = self.initial_px.copy()
         self.alive = np.zeros(n, bool)
         self.alive[self._spread(np.arange(n), params.max_tracks)] = True
+        self._seen = np.zeros(n, int)  # frame at which each was last tracked
         self.rejected = np.zeros(n, bool)
         self._outlier_runs = np.zeros(n, int)
         self.lost = self.recovered = self.redetections = self.rejections = 0
@@ -254,6 +275,7 @@ class FeatureTracker:
             vi = np.clip(np.rint(p1[:, 1]), 0, h - 1).astype(int)
             ok &= self.mask[vi, ui] > 0
             self.current_px[idx[ok]] = p1[ok]
+            self._seen[idx[ok]] = self.frames + 1
             self.alive[idx[~ok]] = False
             self.lost += int((~ok).sum())
         self._prev = image
@@ -275,11 +297,19 @@ class FeatureTracker:
         back. Returns the number revived.
         """
         p = self.params
-        pts, desc, _ = detect(image, self.mask, p.detector)
+        windows = self._windows(pool, tensor)
+        if windows is None:
+            pts, desc, _ = detect(image, self.mask, p.detector)
+        else:
+            pts, desc, _ = detect_in_windows(image, self.mask, p.detector, windows)
         pairs = match(self.descriptors[pool], desc, self._norm, p.ratio)
         if not len(pairs):
             return 0
         ids, uv = pool[pairs[:, 0]], pts[pairs[:, 1]].astype(float)
+        if windows is not None:  # each in its own window
+            w = windows[pairs[:, 0]]
+            inside = np.all((uv >= w[:, :2]) & (uv < w[:, 2:]), axis=1)
+            ids, uv = ids[inside], uv[inside]
         if tensor is not None:
             th2 = self.camera.bearing(uv)
             err = transfer_errors(
@@ -303,6 +333,44 @@ class FeatureTracker:
         self.current_px[keep] = uv
         self._outlier_runs[keep] = 0
         return len(keep)
+
+    def _windows(
+        self, pool: NDArray[np.int_], tensor: NDArray[np.float64] | None
+    ) -> NDArray[np.int_] | None:
+        """Re-detection windows ``(x0, y0, x1, y1)`` (px) of the correspondences.
+
+        Centred where each is predicted: at the image angle of its bearing in the
+        current view transferred from cameras 1 and 3 by ``tensor`` (modulo pi, the
+        one nearest its last bearing), at the image radius where it was last
+        tracked. None (detect everywhere) without a tensor, for a pinhole camera,
+        or with ``window_margin`` 0.
+        """
+        p, cam = self.params, self.camera
+        if tensor is None or p.window_margin <= 0 or not isinstance(cam, OmniCamera):
+            return None
+        last = self.current_px[pool]
+        T = tensor.reshape(2, 2, 2)
+        t1, t3 = self.theta1[pool], self.theta3[pool]
+        u = np.column_stack((np.sin(t1), np.cos(t1)))
+        w = np.column_stack((np.sin(t3), np.cos(t3)))
+        line = np.einsum("ijk,ni,nk->nj", T, u, w)  # T u w . v = 0
+        th2 = np.arctan2(-line[:, 1], line[:, 0])
+        old = cam.bearing(last)
+        th2 = old + np.angle(np.exp(2j * (th2 - old))) / 2  # mod pi, nearest
+        sign = -1.0 if cam.mirrored else 1.0
+        gamma = cam.forward + sign * th2
+        c = cam.center
+        r = np.hypot(*(last - c).T)
+        pred = c + r[:, None] * np.column_stack((np.cos(gamma), np.sin(gamma)))
+        age = self.frames - self._seen[pool]
+        half = np.where(
+            self.alive[pool],
+            p.window_margin,
+            np.minimum(p.window_margin + p.window_growth * age, p.window_max),
+        )
+        lo = np.floor(pred - half[:, None]).astype(int)
+        hi = np.ceil(pred + half[:, None]).astype(int) + 1
+        return np.column_stack((lo, hi))
 
     def _recover(self, image: NDArray[np.uint8], force: bool) -> None:
         self._since_redetect += 1
