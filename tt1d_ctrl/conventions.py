@@ -39,6 +39,7 @@ command-line and report boundary, in names that say so (``phi_deg``).
 
 from __future__ import annotations
 
+import math
 from typing import Final
 
 import numpy as np
@@ -95,6 +96,8 @@ def wrap_angle(angle: ArrayLike) -> NDArray[np.float64]:
     ndarray
         The same angles in (-pi, pi], same shape.
     """
+    if isinstance(angle, float):  # a scalar (also np.float64): no array round trip
+        return np.float64(math.pi - (math.pi - angle) % math.tau)  # type: ignore[return-value]
     a = np.asarray(angle, dtype=float)
     wrapped = np.pi - np.mod(np.pi - a, 2.0 * np.pi)
     return wrapped

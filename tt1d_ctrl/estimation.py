@@ -33,8 +33,10 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, fields
+from functools import cache
 from typing import Any, Final, Literal, NamedTuple
 
+import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.linalg.lapack import dgesvd as _dgesvd
@@ -42,6 +44,7 @@ from scipy.linalg.lapack import dgesvd as _dgesvd
 from tt1d_ctrl.bearing_errors import _TH, _Design, _errors, _points, transfer_errors
 from tt1d_ctrl.conventions import CALIBRATION_CONSTRAINTS, I121
 from tt1d_ctrl.errors import DegenerateGeometryError
+from tt1d_ctrl.functions import Evaluator
 
 __all__ = [
     "TensorEstimate",
@@ -207,7 +210,12 @@ def _fit(A: NDArray, calibrated: bool, rank_tol: float) -> tuple:
 def _fit_system(M: NDArray, calibrated: bool, rank_tol: float) -> tuple:
     """:func:`_fit` on the system ``M`` solved: ``A Nk`` (calibrated) or ``A``."""
     s, vt = _null_vectors(M)
-    dim = max(1, int(np.count_nonzero(s <= rank_tol * s[0]))) if s[0] > 0 else len(s)
+    if s[-2] > rank_tol * s[0]:  # s is descending: a one-dimensional null space
+        dim = 1
+    else:
+        dim = (
+            max(1, int(np.count_nonzero(s <= rank_tol * s[0]))) if s[0] > 0 else len(s)
+        )
     T = vt[-1] @ NULL_K.T if calibrated else vt[-1]
     degeneracy = None
     if dim > 1:
@@ -234,12 +242,31 @@ def _covariance(fit: tuple, n: int, calibrated: bool) -> NDArray[np.float64]:
         )
     if not abs(T[I121]) > NORMALIZE_RTOL * math.sqrt(T @ T):
         raise DegenerateGeometryError("no covariance: T121 vanishes, N is undefined")
-    # z moves along the other right singular vectors v_i by (v_i . noise) / s_i, with
-    # a row noise of variance s_min^2 / (n - dof): cov_T = B B^T, and the covariance
-    # of N = T / T121 is J B B^T J^T with J = (I - N e_121^T) / T121.
-    B = basis @ (vt[:-1].T * (s[-1] / math.sqrt(n - dof) / s[:-1]))
-    L = (B - (T / T[I121])[:, None] * B[I121]) / T[I121]
-    return L @ L.T
+    ev = _covariance_evaluator(calibrated)
+    ev.inputs[0][...], ev.inputs[1][...], ev.inputs[2][...] = vt, s, T
+    ev.inputs[3][...] = n
+    return ev.run()[0].copy()
+
+
+@cache
+def _covariance_evaluator(calibrated: bool) -> Evaluator:
+    """``cov(vt, s, T, n)``: the first-order covariance of ``N``, one CasADi call.
+
+    The null vector ``z`` moves along the other right singular vectors ``v_i`` by
+    ``(v_i . noise) / s_i``, with a row noise of variance ``s_min^2 / (n - dof)``: so
+    ``cov_T = B B^T`` with ``B = basis [v_i s_min / (s_i sqrt(n - dof))]_i``, and the
+    covariance of ``N = T / T121`` is ``L L^T`` with ``L = J B``, ``J = (I - N
+    e_121^T) / T121``.
+    """
+    basis = NULL_K if calibrated else np.eye(8)
+    k = basis.shape[1]
+    vt, s = ca.SX.sym("vt", k, k), ca.SX.sym("s", k)
+    T, n = ca.SX.sym("T", 8), ca.SX.sym("n")
+    scale = s[k - 1] / ca.sqrt(n - (k - 1)) / s[: k - 1]
+    B = ca.DM(basis) @ (vt[: k - 1, :].T @ ca.diag(scale))
+    L = (B - (T / T[I121]) @ B[I121, :]) / T[I121]
+    f = ca.Function("tensor_covariance", [vt, s, T, n], [ca.densify(L @ L.T)])
+    return Evaluator(f)
 
 
 def _ransac(d: _Design, o: _Options, rng: np.random.Generator) -> tuple[NDArray, int]:

@@ -16,6 +16,7 @@ own projection of the landmarks.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -59,15 +60,17 @@ class BearingSensor:
         self.params = params
         self._rng = rng
         self._xy = self.landmarks[:, :2].copy()
+        self._z = self._xy[:, 1] + 1j * self._xy[:, 0]  # y + i x, see _view
         bearings(camera1, self._xy)  # validates the landmarks and camera 1 once
         self.theta1 = self._view(camera1)
         self.theta3 = self._view(_TARGET)
 
     def _view(self, pose: NDArray[np.float64]) -> NDArray[np.float64]:
-        # The convention of conventions.bearings, without its per-call validation.
-        c, s = np.cos(pose[2]), np.sin(pose[2])
-        dx, dy = self._xy[:, 0] - pose[0], self._xy[:, 1] - pose[1]
-        theta = np.arctan2(c * dx + s * dy, c * dy - s * dx)
+        # The convention of conventions.bearings, without its per-call validation:
+        # atan2(c dx + s dy, c dy - s dx) is the angle of (dy + i dx) e^(i phi).
+        rel = self._z - complex(pose[1], pose[0])
+        rel *= complex(math.cos(pose[2]), math.sin(pose[2]))
+        theta = np.angle(rel)
         if self.params.noise > 0:
             theta = theta + self.params.noise * self._rng.standard_normal(theta.shape)
         return wrap_angle(theta)

@@ -216,6 +216,7 @@ def simulate(
         step, belief = _ib_stepper(sc, res, robot, period), None
     else:
         step, belief = _pb_stepper(sc, res, camera1, robot)
+    P_hat = np.zeros((n + 1, 3, 3))  # PB: the filter's covariance at every step
     for k in range(n):
         t = k * period
         try:
@@ -232,7 +233,8 @@ def simulate(
         res.N[k] = m.N
         res.determined[k] = m.determined
         if belief is not None:
-            _log_belief(res, k, belief(False))
+            b = belief(False)
+            res.x_hat[k], P_hat[k] = b.x, b.P  # type: ignore[index]
         robot.command(u)
         res.u[k] = robot.u
         robot.advance(period)
@@ -241,7 +243,9 @@ def simulate(
         if progress is not None:
             progress(k + 1, n)
     if belief is not None:
-        _log_belief(res, n, belief(True))
+        b = belief(True)
+        res.x_hat[n], P_hat[n] = b.x, b.P  # type: ignore[index]
+        _belief_statistics(res, P_hat[: n + 1])
     res.tracking = measure.figures()
     res.summary = summarize(res, period)
     return res
@@ -357,13 +361,15 @@ def _pb_stepper(
     return step, belief
 
 
-def _log_belief(res: SimulationResult, k: int, b) -> None:
+def _belief_statistics(res: SimulationResult, P: NDArray[np.float64]) -> None:
+    """Standard deviations and NEES of the logged beliefs (P: (n + 1, 3, 3))."""
     assert res.x_hat is not None and res.sigma is not None and res.nees is not None
-    res.x_hat[k], res.sigma[k] = b.x, np.sqrt(np.diag(b.P))
-    e = res.x[k] - b.x
-    e[2] = wrap_angle(e[2])
-    if k < res.nees.shape[0]:
-        res.nees[k] = float(e @ np.linalg.solve(b.P, e))
+    res.sigma[...] = np.sqrt(np.diagonal(P, axis1=1, axis2=2))
+    e = res.x[:-1] - res.x_hat[:-1]
+    e[:, 2] = wrap_angle(e[:, 2])
+    res.nees[...] = np.einsum(
+        "ni,ni->n", e, np.linalg.solve(P[:-1], e[..., None])[..., 0]
+    )
 
 
 def summarize(res: SimulationResult, period: float) -> dict:
