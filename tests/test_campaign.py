@@ -116,8 +116,14 @@ def test_bench_quick_runs(capsys):
         "pb_step_us",
         "ib_loop_400_ms",
         "pb_loop_400_ms",
+        "render_frame_ms",
+        "track_frame_ms",
+        "track_frame_median_ms",
+        "render_track_frame_ms",
     ):
         assert math.isfinite(figures[key]) and figures[key] > 0
+    # None only when no re-detection came within the cycle's frame limit
+    assert figures["redetect_frame_ms"] is None or figures["redetect_frame_ms"] > 0
 
 
 def test_scheduler_without_dask_is_a_clear_error(tmp_path, capsys, monkeypatch):

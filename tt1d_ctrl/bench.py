@@ -13,7 +13,11 @@ resolution does not matter), on one thread. Figures (keys of :func:`run_benchmar
   landmarks, bearing noise, tensor (and for PB its covariance) estimated every step,
   the PB loop with the fused EKF;
 * ``render_frame_ms``, ``track_frame_ms``: one 800x600 rendered omnidirectional
-  frame, and one tracked frame (LK, verification, amortised re-detection).
+  frame (median), and one tracked frame (LK, verification and re-detection; the
+  mean over whole re-detection cycles in steady state, see :func:`_rendering`);
+  ``track_frame_median_ms`` a frame without re-detection, ``redetect_frame_ms``
+  a frame with one, ``render_track_frame_ms`` a rendered and tracked frame (the
+  project's target: under 1.5 ms).
 """
 
 from __future__ import annotations
@@ -88,8 +92,8 @@ def run_benchmark(*, quick: bool = False, seed: int = 0) -> dict[str, float | No
     -------
     dict
         Figure name -> value (units in the name: ``_us`` microseconds, ``_ms``
-        milliseconds); medians over the repeats, except ``track_frame_ms``, a mean
-        over a re-detection cycle.
+        milliseconds); medians over the repeats, except the means over
+        re-detection cycles ``track_frame_ms`` and ``render_track_frame_ms``.
     """
     from tt1d_ctrl.estimation import estimate_tensor
     from tt1d_ctrl.geometry import tensor_from_poses
@@ -140,33 +144,62 @@ def run_benchmark(*, quick: bool = False, seed: int = 0) -> dict[str, float | No
 
 
 def _rendering(quick: bool) -> dict[str, float | None]:
-    """Median time (ms) to render one 800x600 omnidirectional frame, and to track one.
+    """Time rendering and tracking over whole re-detection cycles in steady state.
 
     The frames follow the paper's IB start moving 1 cm and 0.01 rad per frame, the
-    scene of ``sims/paper_ib.toml`` and the default ``[camera]``; tracking includes
-    the per-frame 1D-TT RANSAC verification and, every ``redetect_every`` frames,
-    the re-detection (so the figure is the mean over a re-detection cycle).
+    scene of ``sims/paper_ib.toml`` and its ``[camera]`` table. Tracking includes the
+    per-frame 1D-TT RANSAC verification and, every ``redetect_every`` frames, the
+    re-detection. The frames up to the first re-detection are a warm-up (the first
+    re-detection comes only once a track is lost); then ``k`` complete cycles are
+    timed, from the frame after one re-detection to the k-th re-detection after it
+    (k = 1 quick, 3 otherwise), so that the means weigh re-detection as in steady
+    state (1 frame in ``redetect_every``).
+
+    Returns
+    -------
+    dict
+        ``render_frame_ms`` (median), ``track_frame_ms`` (mean over the cycles),
+        ``track_frame_median_ms`` (a frame without re-detection),
+        ``redetect_frame_ms`` (mean of the re-detection frames, None if none came)
+        and ``render_track_frame_ms`` (mean of render + track per frame).
     """
     from tt1d_ctrl.rendered_sensor import RenderedSensor
 
     sc = _scenario("ib", 10)
     x0 = np.array(sc.robot.x0)
     sensor = RenderedSensor(sc.scene.landmarks(), x0, sc.camera, sc.sensor, seed=0)
-    n = 10 if quick else 30
-    heading = np.array([-math.sin(x0[2]), math.cos(x0[2]), 0.0])
-    poses = [
-        x0 + (k + 1) * (0.01 * heading + np.array([0.0, 0.0, 0.01])) for k in range(n)
-    ]
-    render_times, track_times = [], []
-    for pose in poses:
+    tracker = sensor.tracker
+    cycles = 1 if quick else 3
+    limit = 4 * tracker.params.redetect_every  # frames a cycle may take at most
+    step = 0.01 * np.array([-math.sin(x0[2]), math.cos(x0[2]), 1.0])
+
+    def frame(k: int) -> tuple[float, float, bool]:
+        before = tracker.redetections
         t0 = time.perf_counter()
-        frame = sensor.renderer.render(pose)
+        image = sensor.renderer.render(x0 + (k + 1) * step).image
         t1 = time.perf_counter()
-        sensor.tracker.step(frame.image)
+        tracker.step(image)
         t2 = time.perf_counter()
-        render_times.append(t1 - t0)
-        track_times.append(t2 - t1)
+        return t1 - t0, t2 - t1, tracker.redetections > before
+
+    k = 0
+    while k < limit and not frame(k)[2]:  # warm-up: up to the first re-detection
+        k += 1
+    render, track, redetect = [], [], []
+    for _ in range(cycles):
+        for _ in range(limit):
+            k += 1
+            r, t, again = frame(k)
+            render.append(r)
+            (redetect if again else track).append(t)
+            if again:
+                break
+    every = track + redetect
     return {
-        "render_frame_ms": 1e3 * statistics.median(render_times),
-        "track_frame_ms": 1e3 * statistics.mean(track_times),
+        "render_frame_ms": 1e3 * statistics.median(render),
+        "track_frame_ms": 1e3 * statistics.mean(every),
+        "track_frame_median_ms": 1e3 * statistics.median(every),
+        "redetect_frame_ms": 1e3 * statistics.mean(redetect) if redetect else None,
+        "render_track_frame_ms": 1e3
+        * (statistics.mean(render) + statistics.mean(every)),
     }

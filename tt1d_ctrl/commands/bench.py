@@ -12,12 +12,14 @@ Measure, with repetitions and medians, on one thread: tensor estimation from 20
 bearing triplets (calibrated, and RANSAC with 30 % outliers), one image-based
 control step, one position-based step (EKF predict + update and law (13)), 400-step
 ideal-sensor closed loops of both schemes including estimation, one rendered and
-one tracked 800x600 omnidirectional frame.
+one tracked 800x600 omnidirectional frame (tracking: the mean over whole
+re-detection cycles, and the median frame and the re-detection frame apart).
 Prints a table, or JSON with --json. --quick uses few repetitions (noisier).
 """
 
-#: Targets on the reference 2-core machine (issue 6), for the table's last column.
-TARGETS = {"pb_loop_400_ms": 15.0, "render_frame_ms": 1.5, "track_frame_ms": 1.5}
+#: Targets on the reference 2-core machine (issue 6), for the table's last column;
+#: the frame's target is for rendering and tracking it together.
+TARGETS = {"pb_loop_400_ms": 15.0, "render_track_frame_ms": 1.5}
 
 
 def add_parser(sub: argparse._SubParsersAction, name: str, help_text: str) -> None:
@@ -40,9 +42,9 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(figures, indent=2))
         return 0
-    print(f"{'figure':<22}{'median':>12}  target")
+    print(f"{'figure':<24}{'value':>10}  target")
     for key, value in figures.items():
         shown = "n/a" if value is None else f"{value:.1f}"
         target = TARGETS.get(key)
-        print(f"{key:<22}{shown:>12}  {'' if target is None else f'< {target:g}'}")
+        print(f"{key:<24}{shown:>10}  {'' if target is None else f'< {target:g}'}")
     return 0
