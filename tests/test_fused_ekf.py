@@ -58,3 +58,33 @@ def test_fused_closed_loop_equals_filterpy_loop():
     # 20 steps is far below any physical scale yet above accumulated round-off.
     np.testing.assert_allclose(b.x_hat, a.x_hat, rtol=0, atol=1e-9)
     np.testing.assert_allclose(b.x, a.x, rtol=0, atol=1e-9)
+
+
+def test_fused_step_equals_predict_then_update(rng):
+    # step() is predict + update in one CasADi function (the heading of the prior is
+    # not wrapped in between): the same belief to round-off, for both filters, gated
+    # or not, and with z = None (a predict).
+    for gate in (None, 11.3):
+        ref = TensorEKF(_params(gate), [-0.55, -1.7, 3.1], np.eye(3) * 0.01)
+        fused = FusedEKF(_params(gate), [-0.55, -1.7, 3.1], np.eye(3) * 0.01)
+        two = FusedEKF(_params(gate), [-0.55, -1.7, 3.1], np.eye(3) * 0.01)
+        for k in range(30):
+            u = rng.normal(size=2) * 0.1 + [0.0, 0.3]  # the heading crosses +-pi
+            T = tensor_from_poses(
+                [-0.6, -1.8, 0.0], [-0.5 + 0.01 * k, -1.6 + 0.02 * k, 3.1]
+            )
+            z = (
+                None
+                if k % 7 == 3
+                else (T / T[2])[[3, 4, 0]] + rng.normal(size=3) * 0.02
+            )
+            R = np.eye(3) * 4e-4
+            a, b = ref.step(u, z, R), fused.step(u, z, R)
+            two.predict(u)
+            c = two.update(z, R)
+            assert a.updated == b.updated == c.updated
+            for x in (a, c):
+                np.testing.assert_allclose(b.x, x.x, rtol=1e-10, atol=1e-12)
+                np.testing.assert_allclose(b.P, x.P, rtol=1e-10, atol=1e-15)
+            if z is not None:
+                np.testing.assert_allclose(b.nis, a.nis, rtol=1e-9, atol=1e-12)

@@ -316,6 +316,28 @@ class TensorEKF:
         )
         return self._belief
 
+    def step(
+        self, u: ArrayLike, z: ArrayLike | None, R: ArrayLike | None = None
+    ) -> Belief:
+        """One period: :meth:`predict` with ``u``, then :meth:`update` with ``z``.
+
+        Parameters
+        ----------
+        u : array_like, shape (2,)
+            Command ``(v, omega)`` (m/s, rad/s) held over the period.
+        z : array_like, shape (3,), or None
+            The measurement at the end of the period (see :meth:`update`).
+        R : array_like, shape (3, 3), optional
+            Its noise covariance; ``params.R`` when omitted.
+
+        Returns
+        -------
+        Belief
+            As :meth:`update`.
+        """
+        self.predict(u)
+        return self.update(z, R)
+
 
 def initial_belief_from_tensor(
     N: ArrayLike,

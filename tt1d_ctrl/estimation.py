@@ -202,21 +202,36 @@ def _fix_sign(T: NDArray) -> NDArray:
     return -T if ref < 0.0 else T
 
 
-def _fit(A: NDArray, calibrated: bool, rank_tol: float) -> tuple:
+class _Fit(NamedTuple):
+    """One least-squares fit: what :func:`_fit_system` found."""
+
+    T: NDArray  # (8,) unit norm, sign fixed
+    s: NDArray  # singular values, descending
+    dim: int  # dimension of the solution space
+    degeneracy: str | None
+    vt: NDArray  # right singular vectors (rows)
+    cov: NDArray  # (8, 8) first-order covariance of N (meaningful when dim == 1)
+    n: int  # rows of the system
+
+
+def _fit(A: NDArray, calibrated: bool, rank_tol: float) -> _Fit:
     """Least-squares null vector, singular values, dimension and degeneracy."""
     return _fit_system(A @ NULL_K if calibrated else A, calibrated, rank_tol)
 
 
-def _fit_system(M: NDArray, calibrated: bool, rank_tol: float) -> tuple:
+def _fit_system(M: NDArray, calibrated: bool, rank_tol: float) -> _Fit:
     """:func:`_fit` on the system ``M`` solved: ``A Nk`` (calibrated) or ``A``."""
     s, vt = _null_vectors(M)
+    n = M.shape[0]
+    ev = _statistics(calibrated)
+    ev.inputs[0][...], ev.inputs[1][...], ev.inputs[2][...] = vt, s, n
+    T, cov = ev.run()
     if s[-2] > rank_tol * s[0]:  # s is descending: a one-dimensional null space
         dim = 1
     else:
         dim = (
             max(1, int(np.count_nonzero(s <= rank_tol * s[0]))) if s[0] > 0 else len(s)
         )
-    T = vt[-1] @ NULL_K.T if calibrated else vt[-1]
     degeneracy = None
     if dim > 1:
         Q = NULL_K @ vt[-dim:].T if calibrated else vt[-dim:].T  # (8, dim)
@@ -227,46 +242,45 @@ def _fit_system(M: NDArray, calibrated: bool, rank_tol: float) -> tuple:
             degeneracy = "camera2_at_target"
         else:
             degeneracy = "unknown"
-    return _fix_sign(T / math.sqrt(T @ T)), s, dim, degeneracy, vt
-
-
-def _covariance(fit: tuple, n: int, calibrated: bool) -> NDArray[np.float64]:
-    """First-order covariance (8, 8) of ``T / T121`` from a fit of ``n`` rows."""
-    T, s, dim, _, vt = fit
-    basis = NULL_K if calibrated else np.eye(8)
-    dof = basis.shape[1] - 1
-    if dim > 1 or n <= dof:
-        raise DegenerateGeometryError(
-            f"no covariance: solution space of dimension {dim}, "
-            f"{n} inliers for {dof} unknowns"
-        )
-    if not abs(T[I121]) > NORMALIZE_RTOL * math.sqrt(T @ T):
-        raise DegenerateGeometryError("no covariance: T121 vanishes, N is undefined")
-    ev = _covariance_evaluator(calibrated)
-    ev.inputs[0][...], ev.inputs[1][...], ev.inputs[2][...] = vt, s, T
-    ev.inputs[3][...] = n
-    return ev.run()[0].copy()
+    return _Fit(_fix_sign(T.copy()), s, dim, degeneracy, vt, cov.copy(), n)
 
 
 @cache
-def _covariance_evaluator(calibrated: bool) -> Evaluator:
-    """``cov(vt, s, T, n)``: the first-order covariance of ``N``, one CasADi call.
+def _statistics(calibrated: bool) -> Evaluator:
+    """``(vt, s, n) -> (T, cov)``: the null vector and its covariance, one CasADi call.
 
-    The null vector ``z`` moves along the other right singular vectors ``v_i`` by
-    ``(v_i . noise) / s_i``, with a row noise of variance ``s_min^2 / (n - dof)``: so
-    ``cov_T = B B^T`` with ``B = basis [v_i s_min / (s_i sqrt(n - dof))]_i``, and the
-    covariance of ``N = T / T121`` is ``L L^T`` with ``L = J B``, ``J = (I - N
-    e_121^T) / T121``.
+    ``T = basis z / |basis z|`` with ``z`` the last right singular vector (sign not
+    fixed). ``cov`` is the first-order covariance of ``N = T / T121``: ``z`` moves
+    along the other right singular vectors ``v_i`` by ``(v_i . noise) / s_i``, with a
+    row noise of variance ``s_min^2 / (n - dof)``, so ``cov_T = B B^T`` with ``B =
+    basis [v_i s_min / (s_i sqrt(n - dof))]_i``, and ``cov = L L^T`` with ``L = J B``,
+    ``J = (I - N e_121^T) / T121``. Meaningless (inf or nan) when the solution space
+    is not one-dimensional, ``n <= dof`` or ``T121 = 0``: :func:`_covariance` checks.
     """
     basis = NULL_K if calibrated else np.eye(8)
     k = basis.shape[1]
-    vt, s = ca.SX.sym("vt", k, k), ca.SX.sym("s", k)
-    T, n = ca.SX.sym("T", 8), ca.SX.sym("n")
+    vt, s, n = ca.SX.sym("vt", k, k), ca.SX.sym("s", k), ca.SX.sym("n")
+    Tz = ca.DM(basis) @ vt[k - 1, :].T
+    T = Tz / ca.norm_2(Tz)
     scale = s[k - 1] / ca.sqrt(n - (k - 1)) / s[: k - 1]
     B = ca.DM(basis) @ (vt[: k - 1, :].T @ ca.diag(scale))
     L = (B - (T / T[I121]) @ B[I121, :]) / T[I121]
-    f = ca.Function("tensor_covariance", [vt, s, T, n], [ca.densify(L @ L.T)])
+    f = ca.Function("tensor_statistics", [vt, s, n], [T, ca.densify(L @ L.T)])
     return Evaluator(f)
+
+
+def _covariance(fit: _Fit, calibrated: bool) -> NDArray[np.float64]:
+    """First-order covariance (8, 8) of ``T / T121`` from a fit (checked)."""
+    dof = (6 if calibrated else 8) - 1
+    if fit.dim > 1 or fit.n <= dof:
+        raise DegenerateGeometryError(
+            f"no covariance: solution space of dimension {fit.dim}, "
+            f"{fit.n} inliers for {dof} unknowns"
+        )
+    T = fit.T
+    if not abs(T[I121]) > NORMALIZE_RTOL * math.sqrt(T @ T):
+        raise DegenerateGeometryError("no covariance: T121 vanishes, N is undefined")
+    return fit.cov
 
 
 def _ransac(d: _Design, o: _Options, rng: np.random.Generator) -> tuple[NDArray, int]:
@@ -335,17 +349,17 @@ def _estimate(x: NDArray, o: _Options, rng: Any) -> TensorEstimate:
     d = _Design(x)
     if not o.ransac:
         fit = _fit(d.A, o.calibrated, o.rank_tol)
-        return _result(fit, inliers, _errors(d, fit[0], o.error), o, iterations)
+        return _result(fit, inliers, _errors(d, fit.T, o.error), o, iterations)
     inliers, iterations = _ransac(d, o, np.random.default_rng(rng))
     fit = _fit(d.A[inliers], o.calibrated, o.rank_tol)
-    residuals = _errors(d, fit[0], o.error)
+    residuals = _errors(d, fit.T, o.error)
     cost = float((np.minimum(residuals, o.threshold) ** 2).sum())
     for _ in range(5):  # refit on the inliers while the MSAC cost improves
         new = residuals < o.threshold
         if new.sum() < (5 if o.calibrated else 7) or np.array_equal(new, inliers):
             break
         cand = _fit(d.A[new], o.calibrated, o.rank_tol)
-        res = _errors(d, cand[0], o.error)
+        res = _errors(d, cand.T, o.error)
         new_cost = float((np.minimum(res, o.threshold) ** 2).sum())
         if new_cost >= cost:
             break
@@ -354,13 +368,13 @@ def _estimate(x: NDArray, o: _Options, rng: Any) -> TensorEstimate:
 
 
 def _result(
-    fit: tuple,
+    fit: _Fit,
     inliers: NDArray,
     residuals: NDArray | None,
     o: _Options,
     iterations: int,
 ) -> TensorEstimate:
-    T, s, dim, degeneracy, _ = fit
+    T, s, dim, degeneracy = fit.T, fit.s, fit.dim, fit.degeneracy
     if o.strict and dim > 1:
         raise DegenerateGeometryError(
             f"tensor not determined: solution space of dimension {dim} "
@@ -368,7 +382,7 @@ def _result(
         )
     cov = None
     if o.covariance and dim == 1:
-        cov = _covariance(fit, int(inliers.sum()), o.calibrated)
+        cov = _covariance(fit, o.calibrated)
         cov.setflags(write=False)
     for a in (T, s, inliers, residuals):
         if a is not None:
@@ -509,8 +523,6 @@ def normalized_covariance(
     if est.covariance is not None:
         return est.covariance
     x = _points((theta1, theta2, theta3), _TH, True)[:, est.inliers]
-    basis = NULL_K if est.calibrated else np.eye(8)
-    s_, vt = _null_vectors(_Design(x).A @ basis)
-    T = _fix_sign(basis @ vt[-1])
-    fit = (T, s_, est.null_space_dim, est.degeneracy, vt)
-    return _covariance(fit, x.shape[1], est.calibrated)
+    fit = _fit(_Design(x).A, est.calibrated, 1e-10)
+    fit = fit._replace(dim=est.null_space_dim)  # the estimate's own dimension test
+    return _covariance(fit, est.calibrated)

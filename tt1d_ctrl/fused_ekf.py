@@ -61,6 +61,26 @@ def fused_functions() -> tuple[ca.Function, ca.Function]:
     return predict, update
 
 
+@cache
+def fused_step() -> ca.Function:
+    """``ekf_step``: :func:`fused_functions`' predict then update, one function.
+
+    ``ekf_step(x, P, u, Q, Ts, ell, z, R, c1) -> (x_pred, P_pred, x_post, P_post, y,
+    S, nis, logdet_S)``; the heading of ``x_pred`` is not wrapped before the update
+    (the model sees it through its sine and cosine only).
+    """
+    predict, update = fused_functions()
+    ins = [ca.SX.sym(predict.name_in(i), predict.sparsity_in(i)) for i in range(6)]
+    ins += [ca.SX.sym(n, update.sparsity_in(n)) for n in ("z", "R", "c1")]
+    x_pred, P_pred = predict(*ins[:6])
+    outs = update(x_pred, P_pred, *ins[6:])
+    names_out = ["x_pred", "P_pred"] + [update.name_out(i) for i in range(6)]
+    return ca.Function(
+        "ekf_step", ins, [x_pred, P_pred, *outs],
+        [str(a) for a in ins], names_out,
+    )  # fmt: skip
+
+
 class FusedEKF:
     """The EKF of :class:`~tt1d_ctrl.ekf.TensorEKF` (normalised measurement), fused.
 
@@ -80,9 +100,11 @@ class FusedEKF:
         self.params = params
         predict, update = fused_functions()
         self._p, self._u = Evaluator(predict), Evaluator(update)
-        self._p.inputs[3][...] = params.Q
-        self._p.inputs[4][...], self._p.inputs[5][...] = params.Ts, params.ell
-        self._u.inputs[4][...] = params.c1
+        self._s = Evaluator(fused_step())
+        for ev in (self._p, self._s):
+            ev.inputs[3][...] = params.Q
+            ev.inputs[4][...], ev.inputs[5][...] = params.Ts, params.ell
+        self._u.inputs[4][...] = self._s.inputs[8][...] = params.c1
         self.x = np.array(_array("x0", x0, (3,)))
         self.x[2] = wrap_angle(self.x[2])
         self.P = np.array(_covariance("P0", P0, definite=True))
@@ -143,7 +165,43 @@ class FusedEKF:
         ev = self._u
         ev.inputs[3][...] = self.params.R if R is None else R
         ev.inputs[0][...], ev.inputs[1][...], ev.inputs[2][...] = self.x, self.P, z
-        x, P, y, S, nis, logdet = ev.run()
+        return self._posterior(*ev.run())
+
+    def step(
+        self, u: ArrayLike, z: ArrayLike | None, R: ArrayLike | None = None
+    ) -> Belief:
+        """One period: :meth:`predict` with ``u``, then :meth:`update` with ``z``.
+
+        Both in one CasADi call (:func:`fused_step`) when ``z`` is given.
+
+        Parameters
+        ----------
+        u : array_like, shape (2,)
+            Command ``(v, omega)`` (m/s, rad/s) held over the period.
+        z : array_like, shape (3,), or None
+            The measurement at the end of the period (see :meth:`update`).
+        R : array_like, shape (3, 3), optional
+            Its noise covariance; ``params.R`` when omitted.
+
+        Returns
+        -------
+        Belief
+            As :meth:`update`.
+        """
+        if z is None:
+            return self.predict(u)
+        ev = self._s
+        ev.inputs[0][...], ev.inputs[1][...], ev.inputs[2][...] = self.x, self.P, u
+        ev.inputs[6][...] = z
+        ev.inputs[7][...] = self.params.R if R is None else R
+        x_pred, P_pred, *post = ev.run()
+        self.x[...] = x_pred
+        self.x[2] = wrap_angle(x_pred[2])
+        self.P[...] = P_pred
+        return self._posterior(*post)
+
+    def _posterior(self, x, P, y, S, nis, logdet) -> Belief:
+        """Apply an update's outputs (unless gated); the new belief."""
         nis_f = float(nis[0])
         gate = self.params.gate_nis
         updated = gate is None or nis_f <= gate

@@ -339,16 +339,18 @@ def _pb_stepper(
     ctrl.start(0.0, prior)
 
     def step(k: int, t: float, m: TensorMeasurement) -> NDArray[np.float64]:
-        if k > 0:
-            ekf.predict(robot.u_nominal)  # the command the robot executed (odometry)
+        z = R = None
         if m.determined:
-            R = None
+            z = m.N[MEASURED]
             if m.cov is not None:
                 R = m.cov[_MEASURED_BLOCK] + floor
-            b = ekf.update(m.N[MEASURED], R)
+        if k > 0:  # predict with the command the robot executed (odometry), update
+            b = ekf.step(robot.u_nominal, z, R)
+        else:
+            b = ekf.update(z, R)
+        if z is not None:
             assert res.nis is not None
             res.nis[k] = np.nan if b.nis is None else b.nis
-        b = ekf.belief
         u, err, ref = ctrl(t, b.x)
         res.outputs[k], res.refs[k], res.s[k] = b.x[:2], ref, err
         res.phase[k] = 1 if m.determined else 0
