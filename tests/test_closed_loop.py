@@ -64,18 +64,36 @@ def assert_converged(runs: dict[str, SimulationResult], scheme: str) -> None:
 
 @pytest.mark.parametrize("scheme", ["ib", "pb"])
 def test_paper_scenario_converges_noise_free(scheme):
-    # Measured: IB 0.55 cm 0.17 deg; PB 0.34 cm 0.52 deg.
+    # Measured: IB 0.77 cm 0.04 deg; PB 0.34 cm 0.52 deg.
     res = run(PAPER[scheme].with_overrides(sensor__noise=0.0))
     assert_converged({"noise-free": res}, scheme)
 
 
-@pytest.mark.parametrize("scheme", ["ib", "pb"])
+@pytest.mark.parametrize(
+    "scheme",
+    [
+        pytest.param(
+            "ib",
+            marks=pytest.mark.xfail(
+                strict=True,
+                raises=AssertionError,
+                reason="IB with 0.2 deg bearing noise, seeds 0-4: 1.02, 1.15, 2.07, "
+                "1.52, 1.29 cm (0.13, 0.05, 0.17, 0.14, 0.02 deg); seed 2 ends 2.07 cm "
+                "> 2 cm (over seeds 0-99: 2 of 100 above 2 cm, worst 2.08 cm, median "
+                "1.0 cm). The lateral error left at tau is what the second step cannot "
+                "remove: near the target the omega channel of law (8) carries the "
+                "factor xi1 ~ 0, whose sign is noise. k_omega = 0.8 instead of the "
+                "paper's 0.3 ends 100 of 100 within 2 cm here, but over the 1000 "
+                "starts of sims/sweep_ib.toml it loses 81 converging runs (T121 "
+                "crossings in "
+                "the bounded phase) and gains 5, so the file keeps 0.3.",
+            ),
+        ),
+        "pb",
+    ],
+)
 def test_paper_scenario_converges_with_bearing_noise(scheme):
-    # Measured PB, seeds 0-4: 0.68, 0.16, 0.68, 0.12, 0.33 cm; 0.29-0.83 deg. IB:
-    # 0.92, 0.65, 1.75, 1.17, 0.96 cm; 0.02-0.27 deg (seeds 0-99: max 1.95 cm, median
-    # 0.9 cm; with the paper's k_omega = 0.3 instead of the file's 0.8, 2 of 100 end
-    # above 2 cm, worst 2.08 cm: the residual is the lateral error left at tau, which
-    # the second step cannot remove, see sims/paper_ib.toml).
+    # Measured PB, seeds 0-4: 0.68, 0.16, 0.68, 0.12, 0.33 cm; 0.29-0.83 deg.
     sc = PAPER[scheme]
     assert sc.sensor.noise == pytest.approx(math.radians(0.2), rel=1e-12)
     assert_converged(
@@ -365,11 +383,11 @@ def test_pb_fixed_r_filter_is_inconsistent_the_way_it_is_documented():
 
 def test_ib_sign_law_chatters_more_than_boundary_layer():
     # The sign law reverses omega at full amplitude (+-k_omega in law (8), a jump of
-    # 2 k_omega = 1.6 rad/s each time); inside the boundary layer the saturation law
+    # 2 k_omega = 0.6 rad/s each time); inside the boundary layer the saturation law
     # scales every reversal by |s| / width < 1 and reverses less often. Measured means
-    # over seeds 0-4 (0.2 deg noise): omega sign changes 2.53 against 1.27 per s
-    # (x1.99), omega total variation 32.4 against 9.9 rad/s (x3.3); noise-free 2.71
-    # against 0.14 per s and 32.0 against 3.9 rad/s.
+    # over seeds 0-4 (0.2 deg noise): omega sign changes 2.50 against 1.27 per s
+    # (x1.97), omega total variation 29.8 against 9.9 rad/s (x3.0); noise-free 2.71
+    # against 0.14 per s and 30.1 against 3.9 rad/s.
     def mean_chattering(switching: str) -> tuple[float, float]:
         figures = [
             run(IB.with_overrides(seed=s, ib__switching=switching)).summary[
