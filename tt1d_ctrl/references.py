@@ -88,7 +88,7 @@ def path_reference(
     value, rate : ndarray, shape (2,)
         Reference position (m) and velocity (m/s).
     """
-    x0, y0 = (float(v) for v in start)  # type: ignore[union-attr]
+    x0, y0 = np.asarray(start, dtype=float).tolist()
     xd, yd, xd_dot, yd_dot = path_point(t, x0, y0, tau, exponent)
     return np.array([xd, yd]), np.array([xd_dot, yd_dot])
 
