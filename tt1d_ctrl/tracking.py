@@ -60,6 +60,23 @@ from tt1d_ctrl.features import (
 
 __all__ = ["FeatureTracker", "TrackerParams"]
 
+_LK_CRITERIA = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 20, 0.01)
+
+
+def _lk_region(mask: NDArray[np.uint8], levels: int) -> tuple[int, int, int, int]:
+    """The image region ``(x0, y0, x1, y1)`` (px) that LK and derotation work in.
+
+    The bounding box of the detection mask (tracks die outside it) grown by 4
+    pixels of the coarsest pyramid level, its corner on that level's grid (so the
+    pyramids of the region are those of the image there), clipped to the image.
+    The full image costs ~40 % more for the paper's 800x600 omnidirectional image.
+    """
+    h, w = mask.shape
+    g = 2**levels
+    x, y, bw, bh = cv2.boundingRect(mask)
+    x0, y0 = max((x - 4 * g) // g * g, 0), max((y - 4 * g) // g * g, 0)
+    return x0, y0, min(x + bw + 4 * g, w), min(y + bh + 4 * g, h)
+
 
 @dataclass(frozen=True, slots=True)
 class TrackerParams:
@@ -216,6 +233,7 @@ class FeatureTracker:
             self._prev = start
         else:
             self._prev = initial
+        self._roi = _lk_region(self.mask, params.levels)
         self._motion = ImageMotion(camera, self._prev.shape)
         self._prev_profile = self._motion.profile(self._prev)
         self._last_T: NDArray[np.float64] | None = None
@@ -243,31 +261,33 @@ class FeatureTracker:
     def _track(self, image: NDArray[np.uint8]) -> None:
         p = self.params
         idx = np.flatnonzero(self.alive)
-        prev: NDArray = self._prev
-        guess, flags = None, 0
         profile = self._motion.profile(image)
         if len(idx):
-            p0 = self.current_px[idx].astype(np.float32)
+            x0, y0, x1, y1 = self._roi  # LK and warp only where tracks can be
+            prev, cur = self._prev[y0:y1, x0:x1], image[y0:y1, x0:x1]
+            origin = np.array((x0, y0), np.float32)
+            p0 = self.current_px[idx].astype(np.float32) - origin
+            guess, flags = None, 0
             shift = self._motion.shift(self._prev_profile, profile)
             if self._motion.omni and p.derotate and abs(shift) > p.derotate_min:
                 M = self._motion.rotation(shift)
-                prev = cv2.warpAffine(self._prev, M, image.shape[::-1])
+                M[:, 2] += M[:, :2] @ origin - origin  # the same map in the region
+                prev = cv2.warpAffine(prev, M, cur.shape[::-1])
                 p0 = p0 @ M[:, :2].T.astype(np.float32) + M[:, 2].astype(np.float32)
             elif not self._motion.omni:
                 guess = (p0 + np.array((shift, 0.0), np.float32)).reshape(-1, 1, 2)
                 flags = cv2.OPTFLOW_USE_INITIAL_FLOW
-            crit = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 20, 0.01)
             p1, status, err = cv2.calcOpticalFlowPyrLK(
                 prev,
-                image,
+                cur,
                 p0.reshape(-1, 1, 2),
                 guess,
                 winSize=(p.window, p.window),
                 maxLevel=p.levels,
-                criteria=crit,
+                criteria=_LK_CRITERIA,
                 flags=flags,
             )
-            p1 = p1.reshape(-1, 2)
+            p1 = p1.reshape(-1, 2) + origin
             ok = (status.ravel() == 1) & (err.ravel() < p.max_lk_error)
             ok &= np.isfinite(p1).all(1)
             h, w = image.shape
