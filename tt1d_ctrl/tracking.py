@@ -21,9 +21,9 @@
    Lucas-Kanade (``cv2.calcOpticalFlowPyrLK``). A track is lost when LK fails, its
    matching error exceeds ``max_lk_error``, or it leaves the detection mask (the
    mirror's annulus, or the image for a pinhole).
-4. **Recovery.** Every ``redetect_every`` frames while tracks are lost and the last
-   verification was determined (at once when fewer than ``min_tracks`` are left),
-   the current image is re-detected and the
+4. **Recovery.** Every ``redetect_every`` frames while tracks are lost (at once when
+   fewer than ``min_tracks`` are left; not while the verification is undetermined
+   after having been determined), the current image is re-detected and the
    target descriptors of the correspondences are re-matched to it; a match counts
    only if its bearing triplet fits the last determined tensor (Sampson error below
    the RANSAC threshold). With an omnidirectional camera and a determined tensor
@@ -398,12 +398,12 @@ class FeatureTracker:
         lost = np.flatnonzero(~self.alive & ~self.rejected)
         if not len(lost) or self.n_alive >= self.params.max_tracks:
             return
-        if not force and (
-            self._since_redetect < self.params.redetect_every or not self.determined
-        ):
-            # An undetermined tensor (camera 2 next to camera 1 or 3) is no gate:
-            # the stale one rejected every match in the last 6 re-detections of
-            # sims/paper_ib_rendered.toml (~75 ms each), so wait for a determined one.
+        stale = not self.determined and self._last_T is not None
+        if not force and (self._since_redetect < self.params.redetect_every or stale):
+            # Undetermined now (camera 2 next to camera 1 or 3), the last determined
+            # tensor is a stale gate: it rejected every match in the last 6
+            # re-detections of sims/paper_ib_rendered.toml (~75 ms each). Never
+            # determined, the matches are not gated (as before the first tensor).
             return
         self._since_redetect = 0
         self.redetections += 1
