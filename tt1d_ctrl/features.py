@@ -106,21 +106,25 @@ def _tiles(windows: NDArray[np.int_], shape: tuple[int, ...]) -> NDArray[np.int_
     rects = np.clip(windows, 0, [w, h, w, h])
     rects = rects[_area(rects) > 0]
     while True:
-        tiles: list[NDArray[np.int_]] = []
+        tiles = np.empty_like(rects)  # the first m rows are the tiles so far
+        area = np.empty(len(rects), dtype=rects.dtype)
+        m = 0
         for r in rects:
-            if tiles:
-                t = np.array(tiles)
+            if m:
+                t = tiles[:m]
                 box = np.concatenate(
                     (np.minimum(t[:, :2], r[:2]), np.maximum(t[:, 2:], r[2:])), axis=1
                 )
-                fits = np.flatnonzero(_area(box) <= _area(t) + _area(r))
+                fits = np.flatnonzero(_area(box) <= area[:m] + _area(r))
                 if len(fits):
                     tiles[fits[0]] = box[fits[0]]
+                    area[fits[0]] = _area(box[fits[0]])
                     continue
-            tiles.append(r)
-        if len(tiles) == len(rects):
-            return np.array(tiles, int).reshape(-1, 4)
-        rects = np.array(tiles, int)
+            tiles[m], area[m] = r, _area(r)
+            m += 1
+        if m == len(rects):
+            return tiles[:m].astype(int).reshape(-1, 4)
+        rects = tiles[:m].copy()
 
 
 def detect_in_windows(
