@@ -72,7 +72,7 @@ def test_failure_is_recorded_and_reproduces_alone(tmp_path):
     alone = json.loads((out / "summary.json").read_text())
     assert alone["position_error_m"] == pytest.approx(
         failure["position_error_m"], rel=1e-9, abs=1e-12
-    )  # the command prints 9 significant digits of the start pose
+    )  # the command prints the start pose to 17 significant digits
 
 
 def test_sweep_command_writes_outputs(tmp_path):

@@ -185,7 +185,9 @@ def _rendering(quick: bool) -> dict[str, float | None]:
     k = 0
     while k < limit and not frame(k)[2]:  # warm-up: up to the first re-detection
         k += 1
-    render, track, redetect = [], [], []
+    render: list[float] = []
+    track: list[float] = []
+    redetect: list[float] = []
     for _ in range(cycles):
         for _ in range(limit):
             k += 1

@@ -11,11 +11,17 @@ A campaign draws ``runs`` variations of a scenario from its ``[sweep]`` table:
     phi_deg = [-30.0, 30.0]      # start heading range (deg)
     noise_deg = [0.0, 0.5]       # bearing noise std range (deg)
     outlier_fraction = [0.0, 0.2]
+    ell_error_m = [-0.02, 0.02]  # error of the camera offset the controller assumes (m)
+    center_error_u_px = [-3.0, 3.0]  # error of the known projection centre (px)
+    center_error_v_px = [-3.0, 3.0]
+    camera = ["ideal", "rendered"]   # with and without rendering (a choice per run)
     grid_points = 3              # values per swept quantity in "grid" mode
 
-A quantity left out keeps the scenario's value. Run ``i`` gets seed ``seed + i``, so
-any run (a failure, say) can be rerun alone with ``tt1d simulate`` and the printed
-arguments. Runs execute in a process pool, each worker on one BLAS/OpenCV thread.
+A quantity left out keeps the scenario's value. Ranges are drawn uniformly (grid:
+``grid_points`` values each); ``camera`` lists modes to choose from (grid: each).
+Run ``i`` gets seed ``seed + i``, so any run (a failure, say) can be rerun alone with
+``tt1d simulate`` and the printed arguments (``--set`` for the calibration errors).
+Runs execute in a process pool, each worker on one BLAS/OpenCV thread.
 """
 
 from __future__ import annotations
@@ -26,7 +32,7 @@ import os
 import tomllib
 from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -37,16 +43,36 @@ from tt1d_ctrl.scenario_io import _number
 
 __all__ = ["SweepSpec", "load_sweep", "plan_runs", "run_campaign", "summarize_campaign"]
 
-_RANGES = ("x_m", "y_m", "phi_deg", "noise_deg", "outlier_fraction")
+_RANGES = (
+    "x_m",
+    "y_m",
+    "phi_deg",
+    "noise_deg",
+    "outlier_fraction",
+    "ell_error_m",
+    "center_error_u_px",
+    "center_error_v_px",
+)
+_CHOICES = {"camera": ("ideal", "rendered")}
+#: Swept quantities set through ``tt1d simulate --set`` in a rerun command.
+_SETTINGS = {
+    "outlier_fraction": "sensor.outlier_fraction",
+    "ell_error_m": "robot.ell_error_m",
+}
 
 
 @dataclass(frozen=True, slots=True)
 class SweepSpec:
-    """What a campaign varies: ``ranges`` name -> (low, high), in the key's unit."""
+    """What a campaign varies.
+
+    ``ranges``: name -> (low, high), in the key's unit; ``choices``: name -> the
+    options to choose from (``camera``: modes).
+    """
 
     mode: str
     ranges: dict[str, tuple[float, float]]
     grid_points: int = 3
+    choices: dict[str, tuple[str, ...]] = field(default_factory=dict)
 
 
 def load_sweep(path: str | Path) -> tuple[Scenario, SweepSpec]:
@@ -79,11 +105,22 @@ def load_sweep(path: str | Path) -> tuple[Scenario, SweepSpec]:
     if mode not in ("random", "grid"):
         raise ValueError(f"sweep.mode = {mode!r}: expected 'random' or 'grid'")
     ranges: dict[str, tuple[float, float]] = {}
+    choices: dict[str, tuple[str, ...]] = {}
     for key, value in table.items():
         if key in ("mode", "grid_points"):
             continue
+        if key in _CHOICES:
+            options = _CHOICES[key]
+            ok = isinstance(value, list) and value and set(value) <= set(options)
+            if not ok or len(set(value)) != len(value):
+                raise ValueError(
+                    f"sweep.{key} = {value!r}: expected a list of distinct values "
+                    f"among {', '.join(repr(o) for o in options)}"
+                )
+            choices[key] = tuple(value)
+            continue
         if key not in _RANGES:
-            expected = ", ".join(("mode", "grid_points", *_RANGES))
+            expected = ", ".join(("mode", "grid_points", *_RANGES, *_CHOICES))
             raise ValueError(f"unknown key 'sweep.{key}'; expected one of {expected}")
         if not isinstance(value, list) or len(value) != 2:
             raise ValueError(f"sweep.{key} = {value!r}: expected [low, high]")
@@ -94,7 +131,7 @@ def load_sweep(path: str | Path) -> tuple[Scenario, SweepSpec]:
     points = table.get("grid_points", 3)
     if isinstance(points, bool) or not isinstance(points, int) or points < 1:
         raise ValueError(f"sweep.grid_points = {points!r}: expected an integer >= 1")
-    return sc, SweepSpec(mode, ranges, points)
+    return sc, SweepSpec(mode, ranges, points, choices)
 
 
 def plan_runs(sc: Scenario, spec: SweepSpec, runs: int, seed: int) -> list[dict]:
@@ -128,14 +165,23 @@ def plan_runs(sc: Scenario, spec: SweepSpec, runs: int, seed: int) -> list[dict]
         raise ValueError(f"--runs must be >= 1, got {runs}")
     rng = np.random.default_rng(seed)
     keys = sorted(spec.ranges)
+    picks = sorted(spec.choices)
     if spec.mode == "grid":
-        axes = [np.linspace(*spec.ranges[k], spec.grid_points) for k in keys]
+        axes: list[list] = [
+            [float(v) for v in np.linspace(*spec.ranges[k], spec.grid_points)]
+            for k in keys
+        ]
+        axes += [list(spec.choices[k]) for k in picks]
         design = list(itertools.product(*axes)) or [()]
         rows = [design[i % len(design)] for i in range(runs)]
     else:
-        rows = [tuple(rng.uniform(*spec.ranges[k]) for k in keys) for _ in range(runs)]
+        rows = []
+        for _ in range(runs):  # draws in a fixed order: ranges, then choices
+            row: list[Any] = [float(rng.uniform(*spec.ranges[k])) for k in keys]
+            row += [spec.choices[k][rng.integers(len(spec.choices[k]))] for k in picks]
+            rows.append(tuple(row))
     return [
-        {"seed": seed + i, **dict(zip(keys, map(float, row), strict=True))}
+        {"seed": seed + i, **dict(zip(keys + picks, row, strict=True))}
         for i, row in enumerate(rows)
     ]
 
@@ -152,6 +198,16 @@ def _scenario_for(sc: Scenario, run: dict) -> Scenario:
         changes["sensor__noise"] = math.radians(run["noise_deg"])
     if "outlier_fraction" in run:
         changes["sensor__outlier_fraction"] = run["outlier_fraction"]
+    if "ell_error_m" in run:
+        changes["robot__ell_error"] = run["ell_error_m"]
+    if "center_error_u_px" in run or "center_error_v_px" in run:
+        du, dv = sc.camera.center_error
+        changes["camera__center_error"] = (
+            run.get("center_error_u_px", du),
+            run.get("center_error_v_px", dv),
+        )
+    if "camera" in run:
+        changes["camera__mode"] = run["camera"]
     return sc.with_overrides(**changes)
 
 
@@ -166,6 +222,8 @@ def _one_run(args: tuple[Scenario, dict]) -> dict:
         "x0": [one.robot.x0[0], one.robot.x0[1], math.degrees(one.robot.x0[2])],
         "noise_deg": math.degrees(one.sensor.noise),
     }
+    if any(one.camera.center_error):
+        run["center_error"] = list(one.camera.center_error)
     try:
         res = simulate(one)
     except (ValueError, RuntimeError, ArithmeticError) as exc:
@@ -295,6 +353,37 @@ def _percentiles(values: list[float]) -> dict[str, float] | None:
     }
 
 
+def rerun_command(run: dict, scenario_path: str) -> str:
+    """The ``tt1d simulate`` command that repeats one run of a campaign alone.
+
+    Parameters
+    ----------
+    run : dict
+        A result of :func:`run_campaign` (its seed, start, noise and swept values).
+    scenario_path : str
+        The scenario file, as written in the command.
+
+    Returns
+    -------
+    str
+        The command line (``--set`` for the swept calibration errors).
+    """
+    x, y, phi = run["x0"]
+    cmd = (
+        f"tt1d simulate {scenario_path} --seed {run['seed']} "
+        f"--x0 {x:.17g} {y:.17g} {phi:.17g} --noise-deg {run['noise_deg']:.17g}"
+    )
+    for key, target in _SETTINGS.items():
+        if key in run:
+            cmd += f" --set {target}={run[key]:.17g}"
+    if "center_error" in run:
+        du, dv = run["center_error"]
+        cmd += f" --set camera.center_error_px=[{du:.17g},{dv:.17g}]"
+    if "camera" in run:
+        cmd += f" --camera {run['camera']}"
+    return cmd
+
+
 def summarize_campaign(results: list[dict], scenario_path: str) -> dict:
     """The statistics of ``campaign.json``, with each failure's rerun command.
 
@@ -318,14 +407,7 @@ def summarize_campaign(results: list[dict], scenario_path: str) -> dict:
     for r in results:
         if r["converged"]:
             continue
-        x, y, phi = r["x0"]
-        cmd = (
-            f"tt1d simulate {scenario_path} --seed {r['seed']} "
-            f"--x0 {x:.9g} {y:.9g} {phi:.9g} --noise-deg {r['noise_deg']:.9g}"
-        )
-        if "outlier_fraction" in r:
-            cmd += f"  # with sensor.outlier_fraction = {r['outlier_fraction']:.6g}"
-        failures.append({**r, "rerun": cmd})
+        failures.append({**r, "rerun": rerun_command(r, scenario_path)})
     times = [r["convergence_time_s"] for r in ok if r["convergence_time_s"] is not None]
     return {
         "runs": len(results),

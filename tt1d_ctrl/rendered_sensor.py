@@ -19,6 +19,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
+from dataclasses import replace
 from pathlib import Path
 from typing import Any, Final
 
@@ -37,7 +38,7 @@ from tt1d_ctrl.render import Renderer, RenderParams
 from tt1d_ctrl.scenario import CameraParams, SensorParams
 from tt1d_ctrl.tracking import FeatureTracker, TrackerParams
 
-__all__ = ["FrameSink", "FrameWriter", "RenderedSensor", "make_camera"]
+__all__ = ["FrameSink", "FrameWriter", "RenderedSensor", "known_camera", "make_camera"]
 
 #: Receives ``(step, annotated BGR image)`` for every measured frame.
 FrameSink = Callable[[int, NDArray[np.uint8]], None]
@@ -74,6 +75,32 @@ def make_camera(p: CameraParams) -> Camera:
     f = p.focal if p.focal is not None else (130.0, 130.0)
     K = np.array([[f[0], 0.0, p.center[0]], [0.0, f[1], p.center[1]], [0, 0, 1]])
     return OmniCamera(K=K, xi=p.xi, D=np.array(p.distortion), image_size=size, **mount)
+
+
+def known_camera(p: CameraParams) -> Camera:
+    """The camera model the robot knows: :func:`make_camera` with ``center_error``.
+
+    Its projection centre is ``center + center_error`` (px); images are made with the
+    true model of :func:`make_camera`, bearings computed with this one.
+
+    Parameters
+    ----------
+    p : CameraParams
+        The ``[camera]`` table.
+
+    Returns
+    -------
+    OmniCamera or PerspectiveCamera
+        The same model as :func:`make_camera` (that very model when the error is 0).
+    """
+    true = make_camera(p)
+    if not any(p.center_error):
+        return true
+    assert isinstance(true, OmniCamera | PerspectiveCamera)
+    K = true.K.copy()
+    K[0, 2] += p.center_error[0]
+    K[1, 2] += p.center_error[1]
+    return replace(true, K=K)
 
 
 class RenderedSensor:
@@ -146,7 +173,7 @@ class RenderedSensor:
         self.renderer.frames_rendered = 0  # the occluder's clock starts at step 0
         rng = np.random.default_rng([seed, 3])
         self.tracker = FeatureTracker(
-            self.camera,
+            known_camera(camera),  # bearings from the centre the robot knows
             self.params,
             f3.image,
             f1.image,

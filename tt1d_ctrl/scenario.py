@@ -43,13 +43,16 @@ class RobotParams:
     """The camera-robot (eq. (1)) and its actuators.
 
     Attributes: ``x0`` true start pose of the camera (m, m, rad); ``ell`` camera offset
-    ahead of the axle (m); ``v_max`` (m/s), ``omega_max`` (rad/s) velocity limits;
+    ahead of the axle (m); ``ell_error`` (m) error of the offset the controllers and
+    the filter assume (they use :attr:`ell_model` ``= ell + ell_error``, the robot
+    moves with ``ell``); ``v_max`` (m/s), ``omega_max`` (rad/s) velocity limits;
     ``actuation_rate`` (Hz) highest rate at which the robot accepts a new command;
     ``noise_v`` (m/s), ``noise_omega`` (rad/s) standard deviations of actuator noise.
     """
 
     x0: tuple[float, float, float] = field(metadata=_pose_meta("x0"))
     ell: float = field(default=0.0, metadata=_key("ell_m", "m"))
+    ell_error: float = field(default=0.0, metadata=_key("ell_error_m", "m"))
     v_max: float = field(default=0.5, metadata=_key("v_max_mps", "m/s", gt=0))
     omega_max: float = field(
         default=1.0, metadata=_key("omega_max_radps", "rad/s", gt=0)
@@ -61,6 +64,11 @@ class RobotParams:
     noise_omega: float = field(
         default=0.0, metadata=_key("noise_omega_radps", "rad/s", ge=0)
     )
+
+    @property
+    def ell_model(self) -> float:
+        """The offset (m) the controllers and the filter use: ``ell + ell_error``."""
+        return self.ell + self.ell_error
 
 
 @dataclass(frozen=True, slots=True)
@@ -148,27 +156,30 @@ class CameraParams:
     """Where the bearings come from: the ideal sensor, or rendered camera images.
 
     ``mode``: ``"ideal"`` (bearings of the landmarks with the ``[sensor]`` errors) or
-    ``"rendered"`` (markers rendered into 8-bit images, matched, tracked and turned
-    into bearings with the projection centre only; ``sensor.noise_deg``,
-    ``outlier_fraction`` and ``dropout_fraction`` are then unused: the errors are
-    those of the image chain). ``model``: ``"omni"`` (unified sphere model,
-    ``cv2.omnidir`` conventions) or ``"perspective"`` (pinhole looking forward).
-    ``calibration``: a ``cv2.omnidir.calibrate`` result (``.yml``/``.xml``/``.npz``,
-    path relative to the working folder) that replaces ``focal``, ``center``, ``xi``,
-    ``distortion`` and ``image_size``. ``image_size`` (px), ``center`` projection
-    centre (px), ``focal`` (px; None: 130 omni, 400 perspective), ``xi``,
-    ``distortion`` (k1, k2, p1, p2), ``height`` of the viewpoint above the ground (m),
-    ``mirrored`` (a camera looking up into the mirror: the image is a mirror image of
-    a top view), ``forward`` image angle of the heading (rad, from +u towards +v),
-    ``rim_radius``/``blind_radius`` of the mirror's annulus (px). Rendering:
-    ``marker_size`` (m), ``noise`` (grey levels), ``blur`` (px); an ``occluder_width``
-    wedge (rad) fixed to the robot at ``occluder_bearing`` (rad) from
-    ``occluder_start`` (s); random occlusions of ``occlusion_fraction`` of the time,
-    ``occlusion_frames`` long on average. Tracking: ``detector``, ``max_tracks``,
-    ``min_tracks`` (fewer verified tracks stop the run), ``redetect_every`` (frames),
-    ``ransac_threshold`` (rad) of the per-step verification (the image chain's
-    bearings are accurate to ~0.1 deg; ``sensor.ransac_threshold_deg`` suits the
-    ideal sensor's noise).
+    ``"rendered"`` (markers rendered into 8-bit images, matched, tracked and turned into
+    bearings with the projection centre only; ``sensor.noise_deg``, ``outlier_fraction``
+    and ``dropout_fraction`` are then unused: the errors are those of the image chain).
+    ``model``: ``"omni"`` (unified sphere model, ``cv2.omnidir`` conventions) or
+    ``"perspective"`` (pinhole looking forward). ``calibration``: a
+    ``cv2.omnidir.calibrate`` result (``.yml``/``.xml``/``.npz``, path relative to the
+    working folder) that replaces ``focal``, ``center``, ``xi``, ``distortion`` and
+    ``image_size``. ``image_size`` (px), ``center`` projection centre (px), ``focal``
+    (px; None: 130 omni, 400 perspective), ``xi``, ``distortion`` (k1, k2, p1, p2),
+    ``center_error`` (px) error of the projection centre the robot knows: images are
+    made with ``center``, bearings computed from ``center + center_error`` (with ``mode
+    = "ideal"`` too: the landmarks are then projected with the omnidirectional model,
+    and each bearing moves as the pixel's image angle about the wrong centre does),
+    ``height`` of the viewpoint above the ground (m), ``mirrored`` (a camera looking up
+    into the mirror: the image is a mirror image of a top view), ``forward`` image angle
+    of the heading (rad, from +u towards +v), ``rim_radius``/``blind_radius`` of the
+    mirror's annulus (px). Rendering: ``marker_size`` (m), ``noise`` (grey levels),
+    ``blur`` (px); an ``occluder_width`` wedge (rad) fixed to the robot at
+    ``occluder_bearing`` (rad) from ``occluder_start`` (s); random occlusions of
+    ``occlusion_fraction`` of the time, ``occlusion_frames`` long on average. Tracking:
+    ``detector``, ``max_tracks``, ``min_tracks`` (fewer verified tracks stop the run),
+    ``redetect_every`` (frames), ``ransac_threshold`` (rad) of the per-step verification
+    (the image chain's bearings are accurate to ~0.1 deg;
+    ``sensor.ransac_threshold_deg`` suits the ideal sensor's noise).
     """
 
     mode: str = field(
@@ -195,6 +206,9 @@ class CameraParams:
     mirrored: bool = field(default=True, metadata=_key("mirrored", None, boolean=True))
     forward: float = field(
         default=-math.pi / 2, metadata=_key("forward_deg", "deg", scale=_DEG)
+    )
+    center_error: tuple[float, float] = field(
+        default=(0.0, 0.0), metadata=_key("center_error_px", "px", length=2)
     )
     rim_radius: float = field(default=280.0, metadata=_key("rim_px", "px", gt=0))
     blind_radius: float = field(default=30.0, metadata=_key("blind_px", "px", ge=0))

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 import tomllib
+from collections.abc import Mapping
 from dataclasses import MISSING, fields
 from pathlib import Path
 from typing import Any
@@ -193,6 +194,17 @@ def validate(sc: Scenario) -> Scenario:
             "robot.ell_m = 0: the IO-linearising law (13) is singular for ell = 0 "
             "(det M = ell); the position-based scheme needs a camera offset"
         )
+    if sc.scheme == "pb" and sc.robot.ell_model == 0:
+        raise ValueError(
+            f"robot.ell_error_m = {sc.robot.ell_error}: the controller's offset "
+            "ell_m + ell_error_m = 0 makes law (13) singular"
+        )
+    if any(sc.camera.center_error) and sc.camera.mode == "ideal":
+        if sc.camera.model != "omni":
+            raise ValueError(
+                "camera.center_error_px with camera.mode = 'ideal' needs "
+                "camera.model = 'omni' (the ideal sensor projects every landmark)"
+            )
     return sc
 
 
@@ -218,13 +230,19 @@ def parse_scenario(data: dict[str, Any]) -> Scenario:
     return validate(_build(Scenario, data, ""))
 
 
-def load_scenario(path: str | Path) -> Scenario:
+def load_scenario(
+    path: str | Path, settings: Mapping[str, Any] | None = None
+) -> Scenario:
     """Read and validate a scenario TOML file.
 
     Parameters
     ----------
     path : str or Path
         The scenario file.
+    settings : mapping, optional
+        Keys to set before validation, as the file would: ``"table.key"`` (or a
+        top-level ``"key"``) to a TOML value in the key's unit, e.g.
+        ``{"robot.ell_error_m": 0.01, "camera.center_error_px": [2.0, 0.0]}``.
 
     Returns
     -------
@@ -245,10 +263,26 @@ def load_scenario(path: str | Path) -> Scenario:
     except tomllib.TOMLDecodeError as exc:
         raise ValueError(f"{p}: not valid TOML ({exc})") from None
     data.pop("sweep", None)  # the campaign table, read by tt1d_ctrl.campaign
+    for key, value in (settings or {}).items():
+        _set(data, key, value)
     try:
         return parse_scenario(data)
     except ValueError as exc:
         raise ValueError(f"{p}: {exc}") from None
+
+
+def _set(data: dict[str, Any], key: str, value: Any) -> None:
+    """Set ``table.key`` (or ``key``) in parsed TOML; the parser checks the rest."""
+    *tables, name = key.split(".")
+    if not name or len(tables) > 1 or (tables and not tables[0]):
+        raise ValueError(f"cannot set {key!r}: expected KEY or TABLE.KEY")
+    target = data
+    if tables:
+        sub = data.setdefault(tables[0], {})
+        if not isinstance(sub, dict):
+            raise ValueError(f"cannot set {key!r}: {tables[0]!r} is not a table")
+        target = sub
+    target[name] = value
 
 
 def scenario_from_dict(data: dict[str, Any]) -> Scenario:

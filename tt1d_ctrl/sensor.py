@@ -27,9 +27,9 @@ from tt1d_ctrl.errors import DegenerateGeometryError
 from tt1d_ctrl.estimation import TensorEstimate, estimate_tensor
 from tt1d_ctrl.fixed_views import FixedViewsEstimator
 from tt1d_ctrl.functions import Evaluator
-from tt1d_ctrl.scenario import SensorParams
+from tt1d_ctrl.scenario import CameraParams, SensorParams
 
-__all__ = ["BearingSensor", "TensorMeasurement", "TensorMeter"]
+__all__ = ["BearingSensor", "CentreError", "TensorMeasurement", "TensorMeter"]
 
 _TARGET = np.zeros(3)
 
@@ -47,6 +47,11 @@ class BearingSensor:
         Noise (rad), outlier and dropout fractions.
     rng : numpy.random.Generator
         Source of every random error.
+    camera : CameraParams, optional
+        Only its ``center_error`` (px) is used: when nonzero, every landmark is
+        projected with the omnidirectional model of ``camera`` and its bearing moves
+        by the change of its image angle about ``center + center_error`` instead of
+        ``center`` (the error a wrong projection centre makes, without rendering).
     """
 
     def __init__(
@@ -55,12 +60,17 @@ class BearingSensor:
         camera1: NDArray[np.float64],
         params: SensorParams,
         rng: np.random.Generator,
+        *,
+        camera: CameraParams | None = None,
     ) -> None:
         self.landmarks = np.asarray(landmarks, dtype=float)
         self.params = params
         self._rng = rng
         self._xy = self.landmarks[:, :2].copy()
         self._z = self._xy[:, 1] + 1j * self._xy[:, 0]  # y + i x, see _view
+        self._centre: CentreError | None = None
+        if camera is not None and any(camera.center_error):
+            self._centre = CentreError(camera, self.landmarks)
         bearings(camera1, self._xy)  # validates the landmarks and camera 1 once
         self.theta1 = self._view(camera1)
         self.theta3 = self._view(_TARGET)
@@ -71,6 +81,8 @@ class BearingSensor:
         rel = self._z - complex(pose[1], pose[0])
         rel *= complex(math.cos(pose[2]), math.sin(pose[2]))
         theta = np.angle(rel)
+        if self._centre is not None:
+            theta += self._centre(pose)
         if self.params.noise > 0:
             theta = theta + self.params.noise * self._rng.standard_normal(theta.shape)
         return wrap_angle(theta)
@@ -126,6 +138,50 @@ class BearingSensor:
             theta2 = theta2.copy()
             theta2[index[wrong]] = self._rng.uniform(-np.pi, np.pi, int(wrong.sum()))
         return self.theta1[index], theta2[index], self.theta3[index], index
+
+
+class CentreError:
+    """Bearing errors (rad) that a wrong projection centre makes, per landmark.
+
+    Parameters
+    ----------
+    camera : CameraParams
+        An omnidirectional camera (``model = "omni"``); ``center`` is the true
+        projection centre, ``center + center_error`` the one bearings use (px).
+    landmarks : ndarray, shape (n, 3)
+        Landmark positions (m), heights included (they set the image radius).
+    """
+
+    def __init__(self, camera: CameraParams, landmarks: NDArray[np.float64]) -> None:
+        from tt1d_ctrl.rendered_sensor import known_camera, make_camera  # OpenCV
+
+        self.true = make_camera(camera)
+        self.known = known_camera(camera)
+        self.landmarks = landmarks
+
+    def __call__(self, pose: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Error (rad) of each landmark's bearing from ``pose`` (m, m, rad), (n,).
+
+        Parameters
+        ----------
+        pose : ndarray, shape (3,)
+            True pose of the view (m, m, rad).
+
+        Returns
+        -------
+        ndarray, shape (n,)
+            ``bearing(pixel; center + center_error) - bearing(pixel; center)``,
+            wrapped to (-pi, pi]; 0 for a landmark the model cannot image (too steep
+            above the mirror: its image radius grows without bound towards that
+            limit, where a centre error no longer moves the image angle).
+        """
+        uv, _ = self.true.project(pose, self.landmarks)
+        imaged = np.isfinite(uv).all(axis=1)
+        error = np.zeros(uv.shape[0])
+        error[imaged] = wrap_angle(
+            self.known.bearing(uv[imaged]) - self.true.bearing(uv[imaged])
+        )
+        return error
 
 
 @dataclass(frozen=True, slots=True)

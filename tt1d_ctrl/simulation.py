@@ -146,7 +146,9 @@ class _Measure:
                 frames=frames,
             )
         else:
-            self.sensor = BearingSensor(sc.scene.landmarks(), camera1, sc.sensor, rng)
+            self.sensor = BearingSensor(
+                sc.scene.landmarks(), camera1, sc.sensor, rng, camera=sc.camera
+            )
         with_cov = sc.scheme == "pb" and sc.pb.measurement_noise == "estimated"
         self.meter = TensorMeter(sc.sensor, camera1, seed=sc.seed, covariance=with_cov)
         self.analytic = sc.sensor.mode == "analytic"
@@ -252,7 +254,7 @@ def simulate(
 
 
 def _ib_stepper(sc: Scenario, res: SimulationResult, robot: Robot, period: float):
-    ctrl = SlidingModeController(sc.ib, sc.robot.ell)
+    ctrl = SlidingModeController(sc.ib, sc.robot.ell_model)
     res.events.update(loop_closed_s=None)
     remaining: list[float] = []  # the bearing still to turn, once measured
 
@@ -298,7 +300,8 @@ def make_filter(sc: Scenario, camera1: NDArray[np.float64]):
     ----------
     sc : Scenario
         The scenario: its ``pb`` table (filter kind, period, noise and prior
-        standard deviations), ``robot.ell`` (m) and ``scene.camera1``.
+        standard deviations), ``robot.ell_model`` (m, the offset the filter assumes)
+        and ``scene.camera1``.
     camera1 : ndarray, shape (3,)
         The pose of camera 1 (m, m, rad), used when it is not the start view.
 
@@ -317,7 +320,7 @@ def make_filter(sc: Scenario, camera1: NDArray[np.float64]):
     c1_hat = prior.copy() if sc.scene.camera1 == "initial" else camera1
     params = FilterParams(
         Ts=p.Ts,
-        ell=sc.robot.ell,
+        ell=sc.robot.ell_model,
         c1=c1_hat,
         Q=np.diag(np.square(p.process_sigma)),
         R=np.eye(3) * p.measurement_sigma**2,
@@ -335,7 +338,7 @@ def _pb_stepper(
     p = sc.pb
     ekf, prior = make_filter(sc, camera1)
     floor = np.eye(3) * p.measurement_sigma**2
-    ctrl = IOLinearizingController(p, sc.robot.ell)
+    ctrl = IOLinearizingController(p, sc.robot.ell_model)
     ctrl.start(0.0, prior)
 
     def step(k: int, t: float, m: TensorMeasurement) -> NDArray[np.float64]:

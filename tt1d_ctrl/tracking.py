@@ -273,7 +273,7 @@ class FeatureTracker:
             if self._motion.omni and p.derotate and abs(shift) > p.derotate_min:
                 M = self._motion.rotation(shift)
                 M[:, 2] += M[:, :2] @ origin - origin  # the same map in the region
-                prev = cv2.warpAffine(prev, M, cur.shape[::-1])
+                prev = np.asarray(cv2.warpAffine(prev, M, cur.shape[::-1]), np.uint8)
                 p0 = p0 @ M[:, :2].T.astype(np.float32) + M[:, 2].astype(np.float32)
             elif not self._motion.omni:
                 guess = (p0 + np.array((shift, 0.0), np.float32)).reshape(-1, 1, 2)

@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import argparse
 import sys
+import tomllib
 from collections.abc import Callable
+from typing import Any
 
 
 def new_parser(
@@ -37,3 +39,25 @@ def step_progress(
         bar.update(k - bar.n)
 
     return progress, bar.close
+
+
+def parse_settings(items: list[str]) -> dict[str, Any]:
+    """``["robot.ell_error_m=0.01", ...]`` -> ``{"robot.ell_error_m": 0.01, ...}``.
+
+    Each VALUE is read as a TOML value (``0.01``, ``[2, 0]``, ``true``, ``"omni"``);
+    a bare word that is not one is taken as a string (``camera.mode=rendered``).
+    ``ValueError`` (one line) for an item without ``=``.
+    """
+    out: dict[str, Any] = {}
+    for item in items:
+        key, sep, text = item.partition("=")
+        if not sep or not key.strip():
+            raise ValueError(
+                f"--set {item!r}: expected KEY=VALUE, e.g. robot.ell_m=0.1"
+            )
+        try:
+            value = tomllib.loads(f"v = {text.strip()}")["v"]
+        except tomllib.TOMLDecodeError:
+            value = text.strip()
+        out[key.strip()] = value
+    return out

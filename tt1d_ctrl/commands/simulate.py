@@ -8,7 +8,7 @@ import math
 import sys
 from pathlib import Path
 
-from tt1d_ctrl.commands import new_parser, step_progress
+from tt1d_ctrl.commands import new_parser, parse_settings, step_progress
 
 HELP = """\
 Run a closed-loop scenario (a TOML file, see sims/) and write into the output folder:
@@ -68,6 +68,14 @@ def add_parser(sub: argparse._SubParsersAction, name: str, help_text: str) -> No
     )
     p.add_argument("--duration", type=float, help="simulated time (s)")
     p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="set a scenario key as the file would, in its unit (repeatable), e.g. "
+        "--set robot.ell_error_m=0.01 --set camera.center_error_px=[2,0]",
+    )
+    p.add_argument(
         "--out", type=Path, default=Path("runs/latest"), help="output folder"
     )
     p.add_argument("--force", action="store_true", help="overwrite the output folder")
@@ -112,7 +120,7 @@ def run(args: argparse.Namespace) -> int:
     """Simulate, write the outputs, print a summary; return the exit code."""
     from tt1d_ctrl.scenario import load_scenario
 
-    sc = load_scenario(args.scenario)
+    sc = load_scenario(args.scenario, parse_settings(args.set))
     changes = _overrides(args)
     if changes:
         sc = sc.with_overrides(**changes)
