@@ -155,3 +155,31 @@ def test_rendered_images_use_the_true_centre_and_bearings_the_known_one():
     np.testing.assert_allclose(
         sensor.theta3, known.bearing(sensor.tracker.target_px), atol=1e-12
     )
+
+
+def test_sweep_command_plots_calibration_errors(tmp_path):
+    path = _sweep_file(
+        tmp_path,
+        "ell_error_m = [-0.01, 0.01]\ncenter_error_v_px = [-2, 2]\n"
+        'camera = ["ideal"]\n',
+    )
+    out = tmp_path / "sw"
+    assert (
+        main(
+            [
+                "sweep",
+                str(path),
+                "--runs",
+                "2",
+                "--workers",
+                "1",
+                "--out",
+                str(out),
+                "--quiet",
+            ]
+        )
+        == 0
+    )
+    data = json.loads((out / "campaign.json").read_text())
+    assert data["success_by_camera"]["ideal"]["runs"] == 2
+    assert (out / "calibration.png").stat().st_size > 0

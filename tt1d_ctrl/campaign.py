@@ -397,7 +397,8 @@ def summarize_campaign(results: list[dict], scenario_path: str) -> dict:
     Returns
     -------
     dict
-        ``runs``, ``success_rate`` (fraction), counts of ``errors`` and ``stopped``
+        ``runs``, ``success_rate`` (fraction), ``success_by_camera`` (runs and
+        success rate per camera mode, when swept), counts of ``errors`` and ``stopped``
         runs, percentiles (p50, p90, p95, max) of the final position error (m),
         orientation error (deg), convergence time (s) and chattering figures, the
         ``failures`` with a ``rerun`` command each, and all ``results``.
@@ -409,9 +410,14 @@ def summarize_campaign(results: list[dict], scenario_path: str) -> dict:
             continue
         failures.append({**r, "rerun": rerun_command(r, scenario_path)})
     times = [r["convergence_time_s"] for r in ok if r["convergence_time_s"] is not None]
+    by_camera = {}
+    for mode in sorted({r["camera"] for r in results if "camera" in r}):
+        group = [r["converged"] for r in results if r.get("camera") == mode]
+        by_camera[mode] = {"runs": len(group), "success_rate": sum(group) / len(group)}
     return {
         "runs": len(results),
         "success_rate": sum(r["converged"] for r in results) / max(1, len(results)),
+        "success_by_camera": by_camera,
         "errors": sum("error" in r for r in results),
         "stopped": sum(bool(r.get("stopped")) for r in results),
         "position_error_m": _percentiles([r["position_error_m"] for r in ok]),

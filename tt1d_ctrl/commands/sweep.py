@@ -11,18 +11,31 @@ from pathlib import Path
 from tt1d_ctrl.commands import new_parser
 
 HELP = """\
-Run many closed loops of a scenario, varying what its [sweep] table says (start
-pose, bearing noise, outlier fraction; uniform draws or a grid), in parallel, and
-write into the output folder:
-  campaign.json   success rate, percentiles of final errors, convergence time and
-                  chattering, every run's figures, and each failure with the
-                  'tt1d simulate' command that reruns it alone
-  starts.png      final position error over the start positions (failures marked)
-  noise.png       final position error against bearing noise
-Run i has seed SEED + i. See tt1d_ctrl/campaign.py for the [sweep] keys.
+Run many closed loops of a scenario, varying what its [sweep] table says, in
+parallel, and write into the output folder:
+  campaign.json    success rate (also per camera mode when swept), percentiles of
+                   final errors, convergence time and chattering, every run's
+                   figures, and each failure with the 'tt1d simulate' command that
+                   reruns it alone
+  starts.png       final position error over the start positions (failures marked)
+  noise.png        final position error against bearing noise
+  calibration.png  final errors against the calibration errors (when swept)
+Run i has seed SEED + i.
 
-example:
+[sweep] keys (a quantity left out keeps the scenario's value):
+  mode = "random"               uniform draws ("grid": full factorial design)
+  grid_points = 3               values per swept range in grid mode
+  x_m, y_m, phi_deg = [lo, hi]  start pose (m, m, deg)
+  noise_deg = [lo, hi]          bearing noise std (deg)
+  outlier_fraction = [lo, hi]   wrong correspondences per frame
+  ell_error_m = [lo, hi]        error of the camera offset the controller assumes (m)
+  center_error_u_px = [lo, hi]  error of the known projection centre (px), and
+  center_error_v_px = [lo, hi]    (with the ideal sensor: omnidirectional model)
+  camera = ["ideal", "rendered"]  modes to choose from, with and without rendering
+
+examples:
   tt1d sweep sims/sweep_ib.toml --runs 200 --workers 2 --seed 1 --out runs/sweep
+  tt1d sweep sims/sweep_pb_calibration.toml --runs 100 --out runs/calibration
 """
 
 
@@ -97,6 +110,40 @@ def _plots(summary: dict, out: Path) -> None:
     )
     ax.grid(alpha=0.3)
     fig.savefig(out / "noise.png", dpi=120)
+    plt.close(fig)
+    _calibration_plot(ok, out)
+
+
+def _calibration_plot(ok: list[dict], out: Path) -> None:
+    """Final errors against the swept calibration errors, if any were swept."""
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    panels = []
+    if "ell_error_m" in ok[0]:
+        panels.append(("error of ell (cm)", [100 * r["ell_error_m"] for r in ok]))
+    if "center_error_u_px" in ok[0] or "center_error_v_px" in ok[0]:
+        size = [float(np.hypot(*r.get("center_error", (0.0, 0.0)))) for r in ok]
+        panels.append(("|error of the projection centre| (px)", size))
+    if not panels:
+        return
+    conv = np.array([r["converged"] for r in ok])
+    colour = np.where(conv, "tab:blue", "tab:red")
+    fig, axes = plt.subplots(
+        2, len(panels), figsize=(4.5 * len(panels), 6), layout="constrained",
+        squeeze=False, sharex="col",
+    )  # fmt: skip
+    for j, (label, x) in enumerate(panels):
+        pos = axes[0, j]
+        pos.scatter(x, [100 * r["position_error_m"] for r in ok], s=15, c=colour)
+        deg = axes[1, j]
+        deg.scatter(x, [r["orientation_error_deg"] for r in ok], s=15, c=colour)
+        pos.set(ylabel="final position error (cm)")
+        deg.set(xlabel=label, ylabel="final heading error (deg)")
+        for ax in (pos, deg):
+            ax.grid(alpha=0.3)
+    fig.suptitle("Final errors against calibration errors (red: not converged)")
+    fig.savefig(out / "calibration.png", dpi=120)
     plt.close(fig)
 
 
