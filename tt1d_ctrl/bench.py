@@ -137,6 +137,13 @@ def run_benchmark(*, quick: bool = False, seed: int = 0) -> dict[str, float | No
 
         out[key] = 1e6 * _median_time(pb_step, number, reps)
     loop_reps = 3 if quick else 7
+    for sc in (sc_ib, sc_pb):  # a loop that stops early would time fewer steps
+        res = simulate(sc)
+        if res.stopped is not None or res.u.shape[0] != 400:
+            raise RuntimeError(
+                f"the {sc.scheme} benchmark loop ran {res.u.shape[0]} of 400 steps "
+                f"({res.stopped})"
+            )
     out["ib_loop_400_ms"] = 1e3 * _median_time(lambda: simulate(sc_ib), 1, loop_reps)
     out["pb_loop_400_ms"] = 1e3 * _median_time(lambda: simulate(sc_pb), 1, loop_reps)
     out.update(_rendering(quick))
