@@ -17,7 +17,9 @@ The fit itself (SVD, null vector, dimension, degeneracy, covariance) is the one 
 from __future__ import annotations
 
 import math
+from functools import cache
 
+import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -29,8 +31,9 @@ from tt1d_ctrl.estimation import (
     _Options,
     _result,
 )
+from tt1d_ctrl.functions import Evaluator
 
-__all__ = ["FixedViewsEstimator"]
+__all__ = ["FixedViewsEstimator", "rows_function"]
 
 
 class FixedViewsEstimator:
@@ -63,7 +66,7 @@ class FixedViewsEstimator:
         Fewer features than the method needs (5 or 7).
     """
 
-    __slots__ = ("_C", "_cos", "_opts", "_sin", "inliers", "n")
+    __slots__ = ("_opts", "_rows", "inliers", "n")
 
     def __init__(
         self,
@@ -92,8 +95,9 @@ class FixedViewsEstimator:
         self._opts.check(self.n)
         basis = NULL_K if calibrated else np.eye(8)
         K = basis.reshape(2, 2, 2, basis.shape[1])  # (i, j, k, unknown)
-        self._C = np.einsum("ni,nk,ijkc->jnc", x[0], x[2], K)  # (2, n, unknowns)
-        self._sin, self._cos = np.empty((self.n, 1)), np.empty((self.n, 1))
+        C = np.einsum("ni,nk,ijkc->jnc", x[0], x[2], K)  # (2, n, unknowns)
+        self._rows = Evaluator(rows_function(self.n, basis.shape[1]))
+        self._rows.inputs[1][...], self._rows.inputs[2][...] = C[0], C[1]
         self.inliers = np.ones(self.n, dtype=bool)
         self.inliers.setflags(write=False)
 
@@ -123,10 +127,24 @@ class FixedViewsEstimator:
                 f"theta2 must be a finite array of shape ({self.n},) (rad), got "
                 f"shape {np.shape(theta2)}"
             )
-        np.sin(theta2, out=self._sin[:, 0])
-        np.cos(theta2, out=self._cos[:, 0])
-        M = self._sin * self._C[0]
-        M += self._cos * self._C[1]
+        self._rows.inputs[0][...] = theta2
+        (M,) = self._rows.run()  # Fortran order: LAPACK takes it without a copy
         o = self._opts
         fit = _fit_system(M, o.calibrated, o.rank_tol)
         return _result(fit, self.inliers, None, o, 0)
+
+
+@cache
+def rows_function(n: int, k: int) -> ca.Function:
+    """``design_rows(theta2, C1, C2) -> M``: the rows from the current bearings.
+
+    ``M = sin(theta2) * C1 + cos(theta2) * C2`` row by row (n, k), with ``C1``,
+    ``C2`` (n, k) the contractions of views 1 and 3 (module docstring): the current
+    point is ``(sin theta2, cos theta2)`` (SPEC §1).
+    """
+    theta = ca.SX.sym("theta2", n)
+    C1, C2 = ca.SX.sym("C1", n, k), ca.SX.sym("C2", n, k)
+    M = ca.repmat(ca.sin(theta), 1, k) * C1 + ca.repmat(ca.cos(theta), 1, k) * C2
+    return ca.Function(
+        "design_rows", [theta, C1, C2], [M], ["theta2", "C1", "C2"], ["M"]
+    )

@@ -14,14 +14,17 @@ so that it ends near 0 (see :func:`tt1d_ctrl.references.path_reference`).
 
 from __future__ import annotations
 
+from functools import cache
+
+import casadi as ca
 import numpy as np
 from numpy.typing import NDArray
 
-from tt1d_ctrl.functions import Evaluator
+from tt1d_ctrl.functions import Evaluator, casadi_function
 from tt1d_ctrl.references import path_point, path_reference
 from tt1d_ctrl.scenario import PBParams
 
-__all__ = ["IOLinearizingController"]
+__all__ = ["IOLinearizingController", "io_law"]
 
 
 class IOLinearizingController:
@@ -53,9 +56,8 @@ class IOLinearizingController:
                     "must lie in (0, 2) (SPEC E11)"
                 )
         self.params = params
-        self._kx, self._ky = (float(k) for k in params.k)
-        self._io = Evaluator("io_linearization")
-        self._io.inputs[1][...] = ell
+        self._law = Evaluator(io_law())
+        self._law.inputs[3][...], self._law.inputs[4][...] = params.k, ell
         self.t0: float | None = None
         self.start_xy = np.zeros(2)
 
@@ -125,6 +127,33 @@ class IOLinearizingController:
         ref : ndarray, shape (2,)
             Reference position (m).
         """
+        ref, rate = self.feedforward(t)
+        ev = self._law
+        ev.inputs[0][...], ev.inputs[1][...], ev.inputs[2][...] = x_hat, ref, rate
+        u, err = ev.run()
+        return u.copy(), err.copy(), np.array(ref)
+
+    def feedforward(self, t: float) -> tuple[tuple[float, float], tuple[float, float]]:
+        """The reference position (m) at ``t`` (s) and the rate law (13) feeds forward.
+
+        Parameters
+        ----------
+        t : float
+            Time (s), on the clock passed to :meth:`start`.
+
+        Returns
+        -------
+        ref : (float, float)
+            Reference position ``(x_d, y_d)`` (m).
+        rate : (float, float)
+            ``(x_d(t + Ts) - x_d(t)) / Ts`` with ``feedforward = "increment"``, else
+            the derivative ``x_d'(t)`` (m/s).
+
+        Raises
+        ------
+        RuntimeError
+            If :meth:`start` was not called.
+        """
         if self.t0 is None:
             raise RuntimeError("IOLinearizingController.start() must be called first")
         p = self.params
@@ -137,14 +166,25 @@ class IOLinearizingController:
                 t + p.Ts, self._x0, self._y0, p.tau, p.path_exponent
             )
             xd_dot, yd_dot = (xn - xd) / p.Ts, (yn - yd) / p.Ts
-        ex, ey = float(x_hat[0]) - xd, float(x_hat[1]) - yd
-        self._io.inputs[0][...] = x_hat[2]
-        _, m_inv = self._io.run()
-        nu_x, nu_y = xd_dot - self._kx * ex, yd_dot - self._ky * ey
-        u = np.array(
-            [
-                m_inv[0, 0] * nu_x + m_inv[0, 1] * nu_y,
-                m_inv[1, 0] * nu_x + m_inv[1, 1] * nu_y,
-            ]
-        )
-        return u, np.array([ex, ey]), np.array([xd, yd])
+        return (xd, yd), (xd_dot, yd_dot)
+
+
+@cache
+def io_law() -> ca.Function:
+    """``io_law(x_hat, ref, rate, k, ell) -> (u, error)``: law (13), one function.
+
+    ``error = x_hat[:2] - ref`` (m), ``nu = rate - k error`` and ``u = M^-1(phi) nu``
+    with the generated ``io_linearization``; ``k`` (2,) gains (1/s), ``ell`` (m).
+    """
+    m_inv = casadi_function("io_linearization")
+    x, ref, rate, k = (
+        ca.SX.sym(n, m) for n, m in (("x_hat", 3), ("ref", 2), ("rate", 2), ("k", 2))
+    )
+    ell = ca.SX.sym("ell")
+    _, M_inv = m_inv(x[2], ell)
+    err = x[:2] - ref
+    u = M_inv @ (rate - k * err)
+    return ca.Function(
+        "io_law", [x, ref, rate, k, ell], [u, err],
+        ["x_hat", "ref", "rate", "k", "ell"], ["u", "error"],
+    )  # fmt: skip

@@ -16,9 +16,10 @@ own projection of the landmarks.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
+from functools import cache
 
+import casadi as ca
 import numpy as np
 from numpy.typing import NDArray
 
@@ -67,7 +68,9 @@ class BearingSensor:
         self.params = params
         self._rng = rng
         self._xy = self.landmarks[:, :2].copy()
-        self._z = self._xy[:, 1] + 1j * self._xy[:, 0]  # y + i x, see _view
+        self._ev = Evaluator(view_function(self._xy.shape[0]))
+        self._ev.inputs[1][...] = self._xy
+        self._ev.inputs[2][...] = params.noise
         self._centre: CentreError | None = None
         if camera is not None and any(camera.center_error):
             self._centre = CentreError(camera, self.landmarks)
@@ -76,15 +79,13 @@ class BearingSensor:
         self.theta3 = self._view(_TARGET)
 
     def _view(self, pose: NDArray[np.float64]) -> NDArray[np.float64]:
-        # The convention of conventions.bearings, without its per-call validation:
-        # atan2(c dx + s dy, c dy - s dx) is the angle of (dy + i dx) e^(i phi).
-        rel = self._z - complex(pose[1], pose[0])
-        rel *= complex(math.cos(pose[2]), math.sin(pose[2]))
-        theta = np.angle(rel)
+        ev = self._ev
+        ev.inputs[0][...] = pose
         if self._centre is not None:
-            theta += self._centre(pose)
+            ev.inputs[4][...] = self._centre(pose)
         if self.params.noise > 0:
-            theta = theta + self.params.noise * self._rng.standard_normal(theta.shape)
+            self._rng.standard_normal(out=ev.inputs[3])
+        (theta,) = ev.run()
         return wrap_angle(theta)
 
     @property
@@ -138,6 +139,28 @@ class BearingSensor:
             theta2 = theta2.copy()
             theta2[index[wrong]] = self._rng.uniform(-np.pi, np.pi, int(wrong.sum()))
         return self.theta1[index], theta2[index], self.theta3[index], index
+
+
+@cache
+def view_function(n: int) -> ca.Function:
+    """``bearing_view(pose, xy, sigma, z, offset) -> theta``: n noisy bearings (rad).
+
+    ``theta = atan2(c dx + s dy, c dy - s dx) + offset + sigma z`` for landmarks at
+    ``xy`` (n, 2) (m) seen from ``pose`` (m, m, rad), with ``(dx, dy) = xy - (x, y)``
+    and ``(c, s)`` the cosine and sine of the heading: the convention of
+    :func:`tt1d_ctrl.conventions.bearings` (SPEC §1), not wrapped. ``offset`` (n,)
+    is a systematic error (:class:`CentreError`), ``z`` (n,) standard normal draws,
+    ``sigma`` the noise std (rad).
+    """
+    pose, xy = ca.SX.sym("pose", 3), ca.SX.sym("xy", n, 2)
+    sigma, z, offset = ca.SX.sym("sigma"), ca.SX.sym("z", n), ca.SX.sym("offset", n)
+    c, s = ca.cos(pose[2]), ca.sin(pose[2])
+    dx, dy = xy[:, 0] - pose[0], xy[:, 1] - pose[1]
+    theta = ca.atan2(c * dx + s * dy, c * dy - s * dx) + offset + sigma * z
+    return ca.Function(
+        "bearing_view", [pose, xy, sigma, z, offset], [theta],
+        ["pose", "xy", "sigma", "z", "offset"], ["theta"],
+    )  # fmt: skip
 
 
 class CentreError:
