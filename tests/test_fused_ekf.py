@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from tt1d_ctrl.ekf import FilterParams, TensorEKF
 from tt1d_ctrl.fused_ekf import FusedEKF
@@ -88,3 +89,33 @@ def test_fused_step_equals_predict_then_update(rng):
                 np.testing.assert_allclose(b.P, x.P, rtol=1e-10, atol=1e-15)
             if z is not None:
                 np.testing.assert_allclose(b.nis, a.nis, rtol=1e-9, atol=1e-12)
+
+
+def test_advance_is_step_without_the_belief(rng):
+    # advance() is the loop's path: the same state as step(), the NIS returned, the
+    # belief built only when asked for; both filters, with and without z or u.
+    for cls in (FusedEKF, TensorEKF):
+        a = cls(_params(11.3), [-0.55, -1.7, 0.05], np.eye(3) * 0.01)
+        b = cls(_params(11.3), [-0.55, -1.7, 0.05], np.eye(3) * 0.01)
+        for k in range(12):
+            u = None if k == 0 else rng.normal(size=2) * 0.1
+            T = tensor_from_poses([-0.6, -1.8, 0.0], [-0.5, -1.6 + 0.02 * k, 0.05])
+            z = (
+                None
+                if k % 5 == 2
+                else (T / T[2])[[3, 4, 0]] + rng.normal(size=3) * 0.02
+            )
+            nis = a.advance(u, z)
+            if u is None:
+                ref = b.update(z)
+            elif z is None:
+                ref = b.predict(u)
+            else:
+                ref = b.step(u, z)
+            np.testing.assert_allclose(a.mean, ref.x, rtol=0, atol=1e-14)
+            np.testing.assert_allclose(a.covariance, ref.P, rtol=0, atol=1e-16)
+            if z is None:
+                assert np.isnan(nis)
+            else:
+                assert nis == pytest.approx(ref.nis, rel=1e-12)
+                assert a.belief.updated == ref.updated

@@ -23,6 +23,7 @@ inside :class:`TensorEKF`. State ``x = (x2, y2, phi2)`` (m, m, rad), camera 1 kn
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from functools import partial
 from numbers import Real
@@ -315,6 +316,44 @@ class TensorEKF:
             self._x().copy(), np.array(kf.P), y, np.array(kf.S), nis, ll, not gated
         )
         return self._belief
+
+    @property
+    def mean(self) -> NDArray[np.float64]:
+        """The current mean (3,) (m, m, rad), that of :attr:`belief`."""
+        return self._belief.x
+
+    @property
+    def covariance(self) -> NDArray[np.float64]:
+        """The current covariance (3, 3), that of :attr:`belief`."""
+        return self._belief.P
+
+    def advance(
+        self, u: ArrayLike | None, z: ArrayLike | None, R: ArrayLike | None = None
+    ) -> float:
+        """:meth:`predict` with ``u`` then :meth:`update` with ``z``, each if given.
+
+        The interface of :meth:`tt1d_ctrl.fused_ekf.FusedEKF.advance`.
+
+        Parameters
+        ----------
+        u : array_like, shape (2,), or None
+            Command (m/s, rad/s) to predict with; None: no prediction.
+        z : array_like, shape (3,), or None
+            Measurement to correct with; None: no correction.
+        R : array_like, shape (3, 3), optional
+            Its noise covariance; ``params.R`` when omitted.
+
+        Returns
+        -------
+        float
+            The NIS of the correction (applied or gated), nan without ``z``.
+        """
+        if u is not None:
+            self.predict(u)
+        if z is None:
+            return math.nan
+        nis = self.update(z, R).nis
+        return math.nan if nis is None else nis
 
     def step(
         self, u: ArrayLike, z: ArrayLike | None, R: ArrayLike | None = None

@@ -226,7 +226,7 @@ def _fit_system(M: NDArray, calibrated: bool, rank_tol: float) -> _Fit:
     ev = _statistics(calibrated)
     ev.inputs[0][...], ev.inputs[1][...], ev.inputs[2][...] = vt, s, n
     T, cov = ev.run()
-    if s[-2] > rank_tol * s[0]:  # s is descending: a one-dimensional null space
+    if float(s[-2]) > rank_tol * float(s[0]):  # s descends: a 1-D null space
         dim = 1
     else:
         dim = (

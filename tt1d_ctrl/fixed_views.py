@@ -27,6 +27,7 @@ from tt1d_ctrl.bearing_errors import _TH, _points
 from tt1d_ctrl.estimation import (
     NULL_K,
     TensorEstimate,
+    _Fit,
     _fit_system,
     _Options,
     _result,
@@ -122,6 +123,28 @@ class FixedViewsEstimator:
         ValueError
             If ``theta2`` is not a finite array of shape (n,).
         """
+        return _result(self.fit(theta2), self.inliers, None, self._opts, 0)
+
+    def fit(self, theta2: NDArray[np.float64]) -> _Fit:
+        """The least-squares fit behind :meth:`estimate` (package-internal, lean).
+
+        Parameters
+        ----------
+        theta2 : ndarray, shape (n,)
+            Bearings (rad) of the features in camera 2.
+
+        Returns
+        -------
+        _Fit
+            Unit tensor ``T`` (sign fixed), singular values ``s``, dimension,
+            degeneracy, ``vt`` and the covariance ``cov`` of ``N`` (meaningful when
+            the dimension is 1).
+
+        Raises
+        ------
+        ValueError
+            If ``theta2`` is not a finite array of shape (n,).
+        """
         if theta2.shape != (self.n,) or not math.isfinite(float(theta2.sum())):
             raise ValueError(
                 f"theta2 must be a finite array of shape ({self.n},) (rad), got "
@@ -130,8 +153,7 @@ class FixedViewsEstimator:
         self._rows.inputs[0][...] = theta2
         (M,) = self._rows.run()  # Fortran order: LAPACK takes it without a copy
         o = self._opts
-        fit = _fit_system(M, o.calibrated, o.rank_tol)
-        return _result(fit, self.inliers, None, o, 0)
+        return _fit_system(M, o.calibrated, o.rank_tol)
 
 
 @cache

@@ -11,11 +11,12 @@ It is tested against TensorEKF to round-off, so filterpy stays the reference.
 
 from __future__ import annotations
 
+import math
 from functools import cache
 
 import casadi as ca
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
 from tt1d_ctrl.conventions import wrap_angle
 from tt1d_ctrl.ekf import Belief, FilterParams, _array, _covariance
@@ -108,12 +109,35 @@ class FusedEKF:
         self.x = np.array(_array("x0", x0, (3,)))
         self.x[2] = wrap_angle(self.x[2])
         self.P = np.array(_covariance("P0", P0, definite=True))
-        self._belief = Belief(self.x.copy(), self.P.copy())
+        # The last update's outputs (views of an evaluator's buffers) and whether it
+        # was applied; the Belief is built from them only when asked for.
+        self._raw: tuple | None = None
+        self._belief: Belief | None = Belief(self.x.copy(), self.P.copy())
 
     @property
     def belief(self) -> Belief:
         """The belief after the last step (or the initial one)."""
+        if self._belief is None:
+            raw = self._raw
+            if raw is None:
+                self._belief = Belief(self.x.copy(), self.P.copy())
+            else:
+                y, S, nis, logdet, updated = raw
+                ll = -0.5 * (nis + logdet + 3 * _LOG_2PI)
+                self._belief = Belief(
+                    self.x.copy(), self.P.copy(), y.copy(), S.copy(), nis, ll, updated
+                )
         return self._belief
+
+    @property
+    def mean(self) -> NDArray[np.float64]:
+        """The current mean (3,) (m, m, rad): a view, overwritten by the next step."""
+        return self.x
+
+    @property
+    def covariance(self) -> NDArray[np.float64]:
+        """The current covariance (3, 3): a view, overwritten by the next step."""
+        return self.P
 
     def predict(self, u: ArrayLike) -> Belief:
         """Propagate through eq. (2) for one period with command ``u`` (m/s, rad/s).
@@ -129,14 +153,8 @@ class FusedEKF:
             The prior (heading wrapped to (-pi, pi]), with ``updated=False`` and no
             innovation.
         """
-        ev = self._p
-        ev.inputs[0][...], ev.inputs[1][...], ev.inputs[2][...] = self.x, self.P, u
-        x, P = ev.run()
-        self.x[...] = x
-        self.x[2] = wrap_angle(x[2])
-        self.P[...] = P
-        self._belief = Belief(self.x.copy(), self.P.copy())
-        return self._belief
+        self.advance(u, None)
+        return self.belief
 
     def update(self, z: ArrayLike | None, R: ArrayLike | None = None) -> Belief:
         """Correct with ``z = (T122, T211, T111) / T121``; None means no measurement.
@@ -160,12 +178,8 @@ class FusedEKF:
             ``S``, NIS and log-likelihood still reported); the last belief unchanged
             if z is None.
         """
-        if z is None:
-            return self._belief
-        ev = self._u
-        ev.inputs[3][...] = self.params.R if R is None else R
-        ev.inputs[0][...], ev.inputs[1][...], ev.inputs[2][...] = self.x, self.P, z
-        return self._posterior(*ev.run())
+        self.advance(None, z, R)
+        return self.belief
 
     def step(
         self, u: ArrayLike, z: ArrayLike | None, R: ArrayLike | None = None
@@ -188,29 +202,57 @@ class FusedEKF:
         Belief
             As :meth:`update`.
         """
-        if z is None:
-            return self.predict(u)
-        ev = self._s
-        ev.inputs[0][...], ev.inputs[1][...], ev.inputs[2][...] = self.x, self.P, u
-        ev.inputs[6][...] = z
-        ev.inputs[7][...] = self.params.R if R is None else R
-        x_pred, P_pred, *post = ev.run()
-        self.x[...] = x_pred
-        self.x[2] = wrap_angle(x_pred[2])
-        self.P[...] = P_pred
-        return self._posterior(*post)
+        self.advance(u, z, R)
+        return self.belief
 
-    def _posterior(self, x, P, y, S, nis, logdet) -> Belief:
-        """Apply an update's outputs (unless gated); the new belief."""
+    def advance(
+        self, u: ArrayLike | None, z: ArrayLike | None, R: ArrayLike | None = None
+    ) -> float:
+        """:meth:`step` without building a :class:`Belief` (the control loop's path).
+
+        Parameters
+        ----------
+        u : array_like, shape (2,), or None
+            Command (m/s, rad/s) to predict with; None: no prediction.
+        z : array_like, shape (3,), or None
+            Measurement to correct with; None: no correction.
+        R : array_like, shape (3, 3), optional
+            Its noise covariance; ``params.R`` when omitted.
+
+        Returns
+        -------
+        float
+            The NIS of the correction (applied or gated), nan without ``z``.
+        """
+        if z is None:
+            if u is None:
+                return math.nan
+            ev = self._p
+            ev.inputs[0][...], ev.inputs[1][...], ev.inputs[2][...] = self.x, self.P, u
+            self._set(*ev.run())
+            self._raw, self._belief = None, None
+            return math.nan
+        if u is None:  # inputs (x, P, z, R, c1); outputs of the update
+            ev, iz, post = self._u, 2, 0
+        else:  # inputs (x, P, u, Q, Ts, ell, z, R, c1); x_pred, P_pred first
+            ev, iz, post = self._s, 6, 2
+            ev.inputs[2][...] = u
+        ev.inputs[0][...], ev.inputs[1][...] = self.x, self.P
+        ev.inputs[iz][...] = z
+        ev.inputs[iz + 1][...] = self.params.R if R is None else R
+        out = ev.run()
+        if post:
+            self._set(out[0], out[1])
+        x, P, y, S, nis, logdet = out[post:]
         nis_f = float(nis[0])
         gate = self.params.gate_nis
         updated = gate is None or nis_f <= gate
         if updated:
-            self.x[...] = x
-            self.x[2] = wrap_angle(x[2])
-            self.P[...] = P
-        ll = -0.5 * (nis_f + float(logdet[0]) + 3 * _LOG_2PI)
-        self._belief = Belief(
-            self.x.copy(), self.P.copy(), y.copy(), S.copy(), nis_f, ll, updated
-        )
-        return self._belief
+            self._set(x, P)
+        self._raw, self._belief = (y, S, nis_f, float(logdet[0]), updated), None
+        return nis_f
+
+    def _set(self, x: NDArray[np.float64], P: NDArray[np.float64]) -> None:
+        self.x[...] = x
+        self.x[2] = wrap_angle(x[2])
+        self.P[...] = P

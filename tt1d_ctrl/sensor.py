@@ -267,13 +267,14 @@ class TensorMeter:
         with each other (their dot product is positive when the pose moves little
         between steps), so the sign of the aligned T121 follows the metric one.
         """
-        unit = T / np.sqrt(T @ T)
+        unit = T  # unit norm (the estimates are; analytic() normalises)
         if self._last is None:
-            self._sign = np.sign(unit[I121]) or 1.0
-        elif unit @ self._last < 0:
+            self._sign = -1.0 if unit[I121] < 0 else 1.0
+        elif float(unit @ self._last) < 0:
             unit = -unit
         self._last = unit
-        return bool(np.sign(unit[I121]) == -self._sign)
+        t121 = float(unit[I121])
+        return t121 * self._sign < 0
 
     def analytic(self, pose: NDArray[np.float64]) -> TensorMeasurement:
         """The exact normalised tensor of the true ``pose`` (analysis only).
@@ -299,7 +300,8 @@ class TensorMeter:
         (T,) = self._analytic.run()
         if abs(T[I121]) < 1e-12 * max(1.0, float(np.abs(T).max())):
             raise DegenerateGeometryError("T121 = 0: the normalisation is undefined")
-        return TensorMeasurement(T / T[I121], True, np.inf, 0, self._crossed(T))
+        crossed = self._crossed(T / np.sqrt(T @ T))
+        return TensorMeasurement(T / T[I121], True, np.inf, 0, crossed)
 
     def estimate(
         self,
@@ -389,27 +391,33 @@ class TensorMeter:
         RuntimeError
             If :meth:`fix_views` was not called.
         """
-        if self._fixed is None:
+        fixed = self._fixed
+        if fixed is None:
             raise RuntimeError("TensorMeter.fix_views() must be called first")
-        return self._measurement(self._fixed.estimate(theta2))
+        fit = fixed.fit(theta2)  # no TensorEstimate: the loop needs only these
+        cov = fit.cov if self.covariance and fit.dim == 1 else None
+        return self._measure(fit.T, fit.s, cov, fixed.n)
 
     def _measurement(self, est: TensorEstimate) -> TensorMeasurement:
         """The measurement of an estimate: determined, normalised, sign-tracked."""
-        sv = est.singular_values
-        gap = float(sv[-2] / max(sv[-1], 1e-15 * sv[0]))
+        n_used = int(est.inliers.sum())
+        return self._measure(est.T, est.singular_values, est.covariance, n_used)
+
+    def _measure(
+        self,
+        T: NDArray[np.float64],
+        sv: NDArray[np.float64],
+        cov: NDArray[np.float64] | None,
+        n_used: int,
+    ) -> TensorMeasurement:
+        """The measurement of a unit tensor ``T`` with its singular values ``sv``."""
+        s0, s1, s2 = float(sv[0]), float(sv[-2]), float(sv[-1])
+        gap = s1 / max(s2, 1e-15 * s0)
         determined = gap >= self.params.min_gap
-        T = est.T
-        n_used = self._n_used(est)
-        if abs(T[I121]) < 1e-9:
+        if abs(float(T[I121])) < 1e-9:
             if determined:
                 raise DegenerateGeometryError("estimated T121 = 0: cannot normalise")
             return TensorMeasurement(np.zeros(8), False, gap, n_used)
         crossed = self._crossed(T) if determined else False
-        cov = est.covariance if determined else None
+        cov = cov if determined else None
         return TensorMeasurement(T / T[I121], determined, gap, n_used, crossed, cov)
-
-    def _n_used(self, est: TensorEstimate) -> int:
-        fixed = self._fixed
-        if fixed is not None and est.inliers is fixed.inliers:
-            return fixed.n
-        return int(est.inliers.sum())

@@ -235,8 +235,7 @@ def simulate(
         res.N[k] = m.N
         res.determined[k] = m.determined
         if belief is not None:
-            b = belief(False)
-            res.x_hat[k], P_hat[k] = b.x, b.P  # type: ignore[index]
+            res.x_hat[k], P_hat[k] = belief(False)  # type: ignore[index]
         robot.command(u)
         res.u[k] = robot.u
         robot.advance(period)
@@ -245,8 +244,7 @@ def simulate(
         if progress is not None:
             progress(k + 1, n)
     if belief is not None:
-        b = belief(True)
-        res.x_hat[n], P_hat[n] = b.x, b.P  # type: ignore[index]
+        res.x_hat[n], P_hat[n] = belief(True)  # type: ignore[index]
         _belief_statistics(res, P_hat[: n + 1])
     res.tracking = measure.figures()
     res.summary = summarize(res, period)
@@ -347,21 +345,22 @@ def _pb_stepper(
             z = m.N[MEASURED]
             if m.cov is not None:
                 R = m.cov[_MEASURED_BLOCK] + floor
-        if k > 0:  # predict with the command the robot executed (odometry), update
-            b = ekf.step(robot.u_nominal, z, R)
-        else:
-            b = ekf.update(z, R)
+        # Predict with the command the robot executed (odometry), then update.
+        nis = ekf.advance(robot.u_nominal if k > 0 else None, z, R)
         if z is not None:
             assert res.nis is not None
-            res.nis[k] = np.nan if b.nis is None else b.nis
-        u, err, ref = ctrl(t, b.x)
-        res.outputs[k], res.refs[k], res.s[k] = b.x[:2], ref, err
+            res.nis[k] = nis
+        x = ekf.mean
+        u, err, ref = ctrl(t, x)
+        res.outputs[k], res.refs[k], res.s[k] = x[:2], ref, err
         res.phase[k] = 1 if m.determined else 0
         return u
 
     def belief(final: bool):
-        """The filter's belief now; at the end, predicted to the last time."""
-        return ekf.predict(robot.u_nominal) if final else ekf.belief
+        """The filter's mean and covariance; at the end, predicted to the last time."""
+        if final:
+            ekf.advance(robot.u_nominal, None)
+        return ekf.mean, ekf.covariance
 
     return step, belief
 
