@@ -15,6 +15,8 @@ noise and without it. For each run, over the closed-loop part (after the bootstr
 from __future__ import annotations
 
 import math
+import os
+from concurrent.futures import ProcessPoolExecutor
 from typing import Any
 
 import numpy as np
@@ -128,42 +130,57 @@ def compare_switching(
     if sc.scheme != "ib":
         raise ValueError("the switching comparison needs an image-based scenario")
     noises = [sc.sensor.noise] + ([0.0] if noise_free and sc.sensor.noise > 0 else [])
+    plan = [
+        (noise, rate, variant)
+        for noise in noises
+        for rate in rates
+        for variant in VARIANTS
+    ]
+    runs = [
+        sc.with_overrides(
+            ib__switching=variant,
+            ib__rate=rate,
+            robot__actuation_rate=rate,
+            sensor__noise=noise,
+        )
+        for noise, rate, variant in plan
+    ]
     rows: list[dict[str, Any]] = []
     traces: dict[str, Any] = {}
-    for noise in noises:
-        for rate in rates:
-            for variant in VARIANTS:
-                run = sc.with_overrides(
-                    ib__switching=variant,
-                    ib__rate=rate,
-                    robot__actuation_rate=rate,
-                    sensor__noise=noise,
-                )
-                res = simulate(run)
-                dt = 1.0 / rate
-                k0 = int(np.argmax(res.phase > 0)) if (res.phase > 0).any() else 0
-                u = res.u[k0:]
-                dur = u.shape[0] * dt
-                row: dict[str, Any] = {
-                    "variant": variant,
-                    "rate_hz": rate,
-                    "noise_deg": math.degrees(noise),
-                    **chattering(u, dur),
-                    "omega_hf_share": high_frequency_share(u[:, 1], dt),
-                    "v_hf_share": high_frequency_share(u[:, 0], dt),
-                    "position_error_cm": 100 * res.summary["position_error_m"],
-                    "orientation_error_deg": res.summary["orientation_error_deg"],
-                    "converged": res.summary["converged"],
-                }
-                rows.append(row)
-                if noise == sc.sensor.noise and rate == rates[0]:
-                    f, P = command_spectrum(u[:, 1], dt)
-                    traces[variant] = {
-                        "t": res.t[k0 : k0 + u.shape[0]],
-                        "u": u,
-                        "f": f,
-                        "P_omega": P,
-                    }
+    if sc.camera.mode == "rendered" and (os.cpu_count() or 1) > 1:
+        # Through images each run takes seconds: two worker processes (each on one
+        # BLAS/OpenCV thread); the runs are seeded, so the results do not change.
+        from tt1d_ctrl.campaign import _init_worker
+
+        with ProcessPoolExecutor(max_workers=2, initializer=_init_worker) as pool:
+            results = list(pool.map(simulate, runs))
+    else:
+        results = [simulate(run) for run in runs]
+    for (noise, rate, variant), res in zip(plan, results, strict=True):
+        dt = 1.0 / rate
+        k0 = int(np.argmax(res.phase > 0)) if (res.phase > 0).any() else 0
+        u = res.u[k0:]
+        dur = u.shape[0] * dt
+        row: dict[str, Any] = {
+            "variant": variant,
+            "rate_hz": rate,
+            "noise_deg": math.degrees(noise),
+            **chattering(u, dur),
+            "omega_hf_share": high_frequency_share(u[:, 1], dt),
+            "v_hf_share": high_frequency_share(u[:, 0], dt),
+            "position_error_cm": 100 * res.summary["position_error_m"],
+            "orientation_error_deg": res.summary["orientation_error_deg"],
+            "converged": res.summary["converged"],
+        }
+        rows.append(row)
+        if noise == sc.sensor.noise and rate == rates[0]:
+            f, P = command_spectrum(u[:, 1], dt)
+            traces[variant] = {
+                "t": res.t[k0 : k0 + u.shape[0]],
+                "u": u,
+                "f": f,
+                "P_omega": P,
+            }
     return rows, traces
 
 
