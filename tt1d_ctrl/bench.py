@@ -11,7 +11,7 @@ resolution does not matter), on one thread. Figures (keys of :func:`run_benchmar
   the filterpy EKF it is tested against;
 * ``ib_loop_400_ms``, ``pb_loop_400_ms``: 400-step ideal-sensor closed loops, 20
   landmarks, bearing noise, tensor (and for PB its covariance) estimated every step,
-  the PB loop with the fused EKF;
+  the PB loop with the fused EKF, i.e. the fused step of :mod:`tt1d_ctrl.pb_step`;
 * ``render_frame_ms``, ``track_frame_ms``: one 800x600 rendered omnidirectional
   frame (median), and one tracked frame (LK, verification and re-detection; the
   mean over whole re-detection cycles in steady state, see :func:`_rendering`);

@@ -102,6 +102,11 @@ class FixedViewsEstimator:
         self.inliers = np.ones(self.n, dtype=bool)
         self.inliers.setflags(write=False)
 
+    @property
+    def contractions(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """``(C1, C2)``, each (n, unknowns): views 1 and 3 contracted with the basis."""
+        return self._rows.inputs[1], self._rows.inputs[2]
+
     def estimate(self, theta2: NDArray[np.float64]) -> TensorEstimate:
         """Estimate the tensor from the current bearings ``theta2`` (n,), rad.
 
@@ -145,15 +150,35 @@ class FixedViewsEstimator:
         ValueError
             If ``theta2`` is not a finite array of shape (n,).
         """
+        o = self._opts
+        return _fit_system(self.rows(theta2), o.calibrated, o.rank_tol)
+
+    def rows(self, theta2: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The system ``M`` (n, unknowns) of the current bearings ``theta2`` (n,), rad.
+
+        Parameters
+        ----------
+        theta2 : ndarray, shape (n,)
+            Bearings (rad) of the features in camera 2.
+
+        Returns
+        -------
+        ndarray, shape (n, 6) or (n, 8)
+            ``A Nk`` (calibrated) or ``A``, in Fortran order (LAPACK takes it without
+            a copy); a view that the next call overwrites.
+
+        Raises
+        ------
+        ValueError
+            If ``theta2`` is not a finite array of shape (n,).
+        """
         if theta2.shape != (self.n,) or not math.isfinite(float(theta2.sum())):
             raise ValueError(
                 f"theta2 must be a finite array of shape ({self.n},) (rad), got "
                 f"shape {np.shape(theta2)}"
             )
         self._rows.inputs[0][...] = theta2
-        (M,) = self._rows.run()  # Fortran order: LAPACK takes it without a copy
-        o = self._opts
-        return _fit_system(M, o.calibrated, o.rank_tol)
+        return self._rows.run()[0]
 
 
 @cache

@@ -229,7 +229,7 @@ class FusedEKF:
                 return math.nan
             ev = self._p
             ev.inputs[0][...], ev.inputs[1][...], ev.inputs[2][...] = self.x, self.P, u
-            self._set(*ev.run())
+            self.set_state(*ev.run())
             self._raw, self._belief = None, None
             return math.nan
         if u is None:  # inputs (x, P, z, R, c1); outputs of the update
@@ -242,17 +242,27 @@ class FusedEKF:
         ev.inputs[iz + 1][...] = self.params.R if R is None else R
         out = ev.run()
         if post:
-            self._set(out[0], out[1])
+            self.set_state(out[0], out[1])
         x, P, y, S, nis, logdet = out[post:]
         nis_f = float(nis[0])
         gate = self.params.gate_nis
         updated = gate is None or nis_f <= gate
         if updated:
-            self._set(x, P)
+            self.set_state(x, P)
         self._raw, self._belief = (y, S, nis_f, float(logdet[0]), updated), None
         return nis_f
 
-    def _set(self, x: NDArray[np.float64], P: NDArray[np.float64]) -> None:
+    def set_state(self, x: NDArray[np.float64], P: NDArray[np.float64]) -> None:
+        """Set the mean (heading wrapped) and covariance, e.g. from a fused step.
+
+        Parameters
+        ----------
+        x : ndarray, shape (3,)
+            Mean (m, m, rad).
+        P : ndarray, shape (3, 3)
+            Covariance.
+        """
+        self._raw, self._belief = None, None
         self.x[...] = x
         self.x[2] = wrap_angle(x[2])
         self.P[...] = P

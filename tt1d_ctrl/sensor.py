@@ -30,7 +30,14 @@ from tt1d_ctrl.fixed_views import FixedViewsEstimator
 from tt1d_ctrl.functions import Evaluator
 from tt1d_ctrl.scenario import CameraParams, SensorParams
 
-__all__ = ["BearingSensor", "CentreError", "TensorMeasurement", "TensorMeter"]
+__all__ = [
+    "BearingSensor",
+    "CentreError",
+    "TensorMeasurement",
+    "TensorMeter",
+    "determination_function",
+    "view_function",
+]
 
 _TARGET = np.zeros(3)
 
@@ -83,10 +90,29 @@ class BearingSensor:
         ev.inputs[0][...] = pose
         if self._centre is not None:
             ev.inputs[4][...] = self._centre(pose)
-        if self.params.noise > 0:
-            self._rng.standard_normal(out=ev.inputs[3])
+        self.draw(ev.inputs[3])
         (theta,) = ev.run()
         return wrap_angle(theta)
+
+    def draw(self, out: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Draw the standard normal noise of the next view into ``out`` (n,).
+
+        What :meth:`current` draws for its ``sigma z`` term (:func:`view_function`),
+        from the same stream; nothing without bearing noise.
+
+        Parameters
+        ----------
+        out : ndarray, shape (n,)
+            Contiguous float64 buffer.
+
+        Returns
+        -------
+        ndarray
+            ``out``.
+        """
+        if self.params.noise > 0:
+            self._rng.standard_normal(out=out)
+        return out
 
     @property
     def complete(self) -> bool:
@@ -160,6 +186,26 @@ def view_function(n: int) -> ca.Function:
     return ca.Function(
         "bearing_view", [pose, xy, sigma, z, offset], [theta],
         ["pose", "xy", "sigma", "z", "offset"], ["theta"],
+    )  # fmt: skip
+
+
+@cache
+def determination_function(k: int) -> ca.Function:
+    """``determination(T, s, min_gap) -> (N, gap, determined, degenerate)``.
+
+    The rule of :class:`TensorMeter`: the estimate ``T`` (8,) is *determined* when
+    the ratio ``gap`` of its two smallest singular values (``s``, (k,), descending;
+    the smallest floored at ``1e-15 s[0]``) is at least ``min_gap``; ``N = T / T121``
+    (0 where ``degenerate``, ``|T121| < 1e-9``: a unit ``T`` cannot be normalised).
+    Flags are 0 or 1.
+    """
+    T, s, min_gap = ca.SX.sym("T", 8), ca.SX.sym("s", k), ca.SX.sym("min_gap")
+    gap = s[k - 2] / ca.fmax(s[k - 1], 1e-15 * s[0])
+    degenerate = ca.fabs(T[I121]) < 1e-9
+    N = ca.if_else(degenerate, ca.DM.zeros(8), T / T[I121])
+    return ca.Function(
+        "determination", [T, s, min_gap], [N, gap, gap >= min_gap, degenerate],
+        ["T", "s", "min_gap"], ["N", "gap", "determined", "degenerate"],
     )  # fmt: skip
 
 
@@ -257,6 +303,8 @@ class TensorMeter:
         self._analytic = Evaluator("tensor_from_poses")
         self._analytic.inputs[0][...] = camera1
         self._fixed: FixedViewsEstimator | None = None
+        self._decide = Evaluator(determination_function(6))
+        self._decide.inputs[2][...] = params.min_gap
         self._last: NDArray[np.float64] | None = None  # last determined T, sign-tracked
         self._sign = 0.0  # sign of T121 in the first determined measurement
 
@@ -351,6 +399,11 @@ class TensorMeter:
         )
         return self._measurement(est)
 
+    @property
+    def fixed_views(self) -> FixedViewsEstimator | None:
+        """The estimator of :meth:`fix_views`, or None before it is called."""
+        return self._fixed
+
     def fix_views(
         self, theta1: NDArray[np.float64], theta3: NDArray[np.float64]
     ) -> None:
@@ -411,13 +464,14 @@ class TensorMeter:
         n_used: int,
     ) -> TensorMeasurement:
         """The measurement of a unit tensor ``T`` with its singular values ``sv``."""
-        s0, s1, s2 = float(sv[0]), float(sv[-2]), float(sv[-1])
-        gap = s1 / max(s2, 1e-15 * s0)
-        determined = gap >= self.params.min_gap
-        if abs(float(T[I121])) < 1e-9:
-            if determined:
+        ev = self._decide
+        ev.inputs[0][...], ev.inputs[1][...] = T, sv
+        N, gap, determined, degenerate = ev.run()
+        gap_f, is_determined = float(gap[0]), bool(determined[0])
+        if degenerate[0]:
+            if is_determined:
                 raise DegenerateGeometryError("estimated T121 = 0: cannot normalise")
-            return TensorMeasurement(np.zeros(8), False, gap, n_used)
-        crossed = self._crossed(T) if determined else False
-        cov = cov if determined else None
-        return TensorMeasurement(T / T[I121], determined, gap, n_used, crossed, cov)
+            return TensorMeasurement(np.zeros(8), False, gap_f, n_used)
+        crossed = self._crossed(T) if is_determined else False
+        cov = cov if is_determined else None
+        return TensorMeasurement(N.copy(), is_determined, gap_f, n_used, crossed, cov)

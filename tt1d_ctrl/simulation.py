@@ -188,6 +188,7 @@ def simulate(
     *,
     progress: Callable[[int, int], None] | None = None,
     frames: Callable[[int, NDArray[np.uint8]], None] | None = None,
+    fused: bool = True,
 ) -> SimulationResult:
     """Run the closed loop of a scenario.
 
@@ -200,6 +201,11 @@ def simulate(
     frames : callable, optional
         With ``camera.mode = "rendered"``: called as ``frames(step, image)`` with each
         current view (BGR, tracks drawn) for ``--save-frames`` and ``--video``.
+    fused : bool, optional
+        Run the PB step after the SVD as one CasADi function (:mod:`tt1d_ctrl.pb_step`)
+        where it applies: ``pb.filter = "ekf_fused"`` with the ideal sensor seeing
+        every landmark (default True). False runs the step object by object; the
+        results agree to round-off (tested).
 
     Returns
     -------
@@ -215,15 +221,16 @@ def simulate(
     res = _allocate(sc, n)
     res.x[0] = robot.x
     if sc.scheme == "ib":
-        step, belief = _ib_stepper(sc, res, robot, period), None
+        step, belief = _ib_stepper(sc, res, robot, period, measure), None
+    elif fused and _pb_step_applies(sc, measure):
+        step, belief = _pb_fused_stepper(sc, res, camera1, robot, measure)
     else:
-        step, belief = _pb_stepper(sc, res, camera1, robot)
+        step, belief = _pb_stepper(sc, res, camera1, robot, measure)
     P_hat = np.zeros((n + 1, 3, 3))  # PB: the filter's covariance at every step
     for k in range(n):
         t = k * period
         try:
-            m = measure(robot.x)
-            u = step(k, t, m)
+            u = step(k, t, robot.x)
         except (DegenerateGeometryError, TrackingLostError) as exc:
             # A stop, not a crash: the loop cannot go on without driving on garbage.
             if k == 0:
@@ -232,8 +239,6 @@ def simulate(
             res.truncate(k)
             n = k
             break
-        res.N[k] = m.N
-        res.determined[k] = m.determined
         if belief is not None:
             res.x_hat[k], P_hat[k] = belief(False)  # type: ignore[index]
         robot.command(u)
@@ -251,12 +256,16 @@ def simulate(
     return res
 
 
-def _ib_stepper(sc: Scenario, res: SimulationResult, robot: Robot, period: float):
+def _ib_stepper(
+    sc: Scenario, res: SimulationResult, robot: Robot, period: float, measure: _Measure
+):
     ctrl = SlidingModeController(sc.ib, sc.robot.ell_model)
     res.events.update(loop_closed_s=None)
     remaining: list[float] = []  # the bearing still to turn, once measured
 
-    def step(k: int, t: float, m: TensorMeasurement) -> NDArray[np.float64]:
+    def step(k: int, t: float, pose: NDArray[np.float64]) -> NDArray[np.float64]:
+        m = measure(pose)
+        res.N[k], res.determined[k] = m.N, m.determined
         if m.t121_crossed:
             raise DegenerateGeometryError(
                 "the normalising element T121 changed sign (the robot crossed "
@@ -329,7 +338,11 @@ def make_filter(sc: Scenario, camera1: NDArray[np.float64]):
 
 
 def _pb_stepper(
-    sc: Scenario, res: SimulationResult, camera1: NDArray[np.float64], robot: Robot
+    sc: Scenario,
+    res: SimulationResult,
+    camera1: NDArray[np.float64],
+    robot: Robot,
+    measure: _Measure,
 ):
     from tt1d_ctrl.io_linearizing import IOLinearizingController
 
@@ -339,7 +352,9 @@ def _pb_stepper(
     ctrl = IOLinearizingController(p, sc.robot.ell_model)
     ctrl.start(0.0, prior)
 
-    def step(k: int, t: float, m: TensorMeasurement) -> NDArray[np.float64]:
+    def step(k: int, t: float, pose: NDArray[np.float64]) -> NDArray[np.float64]:
+        m = measure(pose)
+        res.N[k], res.determined[k] = m.N, m.determined
         z = R = None
         if m.determined:
             z = m.N[MEASURED]
@@ -355,6 +370,91 @@ def _pb_stepper(
         res.outputs[k], res.refs[k], res.s[k] = x[:2], ref, err
         res.phase[k] = 1 if m.determined else 0
         return u
+
+    def belief(final: bool):
+        """The filter's mean and covariance; at the end, predicted to the last time."""
+        if final:
+            ekf.advance(robot.u_nominal, None)
+        return ekf.mean, ekf.covariance
+
+    return step, belief
+
+
+def _pb_step_applies(sc: Scenario, measure: _Measure) -> bool:
+    """The fused step (:mod:`tt1d_ctrl.pb_step`) covers this PB scenario."""
+    return (
+        sc.pb.filter == "ekf_fused"
+        and measure.fixed
+        and not measure.analytic
+        and not any(sc.camera.center_error)  # not a CasADi function (the model's)
+        and sc.pb.measurement_noise in ("estimated", "fixed")
+    )
+
+
+def _pb_fused_stepper(
+    sc: Scenario,
+    res: SimulationResult,
+    camera1: NDArray[np.float64],
+    robot: Robot,
+    measure: _Measure,
+):
+    """:func:`_pb_stepper` with everything after the SVD in one CasADi call."""
+    from tt1d_ctrl.estimation import _null_vectors
+    from tt1d_ctrl.functions import Evaluator
+    from tt1d_ctrl.fused_ekf import FusedEKF
+    from tt1d_ctrl.io_linearizing import IOLinearizingController
+    from tt1d_ctrl.pb_step import INPUTS, pb_step_function, rows_from_pose_function
+
+    p = sc.pb
+    ekf, prior = make_filter(sc, camera1)
+    assert isinstance(ekf, FusedEKF)
+    ctrl = IOLinearizingController(p, sc.robot.ell_model)
+    ctrl.start(0.0, prior)
+    fixed = measure.meter.fixed_views
+    assert isinstance(measure.sensor, BearingSensor) and fixed is not None
+    sensor = measure.sensor
+    pre = Evaluator(rows_from_pose_function(fixed.n))  # the view and its rows
+    pose_arg, z_arg = pre.inputs[0], pre.inputs[3]
+    pre.inputs[1][...], pre.inputs[2][...] = (
+        sensor.landmarks[:, :2],
+        sensor.params.noise,
+    )
+    pre.inputs[5][...], pre.inputs[6][...] = fixed.contractions
+    ev = Evaluator(pb_step_function())
+    arg = {name: ev.inputs[i] for i, name in enumerate(INPUTS)}
+    fp = ekf.params
+    constants = {
+        "n": fixed.n, "Q": fp.Q, "Ts": fp.Ts, "ell": fp.ell, "R": fp.R,
+        "use_cov": p.measurement_noise == "estimated",
+        "floor": np.eye(3) * p.measurement_sigma**2, "min_gap": sc.sensor.min_gap,
+        "gate": math.inf if fp.gate_nis is None else fp.gate_nis, "c1": fp.c1,
+        "k": p.k,
+    }  # fmt: skip
+    for name, value in constants.items():
+        arg[name][...] = value
+    x_arg, P_arg, u_arg, predict = arg["x"], arg["P"], arg["u"], arg["predict"]
+    ref_arg, rate_arg, vt_arg, s_arg = arg["ref"], arg["rate"], arg["vt"], arg["s"]
+    assert res.nis is not None
+    nis_log = res.nis
+
+    def step(k: int, t: float, pose: NDArray[np.float64]) -> NDArray[np.float64]:
+        pose_arg[...] = pose
+        sensor.draw(z_arg)
+        s, vt = _null_vectors(pre.run()[0])
+        vt_arg[...], s_arg[...] = vt, s
+        x_arg[...], P_arg[...] = ekf.mean, ekf.covariance
+        u_arg[...], predict[...] = robot.u_nominal, k > 0
+        ref_arg[...], rate_arg[...] = ctrl.feedforward(t)
+        x, P, u, err, N, _, determined, degenerate, nis, _ = ev.run()
+        if determined[0]:
+            if degenerate[0]:
+                raise DegenerateGeometryError("estimated T121 = 0: cannot normalise")
+            nis_log[k] = nis[0]
+        ekf.set_state(x, P)
+        res.N[k], res.determined[k] = N, determined[0]
+        res.outputs[k], res.refs[k], res.s[k] = x[:2], ref_arg, err
+        res.phase[k] = determined[0]
+        return u.copy()
 
     def belief(final: bool):
         """The filter's mean and covariance; at the end, predicted to the last time."""
