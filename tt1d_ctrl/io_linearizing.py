@@ -21,7 +21,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from tt1d_ctrl.functions import Evaluator, casadi_function
-from tt1d_ctrl.references import path_point, path_reference
+from tt1d_ctrl.references import path_point
 from tt1d_ctrl.scenario import PBParams
 
 __all__ = ["IOLinearizingController", "io_law"]
@@ -101,10 +101,11 @@ class IOLinearizingController:
         RuntimeError
             If :meth:`start` was not called.
         """
-        if self.t0 is None:
-            raise RuntimeError("IOLinearizingController.start() must be called first")
         p = self.params
-        return path_reference(t - self.t0, self.start_xy, p.tau, p.path_exponent)
+        xd, yd, xd_dot, yd_dot = path_point(
+            self._since_start(t), self._x0, self._y0, p.tau, p.path_exponent
+        )
+        return np.array([xd, yd]), np.array([xd_dot, yd_dot])
 
     def __call__(
         self, t: float, x_hat: NDArray[np.float64]
@@ -133,6 +134,11 @@ class IOLinearizingController:
         u, err = ev.run()
         return u.copy(), err.copy(), np.array(ref)
 
+    def _since_start(self, t: float) -> float:
+        if self.t0 is None:
+            raise RuntimeError("IOLinearizingController.start() must be called first")
+        return t - self.t0
+
     def feedforward(self, t: float) -> tuple[tuple[float, float], tuple[float, float]]:
         """The reference position (m) at ``t`` (s) and the rate law (13) feeds forward.
 
@@ -154,10 +160,8 @@ class IOLinearizingController:
         RuntimeError
             If :meth:`start` was not called.
         """
-        if self.t0 is None:
-            raise RuntimeError("IOLinearizingController.start() must be called first")
         p = self.params
-        t -= self.t0  # scalar arithmetic: this runs every control step
+        t = self._since_start(t)  # scalar arithmetic: this runs every control step
         xd, yd, xd_dot, yd_dot = path_point(
             t, self._x0, self._y0, p.tau, p.path_exponent
         )

@@ -31,6 +31,7 @@ from tt1d_ctrl.functions import Evaluator
 from tt1d_ctrl.scenario import CameraParams, SensorParams
 
 __all__ = [
+    "T121_ZERO",
     "BearingSensor",
     "CentreError",
     "TensorMeasurement",
@@ -40,6 +41,9 @@ __all__ = [
 ]
 
 _TARGET = np.zeros(3)
+
+#: The message of a determined estimate that cannot be normalised.
+T121_ZERO = "estimated T121 = 0: cannot normalise"
 
 
 class BearingSensor:
@@ -470,7 +474,7 @@ class TensorMeter:
         gap_f, is_determined = float(gap[0]), bool(determined[0])
         if degenerate[0]:
             if is_determined:
-                raise DegenerateGeometryError("estimated T121 = 0: cannot normalise")
+                raise DegenerateGeometryError(T121_ZERO)
             return TensorMeasurement(np.zeros(8), False, gap_f, n_used)
         crossed = self._crossed(T) if is_determined else False
         cov = cov if is_determined else None

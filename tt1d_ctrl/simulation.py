@@ -29,7 +29,7 @@ from tt1d_ctrl.errors import DegenerateGeometryError, TrackingLostError
 from tt1d_ctrl.metrics import chattering, pose_error
 from tt1d_ctrl.robot import Robot
 from tt1d_ctrl.scenario import Scenario
-from tt1d_ctrl.sensor import BearingSensor, TensorMeasurement, TensorMeter
+from tt1d_ctrl.sensor import T121_ZERO, BearingSensor, TensorMeasurement, TensorMeter
 from tt1d_ctrl.sliding_mode import Phase, SlidingModeController
 
 __all__ = ["SimulationResult", "make_filter", "simulate"]
@@ -337,6 +337,23 @@ def make_filter(sc: Scenario, camera1: NDArray[np.float64]):
     return filter_class(params, prior, np.diag(np.square(p.prior_sigma))), prior
 
 
+def _pb_parts(sc: Scenario, camera1: NDArray[np.float64], robot: Robot):
+    """The PB scheme's filter, its law (13) started at the prior, the belief logger."""
+    from tt1d_ctrl.io_linearizing import IOLinearizingController
+
+    ekf, prior = make_filter(sc, camera1)
+    ctrl = IOLinearizingController(sc.pb, sc.robot.ell_model)
+    ctrl.start(0.0, prior)
+
+    def belief(final: bool):
+        """The filter's mean and covariance; at the end, predicted to the last time."""
+        if final:
+            ekf.advance(robot.u_nominal, None)
+        return ekf.mean, ekf.covariance
+
+    return ekf, ctrl, belief
+
+
 def _pb_stepper(
     sc: Scenario,
     res: SimulationResult,
@@ -344,13 +361,8 @@ def _pb_stepper(
     robot: Robot,
     measure: _Measure,
 ):
-    from tt1d_ctrl.io_linearizing import IOLinearizingController
-
-    p = sc.pb
-    ekf, prior = make_filter(sc, camera1)
-    floor = np.eye(3) * p.measurement_sigma**2
-    ctrl = IOLinearizingController(p, sc.robot.ell_model)
-    ctrl.start(0.0, prior)
+    ekf, ctrl, belief = _pb_parts(sc, camera1, robot)
+    floor = np.eye(3) * sc.pb.measurement_sigma**2
 
     def step(k: int, t: float, pose: NDArray[np.float64]) -> NDArray[np.float64]:
         m = measure(pose)
@@ -370,12 +382,6 @@ def _pb_stepper(
         res.outputs[k], res.refs[k], res.s[k] = x[:2], ref, err
         res.phase[k] = 1 if m.determined else 0
         return u
-
-    def belief(final: bool):
-        """The filter's mean and covariance; at the end, predicted to the last time."""
-        if final:
-            ekf.advance(robot.u_nominal, None)
-        return ekf.mean, ekf.covariance
 
     return step, belief
 
@@ -402,14 +408,11 @@ def _pb_fused_stepper(
     from tt1d_ctrl.estimation import _null_vectors
     from tt1d_ctrl.functions import Evaluator
     from tt1d_ctrl.fused_ekf import FusedEKF
-    from tt1d_ctrl.io_linearizing import IOLinearizingController
     from tt1d_ctrl.pb_step import INPUTS, pb_step_function, rows_from_pose_function
 
     p = sc.pb
-    ekf, prior = make_filter(sc, camera1)
+    ekf, ctrl, belief = _pb_parts(sc, camera1, robot)
     assert isinstance(ekf, FusedEKF)
-    ctrl = IOLinearizingController(p, sc.robot.ell_model)
-    ctrl.start(0.0, prior)
     fixed = measure.meter.fixed_views
     assert isinstance(measure.sensor, BearingSensor) and fixed is not None
     sensor = measure.sensor
@@ -448,19 +451,13 @@ def _pb_fused_stepper(
         x, P, u, err, N, _, determined, degenerate, nis, _ = ev.run()
         if determined[0]:
             if degenerate[0]:
-                raise DegenerateGeometryError("estimated T121 = 0: cannot normalise")
+                raise DegenerateGeometryError(T121_ZERO)
             nis_log[k] = nis[0]
         ekf.set_state(x, P)
         res.N[k], res.determined[k] = N, determined[0]
         res.outputs[k], res.refs[k], res.s[k] = x[:2], ref_arg, err
         res.phase[k] = determined[0]
         return u.copy()
-
-    def belief(final: bool):
-        """The filter's mean and covariance; at the end, predicted to the last time."""
-        if final:
-            ekf.advance(robot.u_nominal, None)
-        return ekf.mean, ekf.covariance
 
     return step, belief
 
