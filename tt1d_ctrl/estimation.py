@@ -197,6 +197,15 @@ def _null_vectors(M: NDArray) -> tuple[NDArray, NDArray]:
     return s, vt
 
 
+def _minimal_null_vectors(M: NDArray) -> NDArray:
+    """Null vectors (B, m) of minimal samples ``M`` (B, m - 1, m), any sign.
+
+    The last column of the complete QR factor of ``M^T``: orthogonal to the sample's
+    rows, three times cheaper than the SVD for RANSAC's batches of 5x6 systems.
+    """
+    return np.linalg.qr(np.swapaxes(M, 1, 2), mode="complete")[0][:, :, -1]
+
+
 def _fix_sign(T: NDArray) -> NDArray:
     ref = T[I121] if T[I121] != 0.0 else T[np.argmax(np.abs(T))]
     return -T if ref < 0.0 else T
@@ -294,8 +303,8 @@ def _ransac(d: _Design, o: _Options, rng: np.random.Generator) -> tuple[NDArray,
             idx = np.broadcast_to(np.arange(n), (nb, n))
         else:
             idx = np.argpartition(rng.random((nb, n)), k, axis=1)[:, :k]
-        vt = _null_vectors(M[idx])[1]
-        hyp = vt[:, -1] @ NULL_K.T if o.calibrated else vt[:, -1]
+        z = _minimal_null_vectors(M[idx])
+        hyp = z @ NULL_K.T if o.calibrated else z
         err = _errors(d, hyp, o.error)
         cost = (np.minimum(err, o.threshold) ** 2).sum(axis=1)
         b, done = int(np.argmin(cost)), done + nb
