@@ -39,7 +39,6 @@ from typing import Any, Final, Literal, NamedTuple
 import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.linalg.lapack import dgesvd as _dgesvd
 
 from tt1d_ctrl.bearing_errors import _TH, _Design, _errors, _points, transfer_errors
 from tt1d_ctrl.conventions import CALIBRATION_CONSTRAINTS, I121
@@ -182,11 +181,19 @@ def normalize_tensor(T: ArrayLike) -> NDArray[np.float64]:
     return t / t[I121]
 
 
+@cache
+def _dgesvd() -> Any:
+    """LAPACK's dgesvd, imported on first use (SciPy's linalg takes ~0.15 s)."""
+    from scipy.linalg.lapack import dgesvd
+
+    return dgesvd
+
+
 def _null_vectors(M: NDArray) -> tuple[NDArray, NDArray]:
     """Singular values (descending, zero-padded to M's column count) and Vt."""
     k, m = M.shape[-2:]
     if M.ndim == 2 and k >= m:  # one system (the control loop's case): LAPACK directly
-        _, s, vt, info = _dgesvd(M, compute_uv=1, full_matrices=0)
+        _, s, vt, info = _dgesvd()(M, compute_uv=1, full_matrices=0)
         if info:
             raise np.linalg.LinAlgError(f"SVD did not converge (LAPACK info {info})")
         return s, vt
