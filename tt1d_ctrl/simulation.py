@@ -7,6 +7,10 @@ actuators accept it at most at their actuation rate, and the plant moves exactly
 under the held command. Ground truth reaches only the plant, the sensor's projection
 and the analysis below; never a controller or the filter.
 
+With ``pb.filter = "ekf_fused"`` and the ideal sensor seeing every landmark, the PB
+step after the tensor's SVD is one CasADi function (:mod:`tt1d_ctrl.pb_step`, the
+same functions composed; ``simulate(..., fused=False)`` runs them one by one).
+
 Start at camera 1 (``scene.camera1 = "initial"``, as in the paper): the tensor is not
 determined while camera 2 is at camera 1 (SPEC E13). The IB scheme then drives
 straight ahead at ``ib.bootstrap_v`` until the estimate is determined and starts its
