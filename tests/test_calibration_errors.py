@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from tt1d_ctrl.bearing_sensor import CentreError
 from tt1d_ctrl.campaign import (
     _scenario_for,
     load_sweep,
@@ -23,7 +24,6 @@ from tt1d_ctrl.campaign import (
 )
 from tt1d_ctrl.cli import main
 from tt1d_ctrl.scenario import load_scenario
-from tt1d_ctrl.sensor import CentreError
 from tt1d_ctrl.simulation import make_filter
 
 SIMS = Path(__file__).resolve().parent.parent / "sims"

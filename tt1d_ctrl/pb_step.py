@@ -23,12 +23,13 @@ from functools import cache
 
 import casadi as ca
 
+from tt1d_ctrl.bearing_sensor import view_function
 from tt1d_ctrl.conventions import I111, I122, I211
 from tt1d_ctrl.estimation import _statistics
 from tt1d_ctrl.fixed_views import rows_function
 from tt1d_ctrl.fused_ekf import fused_functions
 from tt1d_ctrl.io_linearizing import io_law
-from tt1d_ctrl.sensor import determination_function, view_function
+from tt1d_ctrl.sensor import determination_function
 
 __all__ = ["INPUTS", "OUTPUTS", "pb_step_function", "rows_from_pose_function"]
 
@@ -50,9 +51,9 @@ _MEASURED = [I122, I211, I111]
 def rows_from_pose_function(n: int) -> ca.Function:
     """``rows_from_pose(pose, xy, sigma, z, offset, C1, C2) -> M``: view, then rows.
 
-    :func:`tt1d_ctrl.sensor.view_function` (the ideal sensor's n noisy bearings from
-    ``pose``) composed with :func:`tt1d_ctrl.fixed_views.rows_function` (the
-    calibrated system's rows, views 1 and 3 contracted in ``C1``, ``C2``).
+    :func:`tt1d_ctrl.bearing_sensor.view_function` (the ideal sensor's n noisy
+    bearings from ``pose``) composed with :func:`tt1d_ctrl.fixed_views.rows_function`
+    (the calibrated system's rows, views 1 and 3 contracted in ``C1``, ``C2``).
     """
     view, rows = view_function(n), rows_function(n, 6)
     ins = [ca.SX.sym(view.name_in(i), view.sparsity_in(i)) for i in range(5)]

@@ -1,12 +1,13 @@
 """Bearings measured from rendered images: render, match, track, verify.
 
-:class:`RenderedSensor` has the interface of :class:`~tt1d_ctrl.sensor.BearingSensor`
-(``measure(pose) -> (theta1, theta2, theta3, index)`` and the bearings ``theta1``,
-``theta3`` of the auxiliary and target views), but its bearings come from pixels:
-the three views are rendered (:mod:`tt1d_ctrl.render`), the target and auxiliary
-images are matched and the current image tracked (:mod:`tt1d_ctrl.tracking`), and
-every pixel is turned into a bearing with the projection centre only
-(:mod:`tt1d_ctrl.camera`). ``index`` numbers the correspondences, not landmarks.
+:class:`RenderedSensor` has the interface of
+:class:`~tt1d_ctrl.bearing_sensor.BearingSensor` (``measure(pose) -> (theta1,
+theta2, theta3, index)`` and the bearings ``theta1``, ``theta3`` of the auxiliary
+and target views), but its bearings come from pixels: the three views are rendered
+(:mod:`tt1d_ctrl.render`), the target and auxiliary images are matched and the
+current image tracked (:mod:`tt1d_ctrl.tracking`), and every pixel is turned into
+a bearing with the projection centre only (:mod:`tt1d_ctrl.camera`). ``index``
+numbers the correspondences, not landmarks.
 
 Ground truth enters only the statistics: the world point of each correspondence is
 where the ray of its target-image keypoint meets the marker it lies on, and the

@@ -28,12 +28,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from tt1d_ctrl.alignment import target_bearing_after_straight_motion
+from tt1d_ctrl.bearing_sensor import BearingSensor
 from tt1d_ctrl.conventions import I111, I122, I211, wrap_angle
 from tt1d_ctrl.errors import DegenerateGeometryError, TrackingLostError
 from tt1d_ctrl.metrics import chattering, pose_error
 from tt1d_ctrl.robot import Robot
 from tt1d_ctrl.scenario import Scenario
-from tt1d_ctrl.sensor import T121_ZERO, BearingSensor, TensorMeasurement, TensorMeter
+from tt1d_ctrl.sensor import T121_ZERO, TensorMeasurement, TensorMeter
 from tt1d_ctrl.sliding_mode import Phase, SlidingModeController
 
 __all__ = ["SimulationResult", "make_filter", "simulate"]
