@@ -47,6 +47,7 @@ from numpy.typing import ArrayLike, NDArray
 
 __all__ = [
     "CALIBRATION_CONSTRAINTS",
+    "MEASURED_ELEMENTS",
     "TENSOR_LABELS",
     "bearing_to_point",
     "bearings",
@@ -71,6 +72,10 @@ TENSOR_LABELS: Final = (
 
 #: Index of each element in the tensor vector, e.g. ``I121 == 2``.
 I111, I112, I121, I122, I211, I212, I221, I222 = range(8)
+
+#: The elements the position-based EKF measures, normalised by T121 (SPEC §6):
+#: ``z = (T122, T211, T111) / T121``.
+MEASURED_ELEMENTS: Final = (I122, I211, I111)
 
 #: Rows ``K`` of the two calibration constraints ``K @ T = 0`` (SPEC §2, erratum E1):
 #: ``-T111 + T122 + T212 + T221 = 0`` and ``T112 + T121 + T211 - T222 = 0``.

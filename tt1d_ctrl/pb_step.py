@@ -24,7 +24,7 @@ from functools import cache
 import casadi as ca
 
 from tt1d_ctrl.bearing_sensor import view_function
-from tt1d_ctrl.conventions import I111, I122, I211
+from tt1d_ctrl.conventions import MEASURED_ELEMENTS
 from tt1d_ctrl.estimation import _statistics
 from tt1d_ctrl.fixed_views import rows_function
 from tt1d_ctrl.fused_ekf import fused_functions
@@ -44,7 +44,7 @@ OUTPUTS = (
     "nis", "accepted",
 )  # fmt: skip
 
-_MEASURED = [I122, I211, I111]
+_MEASURED = list(MEASURED_ELEMENTS)
 
 
 @cache

@@ -29,7 +29,7 @@ from numpy.typing import NDArray
 
 from tt1d_ctrl.alignment import target_bearing_after_straight_motion
 from tt1d_ctrl.bearing_sensor import BearingSensor
-from tt1d_ctrl.conventions import I111, I122, I211, wrap_angle
+from tt1d_ctrl.conventions import MEASURED_ELEMENTS, wrap_angle
 from tt1d_ctrl.errors import DegenerateGeometryError, TrackingLostError
 from tt1d_ctrl.metrics import chattering, pose_error
 from tt1d_ctrl.robot import Robot
@@ -43,7 +43,7 @@ __all__ = ["SimulationResult", "make_filter", "simulate"]
 ALIGNED = math.radians(1.0)
 
 #: Measured elements of the EKF: (T122, T211, T111) / T121.
-MEASURED = np.array([I122, I211, I111])
+MEASURED = np.array(MEASURED_ELEMENTS)
 _MEASURED_BLOCK = np.ix_(MEASURED, MEASURED)
 
 
