@@ -183,3 +183,18 @@ def test_sweep_command_plots_calibration_errors(tmp_path):
     data = json.loads((out / "campaign.json").read_text())
     assert data["success_by_camera"]["ideal"]["runs"] == 2
     assert (out / "calibration.png").stat().st_size > 0
+
+
+def test_parse_settings_reads_toml_values_and_bare_words():
+    from tt1d_ctrl.commands import parse_settings
+
+    got = parse_settings(
+        ["robot.ell_m=0.12", "camera.center_px=[400, 300]", "camera.mode=rendered"]
+    )
+    assert got == {
+        "robot.ell_m": 0.12,
+        "camera.center_px": [400, 300],
+        "camera.mode": "rendered",
+    }
+    with pytest.raises(ValueError, match="expected KEY=VALUE"):
+        parse_settings(["=3"])
