@@ -226,22 +226,35 @@ class _Fit(NamedTuple):
     dim: int  # dimension of the solution space
     degeneracy: str | None
     vt: NDArray  # right singular vectors (rows)
-    cov: NDArray  # (8, 8) first-order covariance of N (meaningful when dim == 1)
+    cov: NDArray | None  # (8, 8) covariance of N if asked for (meaningful if dim 1)
     n: int  # rows of the system
 
 
-def _fit(A: NDArray, calibrated: bool, rank_tol: float) -> _Fit:
+def _fit(A: NDArray, calibrated: bool, rank_tol: float, covariance: bool) -> _Fit:
     """Least-squares null vector, singular values, dimension and degeneracy."""
-    return _fit_system(A @ NULL_K if calibrated else A, calibrated, rank_tol)
+    M = A @ NULL_K if calibrated else A
+    return _fit_system(M, calibrated, rank_tol, covariance)
 
 
-def _fit_system(M: NDArray, calibrated: bool, rank_tol: float) -> _Fit:
-    """:func:`_fit` on the system ``M`` solved: ``A Nk`` (calibrated) or ``A``."""
+def _fit_system(
+    M: NDArray, calibrated: bool, rank_tol: float, covariance: bool
+) -> _Fit:
+    """:func:`_fit` on the system ``M`` solved: ``A Nk`` (calibrated) or ``A``.
+
+    The covariance of ``N`` only when ``covariance`` (else ``cov`` is None).
+    """
     s, vt = _null_vectors(M)
     n = M.shape[0]
-    ev = _statistics(calibrated)
-    ev.inputs[0][...], ev.inputs[1][...], ev.inputs[2][...] = vt, s, n
-    T, cov = ev.run()
+    cov = None
+    if covariance:
+        ev = _statistics(calibrated)
+        ev.inputs[0][...], ev.inputs[1][...], ev.inputs[2][...] = vt, s, n
+        T, cov_out = ev.run()
+        cov = cov_out.copy()
+    else:
+        ev = _unit_tensor(calibrated)
+        ev.inputs[0][...] = vt
+        (T,) = ev.run()
     if float(s[-2]) > rank_tol * float(s[0]):  # s descends: a 1-D null space
         dim = 1
     else:
@@ -258,7 +271,21 @@ def _fit_system(M: NDArray, calibrated: bool, rank_tol: float) -> _Fit:
             degeneracy = "camera2_at_target"
         else:
             degeneracy = "unknown"
-    return _Fit(_fix_sign(T.copy()), s, dim, degeneracy, vt, cov.copy(), n)
+    return _Fit(_fix_sign(T.copy()), s, dim, degeneracy, vt, cov, n)
+
+
+def _unit_tensor_expr(vt: ca.SX, basis: NDArray) -> ca.SX:
+    """``T = basis z / |basis z|``, ``z`` the last right singular vector (row of vt)."""
+    Tz = ca.DM(basis) @ vt[vt.size1() - 1, :].T
+    return Tz / ca.norm_2(Tz)
+
+
+@cache
+def _unit_tensor(calibrated: bool) -> Evaluator:
+    """``vt -> T``: the unit null vector alone (sign not fixed), one CasADi call."""
+    basis = NULL_K if calibrated else np.eye(8)
+    vt = ca.SX.sym("vt", basis.shape[1], basis.shape[1])
+    return Evaluator(ca.Function("unit_tensor", [vt], [_unit_tensor_expr(vt, basis)]))
 
 
 @cache
@@ -276,8 +303,7 @@ def _statistics(calibrated: bool) -> Evaluator:
     basis = NULL_K if calibrated else np.eye(8)
     k = basis.shape[1]
     vt, s, n = ca.SX.sym("vt", k, k), ca.SX.sym("s", k), ca.SX.sym("n")
-    Tz = ca.DM(basis) @ vt[k - 1, :].T
-    T = Tz / ca.norm_2(Tz)
+    T = _unit_tensor_expr(vt, basis)
     scale = s[k - 1] / ca.sqrt(n - (k - 1)) / s[: k - 1]
     B = ca.DM(basis) @ (vt[: k - 1, :].T @ ca.diag(scale))
     L = (B - (T / T[I121]) @ B[I121, :]) / T[I121]
@@ -296,6 +322,7 @@ def _covariance(fit: _Fit, calibrated: bool) -> NDArray[np.float64]:
     T = fit.T
     if not abs(T[I121]) > NORMALIZE_RTOL * math.sqrt(T @ T):
         raise DegenerateGeometryError("no covariance: T121 vanishes, N is undefined")
+    assert fit.cov is not None, "the fit was made without its covariance"
     return fit.cov
 
 
@@ -360,21 +387,21 @@ def _estimate(x: NDArray, o: _Options, rng: Any) -> TensorEstimate:
     iterations, inliers = 0, np.ones(x.shape[1], dtype=bool)
     if not o.ransac and not o.residuals:  # the rows alone (the control loop's path)
         A = x[0][:, :, None, None] * x[1][:, None, :, None] * x[2][:, None, None, :]
-        fit = _fit(A.reshape(-1, 8), o.calibrated, o.rank_tol)
+        fit = _fit(A.reshape(-1, 8), o.calibrated, o.rank_tol, o.covariance)
         return _result(fit, inliers, None, o, iterations)
     d = _Design(x)
     if not o.ransac:
-        fit = _fit(d.A, o.calibrated, o.rank_tol)
+        fit = _fit(d.A, o.calibrated, o.rank_tol, o.covariance)
         return _result(fit, inliers, _errors(d, fit.T, o.error), o, iterations)
     inliers, iterations = _ransac(d, o, np.random.default_rng(rng))
-    fit = _fit(d.A[inliers], o.calibrated, o.rank_tol)
+    fit = _fit(d.A[inliers], o.calibrated, o.rank_tol, o.covariance)
     residuals = _errors(d, fit.T, o.error)
     cost = float((np.minimum(residuals, o.threshold) ** 2).sum())
     for _ in range(5):  # refit on the inliers while the MSAC cost improves
         new = residuals < o.threshold
         if new.sum() < (5 if o.calibrated else 7) or np.array_equal(new, inliers):
             break
-        cand = _fit(d.A[new], o.calibrated, o.rank_tol)
+        cand = _fit(d.A[new], o.calibrated, o.rank_tol, o.covariance)
         res = _errors(d, cand.T, o.error)
         new_cost = float((np.minimum(res, o.threshold) ** 2).sum())
         if new_cost >= cost:
@@ -539,6 +566,6 @@ def normalized_covariance(
     if est.covariance is not None:
         return est.covariance
     x = _points((theta1, theta2, theta3), _TH, True)[:, est.inliers]
-    fit = _fit(_Design(x).A, est.calibrated, 1e-10)
+    fit = _fit(_Design(x).A, est.calibrated, 1e-10, True)
     fit = fit._replace(dim=est.null_space_dim)  # the estimate's own dimension test
     return _covariance(fit, est.calibrated)

@@ -151,7 +151,7 @@ class FixedViewsEstimator:
             If ``theta2`` is not a finite array of shape (n,).
         """
         o = self._opts
-        return _fit_system(self.rows(theta2), o.calibrated, o.rank_tol)
+        return _fit_system(self.rows(theta2), o.calibrated, o.rank_tol, o.covariance)
 
     def rows(self, theta2: NDArray[np.float64]) -> NDArray[np.float64]:
         """The system ``M`` (n, unknowns) of the current bearings ``theta2`` (n,), rad.

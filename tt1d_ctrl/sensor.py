@@ -247,7 +247,7 @@ class TensorMeter:
         if fixed is None:
             raise RuntimeError("TensorMeter.fix_views() must be called first")
         fit = fixed.fit(theta2)  # no TensorEstimate: the loop needs only these
-        cov = fit.cov if self.covariance and fit.dim == 1 else None
+        cov = fit.cov if fit.dim == 1 else None  # None unless asked for
         return self._measure(fit.T, fit.s, cov, fixed.n)
 
     def _measurement(self, est: TensorEstimate) -> TensorMeasurement:

@@ -231,7 +231,8 @@ def simulate(
         step, belief = _pb_fused_stepper(sc, res, camera1, robot, measure)
     else:
         step, belief = _pb_stepper(sc, res, camera1, robot, measure)
-    P_hat = np.zeros((n + 1, 3, 3))  # PB: the filter's covariance at every step
+    # PB: the filter's covariance at every step (NEES and sigma after the run)
+    P_hat = np.zeros((n + 1, 3, 3) if belief is not None else (0, 3, 3))
     for k in range(n):
         t = k * period
         try:
