@@ -59,7 +59,7 @@ class IOLinearizingController:
         self._law = Evaluator(io_law())
         self._law.inputs[3][...], self._law.inputs[4][...] = params.k, ell
         self.t0: float | None = None
-        self.start_xy = np.zeros(2)
+        self._x0 = self._y0 = 0.0  # the path's start (m), set by start()
 
     def start(self, t: float, x_hat: NDArray[np.float64]) -> None:
         """Start the reference at time ``t`` (s) from the estimated position.
@@ -78,7 +78,6 @@ class IOLinearizingController:
             If the start has ``y == 0`` (no path from abeam of the target).
         """
         self.t0 = t
-        self.start_xy = np.array(x_hat[:2], dtype=float)
         self._x0, self._y0 = float(x_hat[0]), float(x_hat[1])
         self.reference(t)  # validates the start (y0 != 0)
 
