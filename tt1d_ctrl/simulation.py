@@ -16,6 +16,12 @@ determined while camera 2 is at camera 1 (SPEC E13). The IB scheme then drives
 straight ahead at ``ib.bootstrap_v`` until the estimate is determined and starts its
 references from that first determined measurement; the PB filter only predicts
 (from its stated prior) until then. Both choices use no ground truth.
+
+Near the target (camera 2 at camera 3 in position, SPEC E12) the estimate is
+undetermined again (paper IB run: every step from about 8.5 s on). The IB law keeps
+using it, because its outputs and law (9) survive there (every null-space member has
+the same xi and N122 / N112); the PB filter only predicts, because T211 / T121 does
+not survive.
 """
 
 from __future__ import annotations
