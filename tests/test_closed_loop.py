@@ -92,9 +92,11 @@ def test_paper_scenario_converges_with_bearing_noise(scheme):
     on the same seeds: with 0.1 deg noise 1 run ends 2.27 cm away, with 0.01 deg the
     worst ends 1.82 cm; exact reference views (no noise in cameras 1 and 3) or a fit
     with camera 1's part of the tensor known (no near-target degeneracy, SPEC E12)
-    leave 1-4 runs above 2 cm; no gain (k_v, k_omega, kappa, lambda, lambda_omega,
-    T_N, switch_det) nor the saturation variant removes the tail without losing
-    starts of sims/sweep_ib.toml. So the IB bound is a share, 95 %, with the worst
+    leave 1-4 runs above 2 cm. Of the gains (k_v, k_omega, kappa, lambda,
+    lambda_omega, T_N, switch_det) tried one at a time, only k_omega = 0.8 leaves no
+    run above 2 cm, and it loses 81 of the 1000 starts of sims/sweep_ib.toml; the
+    saturation variant leaves none with a 0.01 boundary layer (worst 1.99 cm) and 3
+    with 0.005 or 0.02. So the IB bound is a share, 95 %, with the worst
     case held to the tolerance plus half the limit cycle, k_v Ts / 2.
     """
     sc = PAPER[scheme]
