@@ -32,13 +32,20 @@ def step_progress(
         return (lambda k, n: None), (lambda: None)
     from tqdm import tqdm
 
-    bar = tqdm(total=1, unit="step", desc=desc, file=sys.stderr)
+    bars: list[tqdm] = []  # made at the first step, when the total is known
 
     def progress(k: int, n: int) -> None:
+        if not bars:
+            bars.append(tqdm(total=n, unit="step", desc=desc, file=sys.stderr))
+        bar = bars[0]
         bar.total = n
         bar.update(k - bar.n)
 
-    return progress, bar.close
+    def close() -> None:
+        for bar in bars:
+            bar.close()
+
+    return progress, close
 
 
 def parse_settings(items: list[str]) -> dict[str, Any]:
