@@ -13,7 +13,8 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
-from tt1d_ctrl.camera import Camera, OmniCamera
+from tt1d_ctrl.camera_base import Camera
+from tt1d_ctrl.omni_camera import OmniCamera
 
 __all__ = ["ImageMotion", "detect", "detect_in_windows", "detection_mask", "match"]
 

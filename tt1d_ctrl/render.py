@@ -35,7 +35,9 @@ import cv2
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from tt1d_ctrl.camera import Camera, OmniCamera, PerspectiveCamera, local_coordinates
+from tt1d_ctrl.camera_base import Camera, local_coordinates
+from tt1d_ctrl.omni_camera import OmniCamera
+from tt1d_ctrl.perspective_camera import PerspectiveCamera
 
 __all__ = ["Frame", "RenderParams", "Renderer", "marker_textures"]
 

@@ -28,13 +28,10 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
-from tt1d_ctrl.camera import (
-    Camera,
-    OmniCamera,
-    PerspectiveCamera,
-    load_omnidir_calibration,
-)
+from tt1d_ctrl.camera_base import Camera
 from tt1d_ctrl.conventions import bearings, wrap_angle
+from tt1d_ctrl.omni_camera import OmniCamera, load_omnidir_calibration
+from tt1d_ctrl.perspective_camera import PerspectiveCamera
 from tt1d_ctrl.render import Renderer, RenderParams
 from tt1d_ctrl.scenario import CameraParams, SensorParams
 from tt1d_ctrl.tracking import FeatureTracker, TrackerParams

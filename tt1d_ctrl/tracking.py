@@ -48,7 +48,7 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
-from tt1d_ctrl.camera import Camera, OmniCamera
+from tt1d_ctrl.camera_base import Camera
 from tt1d_ctrl.errors import TrackingLostError
 from tt1d_ctrl.estimation import estimate_tensor, transfer_errors
 from tt1d_ctrl.features import (
@@ -58,6 +58,7 @@ from tt1d_ctrl.features import (
     detection_mask,
     match,
 )
+from tt1d_ctrl.omni_camera import OmniCamera
 
 __all__ = ["FeatureTracker", "TrackerParams"]
 
