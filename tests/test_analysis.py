@@ -8,6 +8,7 @@ verdicts' own tolerances.
 from __future__ import annotations
 
 import math
+import re
 from pathlib import Path
 
 import control as ct
@@ -17,6 +18,11 @@ import pytest
 from tt1d_ctrl.analysis import analyze, estimation_verdict
 from tt1d_ctrl.chattering import command_spectrum, high_frequency_share
 from tt1d_ctrl.functions import evaluate
+from tt1d_ctrl.monte_carlo import (
+    MonteCarloConfig,
+    monte_carlo_verdict,
+    noise_monte_carlo,
+)
 from tt1d_ctrl.observability import observability_rank, singular_cases
 from tt1d_ctrl.run_record import RunRecord
 from tt1d_ctrl.scenario import load_scenario
@@ -300,3 +306,72 @@ def test_ib_stability_on_a_run_from_its_folder(tmp_path):
         for key, value in a.numbers.items():
             if isinstance(value, float):
                 assert b.numbers[key] == pytest.approx(value, rel=1e-12, abs=1e-15)
+
+
+# ----------------------------------------------------------------------------------
+# the Monte Carlo over seeded noise draws
+
+
+@pytest.fixture(scope="module")
+def ib_draws():
+    """20 seeded runs of the paper IB scenario (seeds 0-19), through the campaign."""
+    sc = load_scenario(ROOT / "sims" / "paper_ib.toml")
+    return sc, noise_monte_carlo(sc, 20)
+
+
+def test_monte_carlo_verdict_against_independent_runs(ib_draws):
+    sc, results = ib_draws
+    v = monte_carlo_verdict(results, sc, MonteCarloConfig(runs=20, share=0.9))
+    # Oracle: the same seeds simulated one by one here, final true poses against the
+    # scenario's tolerances. Runs are deterministic, so the figures agree to 1e-12.
+    errors = []
+    for seed in range(20):
+        x = simulate(sc.with_overrides(seed=seed)).x[-1]
+        errors.append((100 * math.hypot(x[0], x[1]), abs(math.degrees(x[2]))))
+    e = np.array(errors)
+    tol = (100 * sc.tolerances.position, math.degrees(sc.tolerances.orientation))
+    within = (e[:, 0] <= tol[0]) & (e[:, 1] <= tol[1])
+    n = v.numbers
+    assert n["runs"] == 20 and n["seeds"] == [0, 19]
+    assert n["within"] == within.sum() and n["share"] == within.mean()
+    assert n["position_error_cm"]["max"] == pytest.approx(e[:, 0].max(), abs=1e-12)
+    assert n["position_error_cm"]["p50"] == pytest.approx(np.median(e[:, 0]))
+    assert [o["seed"] for o in n["outside"]] == np.flatnonzero(~within).tolist()
+    # Measured: 19 of 20 within; seed 2 ends 2.07 cm away.
+    assert v.passed is bool(within.mean() >= 0.9)
+    assert n["outside"][0]["position_error_cm"] == pytest.approx(e[2, 0])
+
+
+def test_monte_carlo_verdict_fails_below_the_required_share(ib_draws):
+    sc, results = ib_draws
+    cfg = MonteCarloConfig(runs=20, share=1.0, scenario_path="sims/paper_ib.toml")
+    v = monte_carlo_verdict(results, sc, cfg)
+    assert not v.passed  # seed 2 ends outside (2.07 cm)
+    rerun = "tt1d simulate sims/paper_ib.toml --seed 2"
+    assert v.numbers["outside"][0]["rerun"] == rerun
+    assert "seed 2" in v.detail and rerun in v.detail
+    # A failed run (an error) counts as outside and is listed first.
+    broken = [*results[:3], {**results[3], "error": "RuntimeError: x", "converged": 0}]
+    v = monte_carlo_verdict(broken, sc, MonteCarloConfig(runs=4, share=0.5))
+    assert v.numbers["errors"] == 1 and v.numbers["outside"][0]["seed"] == 3
+
+
+def test_monte_carlo_skipped_without_randomness():
+    rec = run("paper_ib", sensor__noise=0.0)
+    cfg = MonteCarloConfig(runs=3)
+    a = analyze(rec, compare_variants=False, counterexample=False, monte_carlo=cfg)
+    assert "run.monte_carlo" not in {v.key for v in a.verdicts}
+
+
+@pytest.mark.parametrize(
+    ("kw", "says"),
+    [
+        ({"runs": 0}, "runs must be >= 1"),
+        ({"share": 0.0}, "share must be in (0, 1]"),
+        ({"share": 1.01}, "share must be in (0, 1]"),
+        ({"workers": 0}, "workers must be >= 1"),
+    ],
+)
+def test_monte_carlo_config_rejects_bad_values(kw, says):
+    with pytest.raises(ValueError, match=re.escape(says)):
+        MonteCarloConfig(**kw)

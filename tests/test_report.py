@@ -26,6 +26,7 @@ ROOT = Path(__file__).resolve().parents[1]
 EXPECTED_FIGURES = {
     "ib": {
         "paths.png",
+        "monte_carlo.png",
         "velocities.png",
         "outputs.png",
         "tensor.png",
@@ -38,6 +39,7 @@ EXPECTED_FIGURES = {
     },
     "pb": {
         "paths.png",
+        "monte_carlo.png",
         "velocities.png",
         "outputs.png",
         "tensor.png",
@@ -51,6 +53,7 @@ EXPECTED_FIGURES = {
 EXPECTED_VERDICTS = {
     "ib": {
         "run.regulation",
+        "run.monte_carlo",
         "ib.reaching",
         "ib.lyapunov",
         "ib.commutation",
@@ -62,6 +65,7 @@ EXPECTED_VERDICTS = {
     },
     "pb": {
         "run.regulation",
+        "run.monte_carlo",
         "pb.error_dynamics",
         "pb.zero_dynamics",
         "pb.estimation",
@@ -176,6 +180,7 @@ def test_force_semantics(reports, tmp_path, capsys):
     (target / "stale.png").write_bytes(b"old")
     (target / "notes.txt").write_text("mine")
     args = ["report", str(run_dir), "--out", str(target), "--quiet", "--no-variants"]
+    args += ["--mc-runs", "0"]
     assert main(args) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "pass --force" in err[0]
@@ -200,6 +205,37 @@ def test_bad_sources(tmp_path, capsys, monkeypatch):
     monkeypatch.chdir(tmp_path)  # no sims/ here
     assert main(["report", "--publish"]) == 2
     assert "repository root" in capsys.readouterr().err
+
+
+def test_report_monte_carlo_section(reports):
+    # The IB report's Monte Carlo: the default 100 seeds of the scenario (0-99);
+    # measured 98 of 100 (seeds 72 and 2 end 2.08 and 2.07 cm), see
+    # tests/test_closed_loop.py. This report was built from a run folder, which has
+    # no scenario file to name in a rerun command; the PB one from its file.
+    data = json.loads((reports["ib"] / "analysis.json").read_text())
+    mc = next(v for v in data["verdicts"] if v["key"] == "run.monte_carlo")["numbers"]
+    assert mc["runs"] == 100 and mc["seeds"] == [0, 99]
+    assert mc["share"] == mc["within"] / 100 >= mc["required_share"] == 0.95
+    assert len(mc["outside"]) == 100 - mc["within"]
+    assert mc["outside"] and all("rerun" not in w for w in mc["outside"])
+    assert len(data["monte_carlo"]) == 100
+
+
+@pytest.mark.parametrize(
+    ("option", "value", "says"),
+    [
+        ("--mc-runs", "-1", "--mc-runs must be >= 0"),
+        ("--mc-share", "1.5", "share must be in (0, 1]"),
+        ("--mc-share", "0", "share must be in (0, 1]"),
+        ("--workers", "0", "workers must be >= 1"),
+    ],
+)
+def test_bad_monte_carlo_options(reports, tmp_path, capsys, option, value, says):
+    run_dir = reports["pb"] / "run"
+    args = ["report", str(run_dir), "--out", str(tmp_path / "r"), "--quiet"]
+    assert main([*args, "--no-variants", option, value]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and says in err[0], err
 
 
 def test_figure_specs_cover_both_schemes():

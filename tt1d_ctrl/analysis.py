@@ -2,7 +2,8 @@
 
 :func:`analyze` gathers, for one :class:`~tt1d_ctrl.run_record.RunRecord`:
 
-* **regulation**: the final true pose against the scenario's tolerances;
+* **regulation**: the final true pose against the scenario's tolerances, and, when
+  asked for, over many seeded noise draws (:mod:`tt1d_ctrl.monte_carlo`);
 * **stability** (:mod:`~tt1d_ctrl.stability_ib`, :mod:`~tt1d_ctrl.stability_pb`):
   IB reaching condition, Lyapunov function, commutation and second-step decay; PB
   error-dynamics eigenvalues (python-control) against the measured decay, and the
@@ -20,6 +21,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -35,6 +37,12 @@ from tt1d_ctrl.chattering import (
 )
 from tt1d_ctrl.conventions import wrap_angle
 from tt1d_ctrl.metrics import chattering
+from tt1d_ctrl.monte_carlo import (
+    MonteCarloConfig,
+    is_random,
+    monte_carlo_verdict,
+    noise_monte_carlo,
+)
 from tt1d_ctrl.observability import (
     observability_along,
     singular_cases,
@@ -341,7 +349,12 @@ def _counterexample(rec: RunRecord) -> tuple[Verdict, dict[str, Any], Any]:
 
 
 def analyze(
-    rec: RunRecord, *, compare_variants: bool = True, counterexample: bool = True
+    rec: RunRecord,
+    *,
+    compare_variants: bool = True,
+    counterexample: bool = True,
+    monte_carlo: MonteCarloConfig | None = None,
+    monte_carlo_progress: Callable[[int], None] | None = None,
 ) -> Analysis:
     """Every verdict of the report for one run.
 
@@ -353,6 +366,11 @@ def analyze(
         Run the switching-function comparison (IB; 12 short simulations, ~1 s).
     counterexample : bool
         Run the counter-example of the scheme (E2 for IB, E11 for PB).
+    monte_carlo : MonteCarloConfig, optional
+        Also run the scenario over that many seeds (``run.monte_carlo``); skipped
+        when the seed changes nothing (no noise, outliers or drops).
+    monte_carlo_progress : callable, optional
+        Called with 1 after each Monte Carlo run.
 
     Returns
     -------
@@ -362,6 +380,17 @@ def analyze(
     verdicts = [regulation_verdict(rec)]
     details: dict[str, Any] = {}
     series: dict[str, Any] = {"N_true": N_true}
+    if monte_carlo is not None and is_random(rec.scenario):
+        results = noise_monte_carlo(
+            rec.scenario,
+            monte_carlo.runs,
+            workers=monte_carlo.workers,
+            progress=monte_carlo_progress,
+        )
+        verdicts.append(monte_carlo_verdict(results, rec.scenario, monte_carlo))
+        keep = ("seed", "converged", "stopped", "error", "final_pose")
+        details["monte_carlo"] = [{k: r[k] for k in keep if k in r} for r in results]
+        series["monte_carlo"] = results
     if rec.scheme == "ib":
         v, d, s = ib_stability(rec, N_true)
     else:

@@ -41,7 +41,15 @@ import numpy as np
 from tt1d_ctrl.scenario import Scenario, load_scenario
 from tt1d_ctrl.scenario_io import _number
 
-__all__ = ["SweepSpec", "load_sweep", "plan_runs", "run_campaign", "summarize_campaign"]
+__all__ = [
+    "SweepSpec",
+    "load_sweep",
+    "percentiles",
+    "plan_runs",
+    "rerun_command",
+    "run_campaign",
+    "summarize_campaign",
+]
 
 _RANGES = (
     "x_m",
@@ -238,6 +246,7 @@ def _one_run(args: tuple[Scenario, dict]) -> dict:
         **run,
         "converged": s["converged"],
         "stopped": s["stopped"],
+        "final_pose": s["final_pose"],
         "position_error_m": s["position_error_m"],
         "orientation_error_deg": s["orientation_error_deg"],
         "convergence_time_s": float(res.t[k]) if k < res.t.shape[0] else None,
@@ -285,7 +294,8 @@ def run_campaign(
     -------
     list of dict
         One result per run, in plan order: the plan's values, the start ``x0``
-        (m, m, deg), ``noise_deg``, ``converged``, ``stopped``, final errors
+        (m, m, deg), ``noise_deg``, ``converged``, ``stopped``, ``final_pose`` (m, m,
+        deg), final errors
         (``position_error_m``, ``orientation_error_deg``), ``convergence_time_s``
         and chattering figures; or ``error`` (a message) for a run that raised.
 
@@ -341,7 +351,20 @@ def _run_on_dask(
         return client.gather(futures)
 
 
-def _percentiles(values: list[float]) -> dict[str, float] | None:
+def percentiles(values: list[float]) -> dict[str, float] | None:
+    """``{"p50", "p90", "p95", "max"}`` of ``values``; None when there are none.
+
+    Parameters
+    ----------
+    values : list of float
+        The figures (any unit).
+
+    Returns
+    -------
+    dict or None
+        The 50th, 90th and 95th percentiles and the maximum, in the unit of
+        ``values``.
+    """
     if not values:
         return None
     q = np.percentile(values, [50, 90, 95, 100])
@@ -420,13 +443,13 @@ def summarize_campaign(results: list[dict], scenario_path: str) -> dict:
         "success_by_camera": by_camera,
         "errors": sum("error" in r for r in results),
         "stopped": sum(bool(r.get("stopped")) for r in results),
-        "position_error_m": _percentiles([r["position_error_m"] for r in ok]),
-        "orientation_error_deg": _percentiles([r["orientation_error_deg"] for r in ok]),
-        "convergence_time_s": _percentiles(times),
-        "omega_sign_changes_per_s": _percentiles(
+        "position_error_m": percentiles([r["position_error_m"] for r in ok]),
+        "orientation_error_deg": percentiles([r["orientation_error_deg"] for r in ok]),
+        "convergence_time_s": percentiles(times),
+        "omega_sign_changes_per_s": percentiles(
             [r["omega_sign_changes_per_s"] for r in ok]
         ),
-        "omega_total_variation": _percentiles([r["omega_total_variation"] for r in ok]),
+        "omega_total_variation": percentiles([r["omega_total_variation"] for r in ok]),
         "failures": failures,
         "results": results,
     }

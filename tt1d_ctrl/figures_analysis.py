@@ -28,6 +28,7 @@ __all__ = [
     "fig_counterexample",
     "fig_ekf",
     "fig_error_dynamics",
+    "fig_monte_carlo",
     "fig_nees",
     "fig_observability",
     "fig_stability",
@@ -346,6 +347,61 @@ def fig_nees(a: Analysis) -> Figure:
     ax.grid(alpha=0.3, which="both")
     add_legend(ax, loc="lower right", ncol=2)
     ax.set_title(f"{rec.name}: normalised estimation error squared (χ², 3 dof)")
+    return fig
+
+
+def fig_monte_carlo(a: Analysis) -> Figure:
+    """Final poses of the Monte Carlo runs, and the distribution of their errors.
+
+    Parameters
+    ----------
+    a : Analysis
+        The analysed run, with ``series['monte_carlo']`` (the results of
+        :func:`tt1d_ctrl.monte_carlo.noise_monte_carlo`) and its verdict.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure: final positions in cm with the tolerance circle (left); the
+        empirical distribution of the final distance in cm, with the tolerance and
+        the required share (right).
+    """
+    rec = a.record
+    results = [r for r in a.series["monte_carlo"] if "error" not in r]
+    numbers = a.verdict("run.monte_carlo").numbers
+    tol_cm = 100.0 * rec.scenario.tolerances.position
+    xy = np.array([r["final_pose"][:2] for r in results]).reshape(-1, 2) * 100.0
+    inside = np.array([bool(r["converged"]) for r in results], dtype=bool)
+    fig, axes = new_figure(1, 2, height=3.6)
+    ax = axes[0, 0]
+    circle = np.linspace(0.0, 2.0 * np.pi, 200)
+    ax.plot(tol_cm * np.cos(circle), tol_cm * np.sin(circle), "k--", lw=1,
+            label=f"tolerance {tol_cm:g} cm")  # fmt: skip
+    ax.plot(*xy[inside].T, ".", color="tab:blue", ms=5, label="within")
+    ax.plot(*xy[~inside].T, "x", color="tab:red", ms=6, label="outside")
+    ax.plot(0.0, 0.0, "+", color="black", ms=10)
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel("final x [cm]")
+    ax.set_ylabel("final y [cm]")
+    ax.grid(alpha=0.3)
+    add_legend(ax, loc="upper left")
+    ax.set_title("final positions (target +)")
+    ax = axes[0, 1]
+    d = np.sort(np.hypot(xy[:, 0], xy[:, 1]))
+    share = np.arange(1, d.size + 1) / max(1, len(a.series["monte_carlo"]))
+    ax.step(d, share, where="post", color="tab:blue", label="runs ending within d")
+    ax.axvline(tol_cm, color="black", ls="--", lw=1, label="tolerance")
+    ax.axhline(numbers["required_share"], color="tab:orange", ls=":", lw=1.2,
+               label=f"required {100 * numbers['required_share']:g} %")  # fmt: skip
+    ax.set_xlabel("final distance d [cm]")
+    ax.set_ylabel("share of runs [-]")
+    ax.set_ylim(0.0, 1.02)
+    ax.grid(alpha=0.3)
+    add_legend(ax, loc="lower right")
+    ax.set_title(
+        f"{numbers['within']} of {numbers['runs']} within "
+        f"(noise {numbers['noise_deg']:g} deg)"
+    )
     return fig
 
 

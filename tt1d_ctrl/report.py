@@ -20,6 +20,7 @@ from pathlib import Path
 
 from tt1d_ctrl.analysis import Analysis, analyze
 from tt1d_ctrl.figures import save_figure
+from tt1d_ctrl.monte_carlo import MonteCarloConfig
 from tt1d_ctrl.report_content import (
     ERRATA,
     FIGURES,
@@ -122,6 +123,8 @@ def build_report(
     source: str | None = None,
     compare_variants: bool = True,
     counterexample: bool = True,
+    monte_carlo: MonteCarloConfig | None = None,
+    monte_carlo_progress: Callable[[int], None] | None = None,
     progress: Callable[[str], None] | None = None,
 ) -> Analysis:
     """Analyse ``rec`` and write its report into the folder ``out``.
@@ -138,6 +141,10 @@ def build_report(
         Where the run came from (shown in the report).
     compare_variants, counterexample : bool
         Passed to :func:`~tt1d_ctrl.analysis.analyze`.
+    monte_carlo : MonteCarloConfig, optional
+        Passed to :func:`~tt1d_ctrl.analysis.analyze` (the seeded noise draws).
+    monte_carlo_progress : callable, optional
+        Called with 1 after each Monte Carlo run.
     progress : callable, optional
         Called with a short message before each stage.
 
@@ -152,7 +159,11 @@ def build_report(
     if analysis is None:
         say("analysing")
         analysis = analyze(
-            rec, compare_variants=compare_variants, counterexample=counterexample
+            rec,
+            compare_variants=compare_variants,
+            counterexample=counterexample,
+            monte_carlo=monte_carlo,
+            monte_carlo_progress=monte_carlo_progress,
         )
     figs = {
         f.file: f

@@ -58,6 +58,15 @@ FIGURES = (
         "run",
     ),
     FigureSpec(
+        "monte_carlo.png",
+        fa.fig_monte_carlo,
+        "The same scenario over seeded noise draws: final positions against the "
+        "tolerance, and the share of runs ending within a distance.",
+        ("ib", "pb"),
+        "run",
+        "monte_carlo",
+    ),
+    FigureSpec(
         "velocities.png",
         fr.fig_velocities,
         "Executed velocities, held between updates; background: phases (IB) "

@@ -3,11 +3,16 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 from pathlib import Path
 
 from tt1d_ctrl.commands import new_parser, step_progress
+
+#: Default share of the Monte Carlo (as tt1d_ctrl.monte_carlo.DEFAULT_SHARE; not
+#: imported from there, to keep 'tt1d --help' free of the package's heavy imports).
+DEFAULT_SHARE = 0.95
 
 HELP = """\
 Build the report of a run: every verdict (stability, observability, chattering,
@@ -19,6 +24,11 @@ Writes into the output folder:
   report.html     the same in one self-contained file (figures embedded)
   analysis.json   every verdict and figure of merit, and the list of figures
   *.png           the figures
+With bearing noise (or outliers, drops, actuator noise) the report also runs the
+scenario over --mc-runs seeds (default 100 with the ideal sensor, 0 with the
+rendered camera) and checks that at least --mc-share of them end within the
+scenario's tolerances (verdict run.monte_carlo, figure monte_carlo.png, with the
+command that reruns each worst run alone).
 A non-empty output folder is overwritten only with --force. --publish regenerates
 the published reports reports/paper_ib and reports/paper_pb from sims/ (run it from
 the repository root; it overwrites them).
@@ -27,6 +37,7 @@ examples:
   tt1d report runs/paper_ib                       # writes runs/paper_ib/report/
   tt1d report sims/paper_pb.toml --out runs/pb_report --force
   tt1d report --publish
+  tt1d report sims/paper_ib.toml --mc-runs 500 --workers 2 --out runs/ib_mc
 """
 
 #: The published reports: scenario file -> report folder (relative to the repo root).
@@ -62,6 +73,27 @@ def add_parser(sub: argparse._SubParsersAction, name: str, help_text: str) -> No
         "--no-variants",
         action="store_true",
         help="skip the comparison of switching functions (IB; 12 short runs)",
+    )
+    p.add_argument(
+        "--mc-runs",
+        type=int,
+        metavar="N",
+        help="seeded runs of the Monte Carlo (default 100; 0 with the rendered "
+        "camera); 0 skips it",
+    )
+    p.add_argument(
+        "--mc-share",
+        type=float,
+        default=DEFAULT_SHARE,
+        metavar="P",
+        help=f"share of those runs that must end within the tolerances "
+        f"(default {DEFAULT_SHARE:g})",
+    )
+    p.add_argument(
+        "--workers",
+        type=int,
+        default=min(2, os.cpu_count() or 1),
+        help="worker processes of the Monte Carlo (default: up to 2)",
     )
     p.add_argument("--quiet", action="store_true", help="no progress messages")
     p.set_defaults(run=run)
@@ -123,14 +155,22 @@ def _one(args: argparse.Namespace, source: Path, out: Path | None) -> int:
         raise ValueError(f"{source}: expected a run folder or a .toml scenario file")
     else:
         raise ValueError(f"{source}: no such run folder or scenario file")
+    mc = _monte_carlo(args, rec, source)
     t0 = time.perf_counter()
-    a = build_report(
-        rec,
-        out,
-        source=source.as_posix(),
-        compare_variants=not args.no_variants,
-        progress=lambda m: _say(args, m),
-    )
+    bar = _run_progress(args, mc)
+    try:
+        a = build_report(
+            rec,
+            out,
+            source=source.as_posix(),
+            compare_variants=not args.no_variants,
+            monte_carlo=mc,
+            monte_carlo_progress=bar.update if bar is not None else None,
+            progress=lambda m: _say(args, m),
+        )
+    finally:
+        if bar is not None:
+            bar.close()
     failed = [v.key for v in a.verdicts if not v.passed]
     verdict = "PASS" if not failed else f"FAIL ({', '.join(failed)})"
     print(
@@ -142,6 +182,37 @@ def _one(args: argparse.Namespace, source: Path, out: Path | None) -> int:
         print(f"tt1d report: the run {stopped}", file=sys.stderr)
         return 1
     return 0
+
+
+def _monte_carlo(args: argparse.Namespace, rec, source: Path):
+    """The Monte Carlo of the options, or None (asked to skip, or no randomness)."""
+    from tt1d_ctrl.monte_carlo import DEFAULT_RUNS, MonteCarloConfig, is_random
+
+    runs = args.mc_runs
+    if runs is not None and runs < 0:
+        raise ValueError(f"--mc-runs must be >= 0, got {runs}")
+    if runs is None:
+        runs = 0 if rec.scenario.camera.mode == "rendered" else DEFAULT_RUNS
+    if runs == 0 or not is_random(rec.scenario):
+        return None
+    try:
+        return MonteCarloConfig(
+            runs=runs,
+            share=args.mc_share,
+            workers=args.workers,
+            scenario_path=source.as_posix() if source.suffix == ".toml" else None,
+        )
+    except ValueError as exc:
+        raise ValueError(f"--mc-share/--workers: {exc}") from None
+
+
+def _run_progress(args: argparse.Namespace, mc):
+    """A bar counting the Monte Carlo runs (None when quiet or without one)."""
+    if mc is None or args.quiet:
+        return None
+    from tqdm import tqdm
+
+    return tqdm(total=mc.runs, unit="run", desc="monte carlo", file=sys.stderr)
 
 
 def run(args: argparse.Namespace) -> int:
