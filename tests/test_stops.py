@@ -53,3 +53,17 @@ def test_cli_reports_the_stop(tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "stopped at t =" in err[0] and "Traceback" not in err[0]
     assert (out / "summary.json").is_file() and (out / "trajectory.csv").is_file()
+
+
+def test_ib_stops_when_the_tensor_is_never_determined():
+    # Starting at the target with camera 1 = the start view, cameras 1 and 3 coincide:
+    # every estimate stays undetermined (SPEC §8), so the references can never start.
+    # The run drives straight ahead at bootstrap_v until tau and stops there.
+    sc = load_scenario(SIMS / "paper_ib.toml").with_overrides(robot__x0=(0.0, 0.0, 0.0))
+    res = simulate(sc)
+    assert res.stopped is not None and "still undetermined" in res.stopped
+    assert not res.determined.any()
+    tau = sc.ib.tau
+    assert abs(res.t[-1] - tau) < 1e-9  # stopped at the step at tau (94 x 0.1 s)
+    # Straight ahead (+y, heading 0) at bootstrap_v the whole time.
+    np.testing.assert_allclose(res.u, [[sc.ib.bootstrap_v, 0.0]] * res.u.shape[0])

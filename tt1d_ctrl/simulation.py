@@ -286,6 +286,13 @@ def _ib_stepper(
             )
         if ctrl.t0 is None:
             if not m.determined:
+                if t >= sc.ib.tau:  # the first step could no longer start
+                    raise DegenerateGeometryError(
+                        f"the tensor is still undetermined at the end of the first "
+                        f"step (tau = {sc.ib.tau:g} s): camera 2 never left a "
+                        "degenerate configuration (SPEC §8: camera 2 at camera 1, "
+                        "or camera 1 at the target)"
+                    )
                 res.phase[k] = Phase.BOOTSTRAP
                 return np.array([sc.ib.bootstrap_v, 0.0])
             if sc.ib.align:
