@@ -67,3 +67,17 @@ def test_ib_stops_when_the_tensor_is_never_determined():
     assert abs(res.t[-1] - tau) < 1e-9  # stopped at the step at tau (94 x 0.1 s)
     # Straight ahead (+y, heading 0) at bootstrap_v the whole time.
     np.testing.assert_allclose(res.u, [[sc.ib.bootstrap_v, 0.0]] * res.u.shape[0])
+
+
+def test_cli_warns_when_the_target_is_behind_camera_1(tmp_path, capsys):
+    # From (5 m, 5 m, 0): the target lies behind camera 1 (ty1 = -5 m), where the
+    # bounded law (8) drives the wrong way (SPEC §4). The run still happens (and
+    # ends metres away); the user is told why first, in one line.
+    args = ["simulate", str(SIMS / "paper_ib.toml"), "--x0", "5", "5", "0"]
+    assert main([*args, "--out", str(tmp_path / "run"), "--quiet"]) == 0
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("tt1d simulate: warning: ty1 cos(phi2)")
+    # The paper's start satisfies it: no warning.
+    args = ["simulate", str(SIMS / "paper_ib.toml"), "--out", str(tmp_path / "ok")]
+    assert main([*args, "--quiet"]) == 0
+    assert capsys.readouterr().err == ""

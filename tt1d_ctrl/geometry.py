@@ -13,7 +13,7 @@ from numpy.typing import ArrayLike, NDArray
 from tt1d_ctrl.conventions import _as_pose, bearing_to_point, trifocal_rows
 from tt1d_ctrl.functions import evaluate
 
-__all__ = ["tensor_from_poses", "trifocal_residuals"]
+__all__ = ["sign_condition", "tensor_from_poses", "trifocal_residuals"]
 
 
 def tensor_from_poses(c1: ArrayLike, c2: ArrayLike) -> NDArray[np.float64]:
@@ -38,6 +38,35 @@ def tensor_from_poses(c1: ArrayLike, c2: ArrayLike) -> NDArray[np.float64]:
     """
     (T,) = evaluate("tensor_from_poses", _as_pose(c1), _as_pose(c2))
     return T + 0.0  # turn -0.0 into 0.0 for readable output
+
+
+def sign_condition(c1: ArrayLike, c2: ArrayLike) -> float:
+    """``ty1 cos(phi2)`` (m): the sign condition of the bounded law (8) (SPEC §4).
+
+    Law (8) decreases ``|s1|`` only where ``c1 / T_N > 0``, that is where this is
+    positive: the target in front of camera 1 (``ty1 > 0``) with camera 2 facing the
+    same way (``|phi2| < 90 deg``). A start where it is not positive is outside what
+    the image-based scheme is designed for.
+
+    Parameters
+    ----------
+    c1, c2 : array_like, shape (3,)
+        Poses ``(x, y, phi)`` (m, m, rad) of camera 1 and camera 2.
+
+    Returns
+    -------
+    float
+        ``ty1 cos(phi2)`` in metres, with ``ty1 = x1 sin(phi1) - y1 cos(phi1)``.
+
+    Examples
+    --------
+    >>> sign_condition([-0.55, -1.35, 0.0], [-0.55, -1.35, 0.0])
+    1.35
+    """
+    x1, y1, phi1 = _as_pose(c1)
+    phi2 = _as_pose(c2)[2]
+    ty1 = x1 * np.sin(phi1) - y1 * np.cos(phi1)
+    return float(ty1 * np.cos(phi2))
 
 
 def trifocal_residuals(

@@ -116,6 +116,23 @@ def prepare_out(out: Path, force: bool) -> None:
     out.mkdir(parents=True, exist_ok=True)
 
 
+def _warn_outside_design(sc) -> None:
+    """One line on stderr when an IB start breaks the sign condition of law (8)."""
+    if sc.scheme != "ib":
+        return
+    from tt1d_ctrl.geometry import sign_condition
+
+    c1 = sc.scene.camera1_pose if sc.scene.camera1 == "pose" else sc.robot.x0
+    value = sign_condition(c1, sc.robot.x0)
+    if value <= 0:
+        print(
+            f"tt1d simulate: warning: ty1 cos(phi2) = {value:.3g} m <= 0 at the start "
+            "(the target is not in front of camera 1): the bounded law (8) needs it "
+            "positive (SPEC §4), so the image-based scheme is not expected to converge",
+            file=sys.stderr,
+        )
+
+
 def run(args: argparse.Namespace) -> int:
     """Simulate, write the outputs, print a summary; return the exit code."""
     from tt1d_ctrl.scenario import load_scenario
@@ -129,6 +146,7 @@ def run(args: argparse.Namespace) -> int:
             "--save-frames and --video need rendered images: pass --camera rendered"
         )
     prepare_out(args.out, args.force)
+    _warn_outside_design(sc)
     writer = None
     if args.save_frames or args.video:
         from tt1d_ctrl.rendered_sensor import FrameWriter
