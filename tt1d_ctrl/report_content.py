@@ -16,6 +16,8 @@ from matplotlib.figure import Figure
 
 from tt1d_ctrl import figures as fr
 from tt1d_ctrl import figures_analysis as fa
+from tt1d_ctrl import figures_estimation as fe
+from tt1d_ctrl import figures_stability as fs
 from tt1d_ctrl.analysis import Analysis
 from tt1d_ctrl.report_render import Block, Heading, Table, Text
 from tt1d_ctrl.run_record import Verdict, json_safe
@@ -101,7 +103,7 @@ FIGURES = (
     ),
     FigureSpec(
         "surfaces.png",
-        fa.fig_surfaces,
+        fs.fig_surfaces,
         "Sliding surfaces with the quasi-sliding band ±δ, and |det D| with "
         "the commutation threshold and instant.",
         ("ib",),
@@ -109,7 +111,7 @@ FIGURES = (
     ),
     FigureSpec(
         "stability.png",
-        fa.fig_stability,
+        fs.fig_stability,
         "V = ½ sᵀs against V_band, and |T122| in step 2 with the fitted and "
         "the designed exponential decay.",
         ("ib",),
@@ -117,7 +119,7 @@ FIGURES = (
     ),
     FigureSpec(
         "error_dynamics.png",
-        fa.fig_error_dynamics,
+        fs.fig_error_dynamics,
         "Discrete eigenvalues of the error dynamics (python-control) with the "
         "zero-dynamics range, and the step experiment on the true plant.",
         ("pb",),
@@ -125,21 +127,21 @@ FIGURES = (
     ),
     FigureSpec(
         "ekf.png",
-        fa.fig_ekf,
+        fe.fig_ekf,
         "EKF estimation errors against the true pose, with ±3σ bounds.",
         ("pb",),
         "estimation",
     ),
     FigureSpec(
         "nees.png",
-        fa.fig_nees,
+        fe.fig_nees,
         "NEES with its 95% χ² band (3 dof), per sample and for the mean.",
         ("pb",),
         "estimation",
     ),
     FigureSpec(
         "observability.png",
-        fa.fig_observability,
+        fe.fig_observability,
         "Rank, smallest singular value and condition number of [H; HF; HF²] "
         "along the true path (normalised and metric H).",
         ("ib", "pb"),
@@ -155,7 +157,7 @@ FIGURES = (
     ),
     FigureSpec(
         "counterexample.png",
-        fa.fig_counterexample,
+        fs.fig_counterexample,
         "The scenario with φ̂1 = φ1: the corrected D21 converges, the printed D21 of "
         "eq. (6) (erratum E2) does not.",
         ("ib",),
