@@ -3,7 +3,9 @@
 Every figure is a function ``fig_<name>(analysis) -> matplotlib.figure.Figure``
 built without pyplot (no global state, no interactive backend: the Agg canvas that
 ``Figure.savefig`` uses). Colours and line styles are fixed here, in :data:`COLORS`,
-and used by every figure, including those of :mod:`tt1d_ctrl.figures_analysis`:
+and used by every figure, including those of the analysis sections
+(:mod:`tt1d_ctrl.figures_stability`, :mod:`tt1d_ctrl.figures_estimation`,
+:mod:`tt1d_ctrl.figures_analysis`):
 black is ground truth, blue the estimate or first channel, red the second channel,
 orange the reference, green the odometry. Angles are plotted in degrees, lengths in
 metres (errors in centimetres), each axis says which.

@@ -2,7 +2,9 @@
 
 :func:`build_report` analyses a :class:`~tt1d_ctrl.run_record.RunRecord`
 (:func:`tt1d_ctrl.analysis.analyze`), draws the figures
-(:mod:`tt1d_ctrl.figures`, :mod:`tt1d_ctrl.figures_analysis`) as PNG files and
+(:mod:`tt1d_ctrl.figures`, :mod:`tt1d_ctrl.figures_stability`,
+:mod:`tt1d_ctrl.figures_estimation`, :mod:`tt1d_ctrl.figures_analysis`) as PNG files
+and
 writes, into one folder:
 
 * ``report.md``: every verdict with its criterion and numbers, the figures, the
