@@ -4,8 +4,7 @@
 (:func:`tt1d_ctrl.analysis.analyze`), draws the figures
 (:mod:`tt1d_ctrl.figures`, :mod:`tt1d_ctrl.figures_stability`,
 :mod:`tt1d_ctrl.figures_estimation`, :mod:`tt1d_ctrl.figures_analysis`) as PNG files
-and
-writes, into one folder:
+and writes, into one folder:
 
 * ``report.md``: every verdict with its criterion and numbers, the figures, the
   chattering table, the errata table and the derived expressions
