@@ -23,15 +23,10 @@ import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from tt1d_ctrl._linear_fit import NULL_K, _Fit, _fit_system
+from tt1d_ctrl._ransac import _Options
 from tt1d_ctrl.bearing_errors import _TH, _points
-from tt1d_ctrl.estimation import (
-    NULL_K,
-    TensorEstimate,
-    _Fit,
-    _fit_system,
-    _Options,
-    _result,
-)
+from tt1d_ctrl.estimation import TensorEstimate, _result
 from tt1d_ctrl.functions import Evaluator
 
 __all__ = ["FixedViewsEstimator", "rows_function"]

@@ -23,9 +23,9 @@ from functools import cache
 
 import casadi as ca
 
+from tt1d_ctrl._linear_fit import _statistics
 from tt1d_ctrl.bearing_sensor import view_function
 from tt1d_ctrl.conventions import MEASURED_ELEMENTS
-from tt1d_ctrl.estimation import _statistics
 from tt1d_ctrl.fixed_views import rows_function
 from tt1d_ctrl.fused_ekf import fused_functions
 from tt1d_ctrl.io_linearizing import io_law

@@ -424,7 +424,7 @@ def _pb_fused_stepper(
     measure: _Measure,
 ):
     """:func:`_pb_stepper` with everything after the SVD in one CasADi call."""
-    from tt1d_ctrl.estimation import _null_vectors
+    from tt1d_ctrl._linear_fit import _null_vectors
     from tt1d_ctrl.functions import Evaluator
     from tt1d_ctrl.fused_ekf import FusedEKF
     from tt1d_ctrl.pb_step import INPUTS, pb_step_function, rows_from_pose_function
