@@ -4,7 +4,7 @@ With the ideal sensor seeing every landmark and the fused EKF, a step of the PB
 scheme is: the SVD of the tensor's system (LAPACK), then
 
 1. the null vector and the first-order covariance of ``N``
-   (:func:`tt1d_ctrl.estimation._statistics`),
+   (:func:`tt1d_ctrl._linear_fit._statistics`),
 2. the meter's determination rule (:func:`tt1d_ctrl.sensor.determination_function`),
 3. the EKF's predict (with the command executed) and update with ``z = (N122, N211,
    N111)`` and ``R`` the covariance block plus the floor (or a fixed ``R``), gated
