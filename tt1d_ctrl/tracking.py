@@ -26,13 +26,11 @@
    after having been determined), the current image is re-detected and the
    target descriptors of the correspondences are re-matched to it; a match counts
    only if its bearing triplet fits the last determined tensor (Sampson error below
-   the RANSAC threshold). With an omnidirectional camera and a determined tensor
+   the RANSAC threshold); with an omnidirectional camera and a determined tensor
    the detection runs only in windows around where each correspondence is
-   predicted (bearing transferred by the tensor, image radius where it was last
-   seen), and a match must lie in its own window: SIFT's cost is its scale
-   pyramid, in proportion to the area (~3x less than the whole annulus). Lost
-   correspondences come back; live ones within ``anchor_radius`` of their match
-   move onto it, which resets the drift that frame-to-frame tracking accumulates.
+   predicted (:mod:`tt1d_ctrl._redetect`). Lost correspondences come back; live
+   ones within ``anchor_radius`` of their match move onto it, which resets the
+   drift that frame-to-frame tracking accumulates.
    Correspondences beyond ``max_tracks`` are kept in reserve and can be recovered
    the same way.
 5. **Stop.** Fewer than ``min_tracks`` verified triplets after recovery raise
@@ -42,23 +40,17 @@
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
 
 import cv2
 import numpy as np
 from numpy.typing import NDArray
 
+from tt1d_ctrl._redetect import redetect, redetection_windows
 from tt1d_ctrl.camera_base import Camera
 from tt1d_ctrl.errors import TrackingLostError
-from tt1d_ctrl.estimation import estimate_tensor, transfer_errors
-from tt1d_ctrl.features import (
-    ImageMotion,
-    detect,
-    detect_in_windows,
-    detection_mask,
-    match,
-)
-from tt1d_ctrl.omni_camera import OmniCamera
+from tt1d_ctrl.estimation import estimate_tensor
+from tt1d_ctrl.features import ImageMotion, detect, detection_mask, match
+from tt1d_ctrl.tracker_params import TrackerParams
 
 __all__ = ["FeatureTracker", "TrackerParams"]
 
@@ -78,95 +70,6 @@ def _lk_region(mask: NDArray[np.uint8], levels: int) -> tuple[int, int, int, int
     x, y, bw, bh = cv2.boundingRect(mask)
     x0, y0 = max((x - 4 * g) // g * g, 0), max((y - 4 * g) // g * g, 0)
     return x0, y0, min(x + bw + 4 * g, w), min(y + bh + 4 * g, h)
-
-
-@dataclass(frozen=True, slots=True)
-class TrackerParams:
-    """Matching, tracking and recovery settings.
-
-    Attributes
-    ----------
-    detector : {"sift", "orb", "akaze"}
-        Keypoints and descriptors used for matching and re-detection.
-    ratio : float
-        Lowe's ratio test bound, in (0, 1).
-    max_tracks : int
-        Correspondences tracked at once (the rest is a reserve for recovery).
-    min_tracks : int
-        Fewest verified triplets with which the loop goes on (>= 5).
-    window : int
-        Side of the LK window (px, odd).
-    levels : int
-        Pyramid levels of LK above the image (3 follows 30 px per frame).
-    max_lk_error : float
-        Largest mean absolute grey-level difference of a tracked window.
-    ransac_threshold : float
-        Inlier bound on the Sampson bearing error (rad).
-    min_gap : float
-        The estimate counts as determined when ``s[-2] / s[-1] >= min_gap``, and
-        ``s[-2]`` is also ``min_gap`` times above the smallest singular value that
-        bearing errors of ``noise_floor`` give (below).
-    noise_floor : float
-        Bearing accuracy (rad) assumed of tracked features. With unit 1D points the
-        smallest singular value is about ``0.6 sigma sqrt(m)`` for m triplets of
-        bearing noise sigma (measured); at camera 1 the current image is a copy of
-        the initial one, both smallest singular values vanish and their ratio alone
-        says nothing, so the floor decides.
-    derotate : bool
-        Omnidirectional camera: estimate the image rotation between frames from
-        angular intensity profiles and rotate the previous image by it before LK.
-        Translational LK on a rotating window is biased by the rotation times the
-        offset of the point from its window's gradient centroid (0.13 px per 0.05
-        rad, growing with the net rotation); derotation leaves only the residual.
-    derotate_min : float
-        Smaller image rotations (rad) are not compensated (saves a 0.5 ms warp; the
-        re-anchoring at re-detections removes the little drift they leave).
-    patience : int
-        Consecutive determined outlier verdicts before a track is rejected.
-    redetect_every : int
-        Frames between recovery attempts while tracks are lost.
-    mask_margin : int
-        Detection and tracking keep this far (px) from the mask's edges.
-    anchor_radius : float
-        At a re-detection, a live track moves onto its re-detected keypoint when
-        that lies within this distance (px).
-    window_margin : int
-        Half side (px) of the re-detection window of a live track; a lost one's
-        grows by ``window_growth`` px a frame since it was last tracked, up to
-        ``window_max`` px. 0 re-detects in the whole image.
-    window_growth, window_max : float
-        See ``window_margin`` (px per frame, px).
-    """
-
-    detector: str = "sift"
-    ratio: float = 0.7
-    max_tracks: int = 100
-    min_tracks: int = 8
-    window: int = 11
-    levels: int = 3
-    max_lk_error: float = 25.0
-    ransac_threshold: float = np.radians(0.5)
-    min_gap: float = 2.5
-    noise_floor: float = np.radians(0.1)
-    derotate: bool = True
-    derotate_min: float = np.radians(0.25)
-    patience: int = 3
-    redetect_every: int = 10
-    mask_margin: int = 8
-    anchor_radius: float = 3.0
-    window_margin: int = 20
-    window_growth: float = 2.0
-    window_max: float = 56.0
-
-    def __post_init__(self) -> None:
-        if self.detector not in ("sift", "orb", "akaze"):
-            raise ValueError(f"detector must be sift, orb or akaze: {self.detector!r}")
-        if not 0 < self.ratio < 1:
-            raise ValueError(f"ratio must lie in (0, 1), got {self.ratio}")
-        if self.min_tracks < 5 or self.max_tracks < self.min_tracks:
-            raise ValueError("need 5 <= min_tracks <= max_tracks")
-        if self.window < 5 or self.window % 2 == 0 or self.levels < 0:
-            raise ValueError("window must be odd and >= 5, levels >= 0")
 
 
 class FeatureTracker:
@@ -225,6 +128,7 @@ class FeatureTracker:
         self.alive = np.zeros(n, bool)
         self.alive[self._spread(np.arange(n), params.max_tracks)] = True
         self._seen = np.zeros(n, int)  # frame at which each was last tracked
+        self.frames = 0
         self.rejected = np.zeros(n, bool)
         self._outlier_runs = np.zeros(n, int)
         self.lost = self.recovered = self.redetections = self.rejections = 0
@@ -241,7 +145,6 @@ class FeatureTracker:
         self._last_T: NDArray[np.float64] | None = None
         self.determined = False
         self._since_redetect = 0
-        self.frames = 0
         self.times = {"track": 0.0, "verify": 0.0, "recover": 0.0}
 
     @property
@@ -319,25 +222,32 @@ class FeatureTracker:
         back. Returns the number revived.
         """
         p = self.params
-        windows = self._windows(pool, tensor)
-        if windows is None:
-            pts, desc, _ = detect(image, self.mask, p.detector)
-        else:
-            pts, desc, _ = detect_in_windows(image, self.mask, p.detector, windows)
-        pairs = match(self.descriptors[pool], desc, self._norm, p.ratio)
-        if not len(pairs):
+        windows = redetection_windows(
+            self.camera,
+            p,
+            tensor,
+            pool,
+            self.theta1,
+            self.theta3,
+            self.current_px,
+            self.alive,
+            self.frames - self._seen,
+        )
+        ids, uv = redetect(
+            image,
+            self.mask,
+            self.camera,
+            p,
+            self.descriptors,
+            self._norm,
+            pool,
+            self.theta1,
+            self.theta3,
+            tensor,
+            windows,
+        )
+        if not len(ids):
             return 0
-        ids, uv = pool[pairs[:, 0]], pts[pairs[:, 1]].astype(float)
-        if windows is not None:  # each in its own window
-            w = windows[pairs[:, 0]]
-            inside = np.all((uv >= w[:, :2]) & (uv < w[:, 2:]), axis=1)
-            ids, uv = ids[inside], uv[inside]
-        if tensor is not None:
-            th2 = self.camera.bearing(uv)
-            err = transfer_errors(
-                tensor, self.theta1[ids], th2, self.theta3[ids], kind="sampson"
-            )
-            ids, uv = ids[err < p.ransac_threshold], uv[err < p.ransac_threshold]
         live = self.alive[ids]
         near = np.linalg.norm(uv - self.current_px[ids], axis=1) <= p.anchor_radius
         anchor = live & near
@@ -355,44 +265,6 @@ class FeatureTracker:
         self.current_px[keep] = uv
         self._outlier_runs[keep] = 0
         return len(keep)
-
-    def _windows(
-        self, pool: NDArray[np.int_], tensor: NDArray[np.float64] | None
-    ) -> NDArray[np.int_] | None:
-        """Re-detection windows ``(x0, y0, x1, y1)`` (px) of the correspondences.
-
-        Centred where each is predicted: at the image angle of its bearing in the
-        current view transferred from cameras 1 and 3 by ``tensor`` (modulo pi, the
-        one nearest its last bearing), at the image radius where it was last
-        tracked. None (detect everywhere) without a tensor, for a pinhole camera,
-        or with ``window_margin`` 0.
-        """
-        p, cam = self.params, self.camera
-        if tensor is None or p.window_margin <= 0 or not isinstance(cam, OmniCamera):
-            return None
-        last = self.current_px[pool]
-        T = tensor.reshape(2, 2, 2)
-        t1, t3 = self.theta1[pool], self.theta3[pool]
-        u = np.column_stack((np.sin(t1), np.cos(t1)))
-        w = np.column_stack((np.sin(t3), np.cos(t3)))
-        line = np.einsum("ijk,ni,nk->nj", T, u, w)  # T u w . v = 0
-        th2 = np.arctan2(-line[:, 1], line[:, 0])
-        old = cam.bearing(last)
-        th2 = old + np.angle(np.exp(2j * (th2 - old))) / 2  # mod pi, nearest
-        sign = -1.0 if cam.mirrored else 1.0
-        gamma = cam.forward + sign * th2
-        c = cam.center
-        r = np.hypot(*(last - c).T)
-        pred = c + r[:, None] * np.column_stack((np.cos(gamma), np.sin(gamma)))
-        age = self.frames - self._seen[pool]
-        half = np.where(
-            self.alive[pool],
-            p.window_margin,
-            np.minimum(p.window_margin + p.window_growth * age, p.window_max),
-        )
-        lo = np.floor(pred - half[:, None]).astype(int)
-        hi = np.ceil(pred + half[:, None]).astype(int) + 1
-        return np.column_stack((lo, hi))
 
     def _recover(self, image: NDArray[np.uint8], force: bool) -> None:
         self._since_redetect += 1
