@@ -1,10 +1,10 @@
 """Rendering landmarks as textured markers into 8-bit camera images.
 
-Each landmark is a square planar marker of side ``marker_size``, vertical, centred at
-the landmark's position and height, facing the target (its normal points
-horizontally towards the origin), with a random pattern of its own (seeded). It is
-drawn where a camera at a given pose would see its *front* (posters have blank
-backs), in far-to-near order.
+Each marker (:mod:`tt1d_ctrl.markers`) is drawn where a camera at a given pose would
+see its *front* (posters have blank backs), in far-to-near order. How the world
+looks, its noise and its occlusions are :class:`RenderParams`
+(:mod:`tt1d_ctrl.render_params`); it and :func:`~tt1d_ctrl.markers.marker_textures`
+are re-exported here.
 
 Speed. A frame is composited, not ray-cast: a precomputed background (the mirror's
 annulus for :class:`~tt1d_ctrl.camera.OmniCamera`), then each marker through
@@ -18,12 +18,6 @@ corners is not: the unified model bends the marker's rows into arcs, errors up t
 Image noise is added from a precomputed noise field at a random offset (saturating
 ``cv2.add``/``cv2.subtract`` of its positive and negative parts), blur is applied
 to the markers' boxes only.
-
-Occlusion. ``occluder_width`` is an opaque wedge fixed to the robot (a mast, a
-person walking along), centred on ``occluder_bearing``, present from
-``occluder_start`` (frame count times ``period``, in s). ``occlusion_fraction`` hides
-markers at random: each is hidden in episodes whose mean length is
-``occlusion_frames`` frames, and hidden that share of the time.
 """
 
 from __future__ import annotations
@@ -35,13 +29,14 @@ import cv2
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from tt1d_ctrl.camera_base import Camera, local_coordinates
+from tt1d_ctrl.camera_base import Camera
+from tt1d_ctrl.markers import _TEXTURE, MarkerScene, _mipmap, marker_textures
 from tt1d_ctrl.omni_camera import OmniCamera
 from tt1d_ctrl.perspective_camera import PerspectiveCamera
+from tt1d_ctrl.render_params import RenderParams
 
 __all__ = ["Frame", "RenderParams", "Renderer", "marker_textures"]
 
-_TEXTURE = 64  # px, side of the finest texture level
 _CELLS = ((28, 8), (64, 12), (np.inf, 16))  # box size (px) -> exact grid points
 
 
@@ -54,81 +49,6 @@ def _cells(size: NDArray) -> NDArray[np.int_]:
 
 
 _BACKGROUND, _BLIND, _OCCLUDER = 118, 40, 25  # grey levels
-
-
-@dataclass(frozen=True, slots=True)
-class RenderParams:
-    """How the world looks.
-
-    Attributes
-    ----------
-    marker_size : float
-        Side of each square marker (m).
-    noise : float
-        Standard deviation of the additive image noise (grey levels).
-    blur : float
-        Standard deviation of a Gaussian blur (px); 0 for none.
-    occluder_width, occluder_bearing : float
-        Width and centre of an opaque wedge fixed to the robot (rad, SPEC §1 bearing).
-    occluder_start : float
-        Time from which the wedge is there (s).
-    occlusion_fraction : float
-        Share of the time each marker is hidden at random, in [0, 1).
-    occlusion_frames : float
-        Mean length of a random occlusion (frames), >= 1.
-    period : float
-        Time between frames (s), to time the occluder.
-    max_marker_px : float
-        Markers seen larger than this (px) are not drawn (too close to be features).
-    seed : int
-        Seed of the patterns, of the noise and of the random occlusions.
-    """
-
-    marker_size: float = 0.4
-    noise: float = 2.0
-    blur: float = 0.0
-    occluder_width: float = 0.0
-    occluder_bearing: float = 0.0
-    occluder_start: float = 0.0
-    occlusion_fraction: float = 0.0
-    occlusion_frames: float = 10.0
-    period: float = 0.1
-    max_marker_px: float = 120.0
-    seed: int = 0
-
-
-def marker_textures(n: int, rng: np.random.Generator) -> list[NDArray[np.uint8]]:
-    """Random marker patterns: a black frame around 5x5 cells of random grey.
-
-    Parameters
-    ----------
-    n : int
-        Number of markers.
-    rng : numpy.random.Generator
-        Source of the patterns.
-
-    Returns
-    -------
-    list of ndarray of uint8, shape (64, 64)
-        One pattern per marker; row 0 is the marker's top, column 0 its left edge
-        seen from the front.
-    """
-    levels = np.array([15, 70, 130, 190, 245], np.uint8)
-    out = []
-    for _ in range(n):
-        tex = np.full((_TEXTURE, _TEXTURE), 235, np.uint8)
-        tex[3:-3, 3:-3] = 10
-        cells = levels[rng.integers(0, len(levels), (5, 5))]
-        tex[9:-10, 9:-10] = np.kron(cells, np.ones((9, 9), np.uint8))
-        out.append(tex)
-    return out
-
-
-def _mipmap(tex: NDArray[np.uint8]) -> list[NDArray[np.uint8]]:
-    levels = [tex]
-    while levels[-1].shape[0] > 8:
-        levels.append(np.asarray(cv2.pyrDown(levels[-1]), dtype=np.uint8))
-    return levels
 
 
 @dataclass(slots=True, eq=False)
@@ -152,8 +72,11 @@ class Frame:
     boxes: NDArray[np.int_]
 
 
-class Renderer:
+class Renderer(MarkerScene):
     """Draws the markers of a set of landmarks as a camera on the robot sees them.
+
+    Where rays meet the markers (:meth:`texture_coordinates`, :meth:`world_points`)
+    is :class:`~tt1d_ctrl.markers.MarkerScene`'s.
 
     Parameters
     ----------
@@ -169,19 +92,11 @@ class Renderer:
     def __init__(
         self, camera: Camera, landmarks: ArrayLike, params: RenderParams
     ) -> None:
-        self.camera, self.params = camera, params
-        L = np.asarray(landmarks, dtype=float)
-        if L.ndim != 2 or L.shape[1] != 3 or not np.isfinite(L).all():
-            raise ValueError(f"landmarks must be finite, shape (n, 3), got {L.shape}")
-        r = np.hypot(L[:, 0], L[:, 1])
-        if np.any(r < 1e-9):
-            raise ValueError("a marker at the origin has no direction to face")
-        self.landmarks = L
-        normal = np.column_stack((-L[:, 0] / r, -L[:, 1] / r, np.zeros(len(L))))
-        self.normal = normal  # towards the target, horizontal
-        self.axis_s = np.column_stack((-normal[:, 1], normal[:, 0], np.zeros(len(L))))
+        super().__init__(camera, landmarks)
+        self.params = params
+        n = len(self.landmarks)
         self._rng = np.random.default_rng(params.seed)
-        self.textures = [_mipmap(t) for t in marker_textures(len(L), self._rng)]
+        self.textures = [_mipmap(t) for t in marker_textures(n, self._rng)]
         w, h = camera.image_size
         self._mask = camera.view_mask()
         self.background = np.where(self._mask > 0, _BACKGROUND, 0).astype(np.uint8)
@@ -195,7 +110,7 @@ class Renderer:
         field = np.rint(field)
         self._noise_pos = np.clip(field, 0, 255).astype(np.uint8)
         self._noise_neg = np.clip(-field, 0, 255).astype(np.uint8)
-        self._hidden = np.zeros(len(L), dtype=bool)
+        self._hidden = np.zeros(n, dtype=bool)
         if isinstance(camera, OmniCamera):
             self._radii = (camera.blind_radius, camera.rim_radius)
         else:  # no rim: "crossing" means leaving the image, handled by clipping
@@ -203,74 +118,6 @@ class Renderer:
         self.frames_rendered = 0
 
     # -- geometry -------------------------------------------------------------------
-    def _local_planes(self, pose: NDArray[np.float64]):
-        """Marker centres, normals and s axes in the camera's local frame."""
-        c, s = math.cos(pose[2]), math.sin(pose[2])
-        Rt = np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])
-        centre = local_coordinates(pose, self.landmarks, self.camera.height)
-        return centre, self.normal @ Rt.T, self.axis_s @ Rt.T
-
-    def texture_coordinates(
-        self, pose: NDArray[np.float64], uv: ArrayLike, markers: ArrayLike
-    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """Where pixels' rays meet markers' planes.
-
-        Parameters
-        ----------
-        pose : ndarray, shape (3,)
-            Camera pose (m, m, rad).
-        uv : array_like, shape (n, 2)
-            Pixels.
-        markers : array_like of int, shape (n,)
-            The marker each pixel is intersected with.
-
-        Returns
-        -------
-        st : ndarray, shape (n, 2)
-            ``(s, t)`` (m) on the marker, from its centre: s to the right seen from
-            the front, t up; nan where the ray does not meet the plane in front.
-        depth : ndarray, shape (n,)
-            Distance (m) along the ray.
-        """
-        idx = np.asarray(markers, dtype=int)
-        centre, normal, axis_s = self._local_planes(pose)
-        # normals and s axes are horizontal: per marker, c.n, c.s and c_z, then a
-        # few scalar products per ray (much cheaper than (n, 3) reductions)
-        cn = np.einsum("ij,ij->i", centre, normal)[idx]
-        cs = np.einsum("ij,ij->i", centre, axis_s)[idx]
-        rx, ry, rz = self.camera.rays(uv).T
-        den = rx * normal[idx, 0] + ry * normal[idx, 1]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            lam = cn / den
-        lam = np.where((lam > 0) & np.isfinite(lam), lam, np.nan)
-        s = lam * (rx * axis_s[idx, 0] + ry * axis_s[idx, 1]) - cs
-        t = lam * rz - centre[idx, 2]
-        return np.column_stack((s, t)), lam
-
-    def world_points(self, markers: ArrayLike, st: ArrayLike) -> NDArray[np.float64]:
-        """World points (n, 3) (m) at marker coordinates ``st`` (n, 2) (m).
-
-        The inverse of :meth:`texture_coordinates` on each marker's plane.
-
-        Parameters
-        ----------
-        markers : array_like of int, shape (n,)
-            The marker of each point.
-        st : array_like, shape (n, 2)
-            ``(s, t)`` (m) on the marker, from its centre: s to the right seen from
-            the front, t up.
-
-        Returns
-        -------
-        ndarray, shape (n, 3)
-            World points (m).
-        """
-        idx = np.asarray(markers, dtype=int)
-        st = np.atleast_2d(np.asarray(st, dtype=float))
-        P = self.landmarks[idx] + st[:, :1] * self.axis_s[idx]
-        P[:, 2] += st[:, 1]
-        return P
-
     def ground_truth(
         self, frame: Frame, uv: ArrayLike
     ) -> tuple[NDArray[np.int_], NDArray[np.float64]]:
