@@ -12,7 +12,7 @@ from matplotlib.figure import Figure
 
 from tt1d_ctrl.analysis import Analysis
 from tt1d_ctrl.chattering import CUTOFF_HZ, VARIANTS
-from tt1d_ctrl.figures import add_legend, new_figure
+from tt1d_ctrl.figure_style import add_legend, new_figure
 
 __all__ = [
     "fig_chattering",

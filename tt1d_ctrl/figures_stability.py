@@ -13,7 +13,7 @@ from matplotlib.figure import Figure
 
 from tt1d_ctrl.analysis import Analysis
 from tt1d_ctrl.conventions import I122
-from tt1d_ctrl.figures import (
+from tt1d_ctrl.figure_style import (
     COLORS,
     add_legend,
     figure_legend,

@@ -20,7 +20,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from tt1d_ctrl.analysis import Analysis, analyze
-from tt1d_ctrl.figures import save_figure
+from tt1d_ctrl.figure_style import save_figure
 from tt1d_ctrl.monte_carlo import MonteCarloConfig
 from tt1d_ctrl.report_content import (
     ERRATA,
