@@ -1,6 +1,6 @@
 """Figures of the robustness analysis: Monte Carlo over noise draws, chattering.
 
-Same conventions as :mod:`tt1d_ctrl.figures` (colours, units, no pyplot). The
+Same conventions as :mod:`tt1d_ctrl.figure_style` (colours, units, no pyplot). The
 stability figures are in :mod:`tt1d_ctrl.figures_stability`, the estimation ones in
 :mod:`tt1d_ctrl.figures_estimation`.
 """

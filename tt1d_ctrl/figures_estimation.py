@@ -1,6 +1,6 @@
 """Figures of the estimation analysis: EKF errors, NEES and local observability.
 
-Same conventions as :mod:`tt1d_ctrl.figures` (colours, units, no pyplot).
+Same conventions as :mod:`tt1d_ctrl.figure_style` (colours, units, no pyplot).
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """Figures of the stability analysis: IB surfaces and Lyapunov decay, PB error dynamics.
 
 Also the IB counter-example (erratum E2: D21 printed vs corrected). Same conventions
-as :mod:`tt1d_ctrl.figures` (colours, units, no pyplot).
+as :mod:`tt1d_ctrl.figure_style` (colours, units, no pyplot).
 """
 
 from __future__ import annotations
