@@ -53,6 +53,24 @@ def test_pb_converges_with_rendered_inputs(pb_run):
     assert s["estimation_error_m"] < 0.05
 
 
+def test_pb_filter_on_tracked_bearings_is_not_overconfident():
+    # The verdict of the PB report (tt1d_ctrl.analysis.estimation_verdict) over four
+    # seeds: >= 95 % of the x, y, phi errors within 3 sigma and the mean NEES below
+    # the upper end of its 95 % chi2 band. Tracked bearings carry the drift of their
+    # track for up to camera.redetect_every frames, and R is scaled by that count
+    # (tt1d_ctrl.simulation._Measure). Measured, seeds 0-3: mean NEES 0.17-1.54,
+    # every error within 3 sigma; without the scale seed 2 fails (mean NEES 8.8, 84 %
+    # of the y errors within 3 sigma).
+    from tt1d_ctrl.analysis import estimation_verdict
+    from tt1d_ctrl.run_record import RunRecord
+
+    sc = load_scenario(SIMS / "paper_pb_rendered.toml")
+    for seed in range(4):
+        rec = RunRecord.from_result(simulate(sc.with_overrides(seed=seed)), name="pb")
+        v, _ = estimation_verdict(rec)
+        assert v.passed, (seed, v.numbers)
+
+
 @pytest.mark.parametrize("run", ["ib_run", "pb_run"])
 def test_summary_reports_the_tracking_figures(run, request):
     s = request.getfixturevalue(run).summary

@@ -127,7 +127,17 @@ def _allocate(sc: Scenario, n: int) -> SimulationResult:
 
 
 class _Measure:
-    """Sensor + tensor meter, in the mode the scenario asks for."""
+    """Sensor + tensor meter, in the mode the scenario asks for.
+
+    With the rendered camera the covariance of ``N`` (the PB filter's ``R``) is
+    multiplied by ``camera.redetect_every``: a tracked bearing carries the drift of
+    its track since the last re-anchoring, the same error for up to that many frames,
+    which the residuals of one frame cannot see. Counting those frames as independent
+    made the filter overconfident (paper_pb_rendered, seeds 0-11: mean NEES 1.5-11.3,
+    down to 64 % of the y errors within 3 sigma); as one measurement's worth of
+    information it is consistent or conservative (mean NEES 0.2-1.6, all within 3
+    sigma).
+    """
 
     def __init__(
         self,
@@ -157,6 +167,8 @@ class _Measure:
         with_cov = sc.scheme == "pb" and sc.pb.measurement_noise == "estimated"
         self.meter = TensorMeter(sc.sensor, camera1, seed=sc.seed, covariance=with_cov)
         self.analytic = sc.sensor.mode == "analytic"
+        rendered = sc.camera.mode == "rendered"
+        self.cov_scale = float(sc.camera.redetect_every) if rendered else 1.0
         # Every landmark in every view: views 1 and 3 are contracted once.
         self.fixed = isinstance(self.sensor, BearingSensor) and self.sensor.complete
         if self.fixed and not self.analytic:
@@ -174,6 +186,8 @@ class _Measure:
             # the rendered sensor also checks s[-2] against its noise floor: at
             # camera 1 its current image copies the initial one (SPEC §8, E13)
             m = replace(m, determined=False)
+        if m.cov is not None and self.cov_scale != 1.0:
+            m = replace(m, cov=m.cov * self.cov_scale)
         return m
 
     def figures(self) -> dict:
