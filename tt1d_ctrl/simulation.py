@@ -135,7 +135,7 @@ class _Measure:
     which the residuals of one frame cannot see. Counting those frames as independent
     made the filter overconfident (paper_pb_rendered, seeds 0-11: mean NEES 1.5-11.3,
     down to 64 % of the y errors within 3 sigma); as one measurement's worth of
-    information it is consistent or conservative (mean NEES 0.2-1.6, all within 3
+    information it is consistent or conservative (mean NEES 0.17-1.65, all within 3
     sigma).
     """
 
