@@ -225,17 +225,21 @@ def test_report_monte_carlo_section(reports):
     ("option", "value", "says"),
     [
         ("--mc-runs", "-1", "--mc-runs must be >= 0"),
-        ("--mc-share", "1.5", "share must be in (0, 1]"),
-        ("--mc-share", "0", "share must be in (0, 1]"),
-        ("--workers", "0", "workers must be >= 1"),
+        ("--mc-share", "1.5", "--mc-share must be in (0, 1]"),
+        ("--mc-share", "0", "--mc-share must be in (0, 1]"),
+        ("--mc-share", "nan", "--mc-share must be in (0, 1]"),
+        ("--workers", "0", "--workers must be >= 1"),
     ],
 )
-def test_bad_monte_carlo_options(reports, tmp_path, capsys, option, value, says):
-    run_dir = reports["pb"] / "run"
-    args = ["report", str(run_dir), "--out", str(tmp_path / "r"), "--quiet"]
-    assert main([*args, "--no-variants", option, value]) == 2
+def test_bad_monte_carlo_options(tmp_path, capsys, option, value, says):
+    # Refused in one line before anything runs or is written (a scenario file is
+    # otherwise simulated first, and the Monte Carlo runs after the analysis).
+    out = tmp_path / "r"
+    args = ["report", str(ROOT / "sims/paper_ib.toml"), "--out", str(out), "--quiet"]
+    assert main([*args, option, value]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and says in err[0], err
+    assert not out.exists()
 
 
 def test_figure_specs_cover_both_schemes():

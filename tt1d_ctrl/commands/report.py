@@ -189,21 +189,26 @@ def _monte_carlo(args: argparse.Namespace, rec, source: Path):
     from tt1d_ctrl.monte_carlo import DEFAULT_RUNS, MonteCarloConfig, is_random
 
     runs = args.mc_runs
-    if runs is not None and runs < 0:
-        raise ValueError(f"--mc-runs must be >= 0, got {runs}")
     if runs is None:
         runs = 0 if rec.scenario.camera.mode == "rendered" else DEFAULT_RUNS
     if runs == 0 or not is_random(rec.scenario):
         return None
-    try:
-        return MonteCarloConfig(
-            runs=runs,
-            share=args.mc_share,
-            workers=args.workers,
-            scenario_path=source.as_posix() if source.suffix == ".toml" else None,
-        )
-    except ValueError as exc:
-        raise ValueError(f"--mc-share/--workers: {exc}") from None
+    return MonteCarloConfig(
+        runs=runs,
+        share=args.mc_share,
+        workers=args.workers,
+        scenario_path=source.as_posix() if source.suffix == ".toml" else None,
+    )
+
+
+def _check_options(args: argparse.Namespace) -> None:
+    """One-line errors for bad Monte Carlo options, before anything runs."""
+    if args.mc_runs is not None and args.mc_runs < 0:
+        raise ValueError(f"--mc-runs must be >= 0, got {args.mc_runs}")
+    if not 0.0 < args.mc_share <= 1.0:  # also rejects nan
+        raise ValueError(f"--mc-share must be in (0, 1], got {args.mc_share}")
+    if args.workers < 1:
+        raise ValueError(f"--workers must be >= 1, got {args.workers}")
 
 
 def _run_progress(args: argparse.Namespace, mc):
@@ -217,6 +222,7 @@ def _run_progress(args: argparse.Namespace, mc):
 
 def run(args: argparse.Namespace) -> int:
     """Build one report, or with ``--publish`` the published ones; the exit code."""
+    _check_options(args)
     if args.publish:
         if args.source is not None or args.out is not None:
             raise ValueError("--publish takes no SOURCE and no --out")
