@@ -54,7 +54,8 @@ def fig_monte_carlo(a: Analysis) -> Figure:
     ax.plot(tol_cm * np.cos(circle), tol_cm * np.sin(circle), "k--", lw=1,
             label=f"tolerance {tol_cm:g} cm")  # fmt: skip
     ax.plot(*xy[inside].T, ".", color="tab:blue", ms=5, label="within")
-    ax.plot(*xy[~inside].T, "x", color="tab:red", ms=6, label="outside")
+    if (~inside).any():
+        ax.plot(*xy[~inside].T, "x", color="tab:red", ms=6, label="outside")
     ax.plot(0.0, 0.0, "+", color="black", ms=10)
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("final x [cm]")
