@@ -1,8 +1,9 @@
 """EKF and UKF of the camera-2 pose from the 1D trifocal tensor (SPEC §5, §6, §9).
 
 A typed wrapper over filterpy: immutable :class:`FilterParams`, a :class:`Belief`
-returned by every step; filterpy's column vectors and attribute configuration stay
-inside :class:`TensorEKF`. State ``x = (x2, y2, phi2)`` (m, m, rad), camera 1 known.
+returned by every step (both defined in :mod:`tt1d_ctrl.filter_params` and
+re-exported here); filterpy's column vectors and attribute configuration stay inside
+:class:`TensorEKF`. State ``x = (x2, y2, phi2)`` (m, m, rad), camera 1 known.
 
 * Predict: eq. (2) and F (SPEC §5), generated ``discrete_model``. filterpy's EKF
   predicts ``x = F x + B u``, which does not fit a nonlinear f, so ``predict_x`` (the
@@ -24,10 +25,8 @@ inside :class:`TensorEKF`. State ``x = (x2, y2, phi2)`` (m, m, rad), camera 1 kn
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from functools import partial
-from numbers import Real
-from typing import Any, Literal
+from typing import Any
 
 import numpy as np
 from filterpy.kalman import (
@@ -39,6 +38,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from tt1d_ctrl.conventions import wrap_angle
 from tt1d_ctrl.errors import DegenerateGeometryError
+from tt1d_ctrl.filter_params import Belief, FilterParams, _array, _covariance
 from tt1d_ctrl.functions import Evaluator, evaluate
 from tt1d_ctrl.recovery import PosePrior, recover_poses
 
@@ -46,127 +46,6 @@ __all__ = ["Belief", "FilterParams", "TensorEKF", "initial_belief_from_tensor"]
 
 Array = NDArray[np.float64]
 _LOG_2PI = float(np.log(2.0 * np.pi))
-
-
-def _array(name: str, value: ArrayLike, shape: tuple[int, ...]) -> Array:
-    """A read-only float copy of ``value`` with the given shape, or ValueError."""
-    a = np.array(value, dtype=float)
-    if a.shape != shape:
-        raise ValueError(f"{name} must have shape {shape}, got shape {a.shape}")
-    if not np.isfinite(a).all():
-        raise ValueError(f"{name} must be finite, got {a.tolist()}")
-    a.setflags(write=False)
-    return a
-
-
-def _covariance(name: str, value: ArrayLike, definite: bool) -> Array:
-    """A (3, 3) symmetric positive (semi)definite matrix, or ValueError."""
-    a = _array(name, value, (3, 3))
-    scale = max(float(np.abs(a).max()), 1e-300)
-    if not np.allclose(a, a.T, rtol=0.0, atol=1e-12 * scale):
-        raise ValueError(f"{name} must be symmetric, got {a.tolist()}")
-    low = float(np.linalg.eigvalsh(a).min())
-    if low <= 0.0 if definite else low < -1e-12 * scale:
-        what = "positive definite" if definite else "positive semidefinite"
-        raise ValueError(f"{name} must be {what}, smallest eigenvalue {low:.3g}")
-    return a
-
-
-@dataclass(frozen=True, slots=True)
-class FilterParams:
-    """Immutable parameters of a :class:`TensorEKF`.
-
-    Attributes
-    ----------
-    Ts : float
-        Sampling period (s), > 0.
-    ell : float
-        Camera offset ahead of the wheel axle (m), eq. (1).
-    c1 : array_like, shape (3,)
-        Known pose ``(x1, y1, phi1)`` of camera 1, in the state's length unit and rad.
-    Q : array_like, shape (3, 3)
-        Process noise covariance per step (m², m², rad²), symmetric PSD.
-    R : array_like, shape (3, 3)
-        Measurement noise covariance of z (dimensionless for the normalised z, m² for
-        the metric one), symmetric positive definite.
-    kind : {"ekf", "ukf"}
-        Extended or unscented filter.
-    metric : bool
-        False: normalised z = (T122, T211, T111) / T121 (what images give). True: the
-        metric elements with eq. (11), for analysis only (needs the metric scale).
-    gate_nis : float or None
-        Skip an update whose NIS exceeds it, e.g. ``chi2.ppf(0.999, 3) = 16.27``.
-    sigma_points : tuple of float
-        UKF ``(alpha, beta, kappa)``; ``(1, 2, 0)`` (``kappa = 3 - n``) keeps the
-        weights of the mean >= 0.
-    """
-
-    Ts: float
-    ell: float
-    c1: ArrayLike
-    Q: ArrayLike
-    R: ArrayLike
-    kind: Literal["ekf", "ukf"] = "ekf"
-    metric: bool = False
-    gate_nis: float | None = None
-    sigma_points: tuple[float, float, float] = (1.0, 2.0, 0.0)
-
-    def __post_init__(self) -> None:
-        set_ = object.__setattr__
-        for name in ("Ts", "ell"):
-            v = getattr(self, name)
-            if (
-                isinstance(v, bool)
-                or not isinstance(v, Real)
-                or not np.isfinite(float(v))
-            ):
-                raise ValueError(f"FilterParams.{name} must be a finite float, got {v}")
-            set_(self, name, float(v))
-        if self.Ts <= 0:
-            raise ValueError(f"FilterParams.Ts must be > 0 (s), got {self.Ts}")
-        set_(self, "c1", _array("FilterParams.c1", self.c1, (3,)))
-        set_(self, "Q", _covariance("FilterParams.Q", self.Q, definite=False))
-        set_(self, "R", _covariance("FilterParams.R", self.R, definite=True))
-        if self.kind not in ("ekf", "ukf"):
-            raise ValueError(f"FilterParams.kind must be ekf or ukf, got {self.kind!r}")
-        if not isinstance(self.metric, bool):
-            raise ValueError(f"FilterParams.metric must be a bool, got {self.metric!r}")
-        g = self.gate_nis
-        if g is not None and not (isinstance(g, Real) and 0 < g < np.inf):
-            raise ValueError(f"FilterParams.gate_nis must be None or > 0, got {g}")
-        sp = _array("FilterParams.sigma_points", self.sigma_points, (3,))
-        if sp[0] <= 0:
-            raise ValueError(f"FilterParams.sigma_points needs alpha > 0, got {sp}")
-        set_(self, "sigma_points", tuple(float(v) for v in sp))
-
-
-@dataclass(frozen=True, slots=True)
-class Belief:
-    """Gaussian belief of the camera-2 pose after a step.
-
-    Attributes
-    ----------
-    x : ndarray, shape (3,)
-        Mean ``(x2, y2, phi2)`` (m, m, rad), heading in (-pi, pi].
-    P : ndarray, shape (3, 3)
-        Covariance.
-    innovation : ndarray, shape (3,), or None
-        ``z - h(x_prior)`` of the last update (None after a predict).
-    S : ndarray, shape (3, 3), or None
-        Innovation covariance of the last update.
-    nis, log_likelihood : float or None
-        ``y^T S^-1 y`` (chi² with 3 dof if consistent) and ``log N(y; 0, S)``.
-    updated : bool
-        The last step applied a measurement (not a predict, missing or gated z).
-    """
-
-    x: Array
-    P: Array
-    innovation: Array | None = None
-    S: Array | None = None
-    nis: float | None = None
-    log_likelihood: float | None = None
-    updated: bool = False
 
 
 class _EKF(ExtendedKalmanFilter):
