@@ -3,22 +3,19 @@
 Data (:data:`FIGURES`, :data:`ERRATA`) and the builders of the report's tables
 (verdicts, chattering comparison, observability cases) as blocks of
 :mod:`tt1d_ctrl.report_render`. :mod:`tt1d_ctrl.report` assembles them.
+The data live in their own modules and are re-exported here: :class:`FigureSpec`
+and :data:`FIGURES` in :mod:`tt1d_ctrl.report_figures`, :data:`ERRATA` in
+:mod:`tt1d_ctrl.errata`.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
-from dataclasses import dataclass
 from typing import Any
 
-from matplotlib.figure import Figure
-
-from tt1d_ctrl import figures as fr
-from tt1d_ctrl import figures_analysis as fa
-from tt1d_ctrl import figures_estimation as fe
-from tt1d_ctrl import figures_stability as fs
 from tt1d_ctrl.analysis import Analysis
+from tt1d_ctrl.errata import ERRATA
+from tt1d_ctrl.report_figures import FIGURES, FigureSpec
 from tt1d_ctrl.report_render import Block, Heading, Table, Text
 from tt1d_ctrl.run_record import Verdict, json_safe
 
@@ -34,216 +31,6 @@ __all__ = [
     "section_of",
     "verdict_blocks",
 ]
-
-
-@dataclass(frozen=True, slots=True)
-class FigureSpec:
-    """A figure of the report: file name, drawing function, caption, where it goes."""
-
-    file: str
-    draw: Callable[[Analysis], Figure]
-    caption: str
-    schemes: tuple[str, ...]
-    section: str
-    needs: str | None = None  #: key of ``analysis.series`` it needs, if any
-
-
-FIGURES = (
-    FigureSpec(
-        "paths.png",
-        fr.fig_paths,
-        "Paths: true (black), odometry-only dead reckoning (green, eq. (2) from "
-        "the stated start), EKF estimate (blue) and reference (orange) for PB; "
-        "the robot drawn at nine instants (paper Fig. 3(a), 5(a)). The IB "
-        "references are in the space of ξ, not of positions.",
-        ("ib", "pb"),
-        "run",
-    ),
-    FigureSpec(
-        "monte_carlo.png",
-        fa.fig_monte_carlo,
-        "The same scenario over seeded noise draws: final positions against the "
-        "tolerance, and the share of runs ending within a distance.",
-        ("ib", "pb"),
-        "run",
-        "monte_carlo",
-    ),
-    FigureSpec(
-        "velocities.png",
-        fr.fig_velocities,
-        "Executed velocities, held between updates; background: phases (IB) "
-        "or steps without a determined tensor (PB) (Fig. 3(b), 5(c)).",
-        ("ib", "pb"),
-        "run",
-    ),
-    FigureSpec(
-        "outputs.png",
-        fr.fig_outputs,
-        "Controlled outputs (coloured) against their references (orange) and "
-        "their true values (black) (Fig. 3(c), 5(b)).",
-        ("ib", "pb"),
-        "run",
-    ),
-    FigureSpec(
-        "tensor.png",
-        fr.fig_tensor,
-        "The eight normalised tensor elements: estimated each step (dots; × "
-        "where the estimate is undetermined, SPEC §8) and true (dashed) "
-        "(Fig. 4(b)-(c), 6(b)).",
-        ("ib", "pb"),
-        "run",
-    ),
-    FigureSpec(
-        "image_points.png",
-        fr.fig_image_points,
-        "Motion of the image points: initial ·, target o, final + (Fig. 4(a), "
-        "6(a)). Angle: the bearing; radius: the elevation (display only).",
-        ("ib", "pb"),
-        "run",
-    ),
-    FigureSpec(
-        "surfaces.png",
-        fs.fig_surfaces,
-        "Sliding surfaces with the quasi-sliding band ±δ, and |det D| with "
-        "the commutation threshold and instant.",
-        ("ib",),
-        "stability",
-    ),
-    FigureSpec(
-        "stability.png",
-        fs.fig_stability,
-        "V = ½ sᵀs against V_band, and |T122| in step 2 with the fitted and "
-        "the designed exponential decay.",
-        ("ib",),
-        "stability",
-    ),
-    FigureSpec(
-        "error_dynamics.png",
-        fs.fig_error_dynamics,
-        "Discrete eigenvalues of the error dynamics (python-control) with the "
-        "zero-dynamics range, and the step experiment on the true plant.",
-        ("pb",),
-        "stability",
-    ),
-    FigureSpec(
-        "ekf.png",
-        fe.fig_ekf,
-        "EKF estimation errors against the true pose, with ±3σ bounds.",
-        ("pb",),
-        "estimation",
-    ),
-    FigureSpec(
-        "nees.png",
-        fe.fig_nees,
-        "NEES with its 95% χ² band (3 dof), per sample and for the mean.",
-        ("pb",),
-        "estimation",
-    ),
-    FigureSpec(
-        "observability.png",
-        fe.fig_observability,
-        "Rank, smallest singular value and condition number of [H; HF; HF²] "
-        "along the true path (normalised and metric H).",
-        ("ib", "pb"),
-        "observability",
-    ),
-    FigureSpec(
-        "chattering.png",
-        fa.fig_chattering,
-        "ω for each switching function at 10 Hz, and its periodogram.",
-        ("ib",),
-        "chattering",
-        needs="chattering",
-    ),
-    FigureSpec(
-        "counterexample.png",
-        fs.fig_counterexample,
-        "The scenario with φ̂1 = φ1: the corrected D21 converges, the printed D21 of "
-        "eq. (6) (erratum E2) does not.",
-        ("ib",),
-        "counterexample",
-        needs="counterexample",
-    ),
-)
-
-#: Errata of the paper (SPEC §11), with where this report checks each one.
-ERRATA = (
-    (
-        "E1",
-        "2nd calibration constraint T112+T121+T211+T222 = 0",
-        "T112+T121+T211-T222 = 0 (the printed one fails for (4))",
-        "derivations",
-    ),
-    ("E2", "(6) D21 = -sin φ1/T_N", "+sin φ1/T_N", "IB counter-example"),
-    (
-        "E3",
-        "(6) for normalised elements, T121 constant",
-        "exact only for a constant normaliser (D_A); current T121 gives D_B",
-        "derivations",
-    ),
-    (
-        "E4",
-        "D singular when reaching the target",
-        "det D = -ty2/T_N²: the whole line ty2 = 0; column 2 vanishes at x2 = y2 = 0",
-        "ib.commutation",
-    ),
-    ("E5", "T^m_N not defined", "metric T121: a positive tuning constant", "scenario"),
-    (
-        "E6",
-        "T122' = -T112 ω",
-        "general ℓ: -(T112 + ℓ c1) ω; normalised form in SPEC §4",
-        "ib.orientation_decay",
-    ),
-    (
-        "E7",
-        "(9) never singular",
-        "needs cos φ2 ≠ 0 at the start of step 2, ty1 ≠ 0",
-        "ib.orientation_decay",
-    ),
-    (
-        "E8",
-        "bearing convention not stated",
-        "θ from the forward axis, positive clockwise; u = cam 1, v = cam 2, w = cam 3",
-        "conventions",
-    ),
-    (
-        "E9",
-        "φ reference implicit",
-        "φ counter-clockwise from +y; heading (-sin φ, cos φ)",
-        "conventions",
-    ),
-    (
-        "E10",
-        "(11) full rank due to the cosines",
-        "det H = -y1 cos φ1 cos φ2; normalised -ty1 y1 cos φ1/T121⁴",
-        "obs.singular_cases",
-    ),
-    (
-        "E11",
-        "(13) stable iff k > 0",
-        "discrete time: 0 < k Ts < 2",
-        "pb.error_dynamics, PB counter-example",
-    ),
-    (
-        "E12",
-        "no problem with the short baseline",
-        "at C2 = C3 the estimate has a 2-D null space; ξ and T122/T112 survive",
-        "tensor figure",
-    ),
-    (
-        "E13",
-        "camera 1 = initial view",
-        "the tensor is undetermined at C2 = C1",
-        "bootstrap phase",
-    ),
-    ("E14", "ξ reused in (12)", "a different quantity (position error)", "—"),
-    (
-        "E15",
-        "references not given",
-        "cosine references; PB path x = x0 (y/y0)^p",
-        "outputs figure",
-    ),
-)
 
 SECTIONS = (
     ("stability", "Stability"),
