@@ -20,6 +20,7 @@ from tt1d_ctrl.chattering import command_spectrum, high_frequency_share
 from tt1d_ctrl.functions import evaluate
 from tt1d_ctrl.monte_carlo import (
     MonteCarloConfig,
+    is_random,
     monte_carlo_verdict,
     noise_monte_carlo,
 )
@@ -375,3 +376,13 @@ def test_monte_carlo_skipped_without_randomness():
 def test_monte_carlo_config_rejects_bad_values(kw, says):
     with pytest.raises(ValueError, match=re.escape(says)):
         MonteCarloConfig(**kw)
+
+
+def test_monte_carlo_randomness_rule():
+    sc = load_scenario(ROOT / "sims" / "paper_ib.toml")
+    quiet = sc.with_overrides(sensor__noise=0.0)
+    assert is_random(sc) and not is_random(quiet)
+    assert is_random(quiet.with_overrides(sensor__outlier_fraction=0.1))
+    assert is_random(quiet.with_overrides(robot__noise_v=0.01))
+    # the rendered camera draws patterns, image noise and occlusions from the seed
+    assert is_random(quiet.with_overrides(camera__mode="rendered"))

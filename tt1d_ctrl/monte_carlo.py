@@ -61,7 +61,7 @@ class MonteCarloConfig:
 
 
 def is_random(sc: Scenario) -> bool:
-    """Whether the seed changes a run of ``sc`` (noise, outliers or drops).
+    """Whether the seed changes a run of ``sc`` (noise, outliers, drops, images).
 
     Parameters
     ----------
@@ -71,12 +71,15 @@ def is_random(sc: Scenario) -> bool:
     Returns
     -------
     bool
-        True with bearing noise, outliers, dropped points or actuator noise; runs
-        of a scenario without any are identical whatever the seed.
+        True with bearing noise, outliers, dropped points or actuator noise, and
+        always with the rendered camera (the seed draws its marker patterns, image
+        noise and occlusions); runs of a scenario without any of these are identical
+        whatever the seed.
     """
     s, r = sc.sensor, sc.robot
     return bool(
-        s.noise > 0
+        sc.camera.mode == "rendered"
+        or s.noise > 0
         or s.outlier_fraction > 0
         or s.dropout_fraction > 0
         or r.noise_v > 0
