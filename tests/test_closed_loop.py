@@ -117,6 +117,31 @@ def test_paper_scenario_converges_with_bearing_noise(scheme):
     assert np.median(errors[:, 0]) <= 0.6 * pos_tol
 
 
+@pytest.mark.parametrize(
+    ("scheme", "outliers", "share"), [("ib", 0.2, 0.75), ("pb", 0.3, 1.0)]
+)
+def test_paper_scenario_converges_with_outliers(scheme, outliers, share):
+    """Wrong correspondences in every frame (a random current bearing), on top of the
+    0.2 deg noise: RANSAC until a tensor is determined, then the triplets that tensor
+    accepts (tt1d_ctrl.sensor). No run may stop: a spurious "determined" RANSAC
+    estimate near camera 1 or the target used to flip the sign of T121.
+
+    Measured: IB with 20 % outliers, seeds 0-19, 16 of 20 within 2 cm / 1 deg
+    (median 1.43 cm, worst 3.52 cm, headings within 0.76 deg; over seeds 100-159: 49
+    of 60, 2 stops); PB with 30 %, seeds 0-9, 10 of 10 within 3 cm / 2 deg (worst
+    0.62 cm, 1.74 deg). Before the meter's degeneracy checks, on the same runs: IB 2
+    of 20 within (16 stopped), PB 8 of 10 (worst 1.97 cm, 2.59 deg).
+    """
+    sc = PAPER[scheme].with_overrides(sensor__outlier_fraction=outliers)
+    pos_tol, deg_tol = TOLERANCE[scheme]
+    runs = [run(sc.with_overrides(seed=s)) for s in range(20 if scheme == "ib" else 10)]
+    assert all(r.stopped is None for r in runs), [r.stopped for r in runs]
+    errors = np.array([final_error(r) for r in runs])
+    within = (errors[:, 0] <= pos_tol) & (errors[:, 1] <= deg_tol)
+    assert within.mean() >= share, errors.round(4).tolist()
+    assert np.all(errors[:, 1] <= deg_tol)
+
+
 # 2. Other starting poses in front of the target
 
 GRID = list(itertools.product([-0.8, -0.3, 0.3, 0.8], [-2.0, -1.2], [-30, 0, 30]))

@@ -8,6 +8,16 @@ is *determined*: its null space must be one-dimensional, i.e. the two smallest
 singular values must differ by the factor ``min_gap``. It is not when camera 2 is at
 camera 1 (SPEC §8, E13), which is where the run starts when camera 1 is the initial
 view. Nothing here sees the true pose (the analytic mode, for analysis only, aside).
+
+With outliers (``params.outlier_fraction > 0``) RANSAC alone is not enough where the
+geometry is degenerate: at camera 1 and near the target every member of a 2-D family
+fits the true correspondences, and RANSAC picks the member that also fits a few
+wrong ones, whose singular values then look determined. So, once a tensor is known,
+the inliers are those that fit the last determined tensor (the robot moves little
+between steps) and the estimate is the least-squares one on them, degenerate where
+the geometry is, as without outliers; and a RANSAC estimate counts as determined only
+away from the two degenerate families (:func:`near_degenerate`) and when the next
+frame's RANSAC estimate agrees with it.
 """
 
 from __future__ import annotations
@@ -19,14 +29,23 @@ import casadi as ca
 import numpy as np
 from numpy.typing import NDArray
 
+from tt1d_ctrl._linear_fit import _ANTISYM, _XI_FORMS
 from tt1d_ctrl.conventions import I121
 from tt1d_ctrl.errors import DegenerateGeometryError
-from tt1d_ctrl.estimation import TensorEstimate, estimate_tensor
+from tt1d_ctrl.estimation import TensorEstimate, estimate_tensor, transfer_errors
 from tt1d_ctrl.fixed_views import FixedViewsEstimator
 from tt1d_ctrl.functions import Evaluator
 from tt1d_ctrl.scenario import SensorParams
 
-__all__ = ["T121_ZERO", "TensorMeasurement", "TensorMeter", "determination_function"]
+__all__ = [
+    "AGREEMENT",
+    "DEGENERACY_MARGIN",
+    "T121_ZERO",
+    "TensorMeasurement",
+    "TensorMeter",
+    "determination_function",
+    "near_degenerate",
+]
 
 #: The message of a determined estimate that cannot be normalised.
 T121_ZERO = "estimated T121 = 0: cannot normalise"
@@ -50,6 +69,45 @@ def determination_function(k: int) -> ca.Function:
         "determination", [T, s, min_gap], [N, gap, gap >= min_gap, degenerate],
         ["T", "s", "min_gap"], ["N", "gap", "determined", "degenerate"],
     )  # fmt: skip
+
+
+#: A RANSAC estimate within this distance (relative to |T|) of a degenerate family
+#: is not trusted: its part symmetric in (i, j) (zero when camera 2 is at camera 1)
+#: or its xi forms (zero at the target). Along the paper's runs both grow like
+#: 0.5-0.6 x the distance in metres (camera 1 1.46 m from the target): 0.02 is about
+#: 3-4 cm from camera 1 or from the target.
+DEGENERACY_MARGIN = 0.02
+#: Two unit RANSAC estimates of consecutive frames agree when ``|T . T'|`` is at
+#: least this: the robot moves centimetres between frames, while RANSAC's choices
+#: among near-degenerate solutions change with the wrong triplets it happens to fit.
+AGREEMENT = 0.99
+
+
+def near_degenerate(T: NDArray[np.float64]) -> bool:
+    """Whether ``T`` (8,) lies within :data:`DEGENERACY_MARGIN` of a degenerate family.
+
+    Where camera 2 is at camera 1 every tensor antisymmetric in (i, j) fits the true
+    correspondences; where it is at the target every tensor with ``xi = 0`` does
+    (SPEC §8). RANSAC then picks the member that also fits a few wrong triplets, and
+    its singular values look determined.
+
+    Parameters
+    ----------
+    T : ndarray, shape (8,)
+        A tensor, any scale and sign.
+
+    Returns
+    -------
+    bool
+        True when the symmetric part or the xi forms of ``T / |T|`` have a norm below
+        the margin.
+    """
+    u = T / np.sqrt(T @ T)
+    symmetric = u - _ANTISYM @ (_ANTISYM.T @ u)
+    return bool(
+        min(np.sqrt(symmetric @ symmetric), np.linalg.norm(_XI_FORMS @ u))
+        < DEGENERACY_MARGIN
+    )
 
 
 @dataclass(frozen=True, slots=True)
@@ -106,6 +164,7 @@ class TensorMeter:
         self._decide.inputs[2][...] = params.min_gap
         self._last: NDArray[np.float64] | None = None  # last determined T, sign-tracked
         self._sign = 0.0  # sign of T121 in the first determined measurement
+        self._candidate: NDArray[np.float64] | None = None  # last RANSAC estimate
 
     def _crossed(self, T: NDArray[np.float64]) -> bool:
         """Track the sign of T121 along the run; True once it differs from the start.
@@ -158,8 +217,9 @@ class TensorMeter:
     ) -> TensorMeasurement:
         """Estimate ``N`` from bearing triplets (rad), flagging an undetermined one.
 
-        Calibrated 5-point estimate (:func:`~tt1d_ctrl.estimation.estimate_tensor`),
-        with RANSAC when ``params.outlier_fraction > 0``.
+        Calibrated 5-point estimate (:func:`~tt1d_ctrl.estimation.estimate_tensor`);
+        with ``params.outlier_fraction > 0``, on the triplets the last determined
+        tensor accepts, or with RANSAC (see the module docstring).
 
         Parameters
         ----------
@@ -186,17 +246,52 @@ class TensorMeter:
                 f"only {theta1.shape[0]} bearing triplets survive; the calibrated "
                 "estimate needs at least 5"
             )
+        if p.outlier_fraction > 0:
+            return self._estimate_robust(theta1, theta2, theta3)
         est = estimate_tensor(
-            theta1,
-            theta2,
-            theta3,
-            ransac=p.outlier_fraction > 0,
+            theta1, theta2, theta3, covariance=self.covariance, residuals=False
+        )
+        return self._measurement(est)
+
+    def _estimate_robust(
+        self,
+        theta1: NDArray[np.float64],
+        theta2: NDArray[np.float64],
+        theta3: NDArray[np.float64],
+    ) -> TensorMeasurement:
+        """With outliers: gate on the last determined tensor, else RANSAC.
+
+        The gate keeps the triplets whose Sampson bearing error under the last
+        determined tensor is below ``params.ransac_threshold`` and fits them by least
+        squares; it is used while at least half of the expected inliers (and 5)
+        pass. Otherwise RANSAC, whose estimate is determined only away from a
+        degenerate configuration (:func:`near_degenerate`) and when it agrees
+        (:data:`AGREEMENT`) with the RANSAC estimate of the frame before.
+        """
+        p = self.params
+        views = (theta1, theta2, theta3)
+        if self._last is not None:
+            err = transfer_errors(self._last, *views, kind="sampson")
+            gate = err < p.ransac_threshold
+            if gate.sum() >= max(5.0, 0.5 * (1.0 - p.outlier_fraction) * gate.size):
+                self._candidate = None
+                est = estimate_tensor(
+                    *(v[gate] for v in views),
+                    covariance=self.covariance,
+                    residuals=False,
+                )
+                return self._measurement(est)
+        est = estimate_tensor(
+            *views,
+            ransac=True,
             threshold=p.ransac_threshold,
             rng=self._rng,
             covariance=self.covariance,
             residuals=False,
         )
-        return self._measurement(est)
+        previous, self._candidate = self._candidate, est.T
+        agrees = previous is not None and abs(float(est.T @ previous)) >= AGREEMENT
+        return self._measurement(est, veto=near_degenerate(est.T) or not agrees)
 
     @property
     def fixed_views(self) -> FixedViewsEstimator | None:
@@ -250,10 +345,12 @@ class TensorMeter:
         cov = fit.cov if fit.dim == 1 else None  # None unless asked for
         return self._measure(fit.T, fit.s, cov, fixed.n)
 
-    def _measurement(self, est: TensorEstimate) -> TensorMeasurement:
-        """The measurement of an estimate: determined, normalised, sign-tracked."""
+    def _measurement(
+        self, est: TensorEstimate, veto: bool = False
+    ) -> TensorMeasurement:
+        """The measurement of an estimate: determined (unless vetoed), normalised."""
         n_used = int(est.inliers.sum())
-        return self._measure(est.T, est.singular_values, est.covariance, n_used)
+        return self._measure(est.T, est.singular_values, est.covariance, n_used, veto)
 
     def _measure(
         self,
@@ -261,12 +358,16 @@ class TensorMeter:
         sv: NDArray[np.float64],
         cov: NDArray[np.float64] | None,
         n_used: int,
+        veto: bool = False,
     ) -> TensorMeasurement:
-        """The measurement of a unit tensor ``T`` with its singular values ``sv``."""
+        """The measurement of a unit tensor ``T`` with singular values ``sv``.
+
+        ``veto`` makes it undetermined whatever the gap.
+        """
         ev = self._decide
         ev.inputs[0][...], ev.inputs[1][...] = T, sv
         N, gap, determined, degenerate = ev.run()
-        gap_f, is_determined = float(gap[0]), bool(determined[0])
+        gap_f, is_determined = float(gap[0]), bool(determined[0]) and not veto
         if degenerate[0]:
             if is_determined:
                 raise DegenerateGeometryError(T121_ZERO)
