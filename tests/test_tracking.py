@@ -243,6 +243,30 @@ def test_image_rotation_is_estimated_from_angular_profiles(views):
         assert m.shift(a, m.profile(f.image)) == pytest.approx(-turn, abs=0.1 * DEG)
 
 
+def test_pinhole_image_shift_is_estimated_by_phase_correlation():
+    # A turn of a pinhole camera shifts the image sideways by about fx tan(turn):
+    # ground truth here is the median horizontal motion of the projected marker
+    # centres (the motion is not uniform across a pinhole image). Phase correlation
+    # on the image reduced 4x, measured: within 2.3 px up to 9 deg a frame (fx = 400
+    # px: 71 px), beyond the ~5 deg where the column-mean correlation used before
+    # flipped sign. The bound, 3 px, is well inside what LK's 21 px window absorbs
+    # from its initial guess.
+    cam = PerspectiveCamera()
+    r = Renderer(cam, LANDMARKS, RenderParams())
+    pose = np.array([0.0, -1.8, 0.0])
+    f0 = r.render(pose)
+    m = ImageMotion(cam, f0.image.shape)
+    a = m.profile(f0.image)
+    uv0, vis0 = cam.project(pose, LANDMARKS)
+    for turn in np.radians([-9.0, -7.5, -4.7, -1.0, 2.0, 6.0]):
+        turned = pose + np.array([0.0, 0.0, turn])
+        uv1, vis1 = cam.project(turned, LANDMARKS)
+        both = vis0 & vis1
+        true = float(np.median(uv1[both, 0] - uv0[both, 0]))
+        est = m.shift(a, m.profile(r.render(turned).image))
+        assert est == pytest.approx(true, abs=3.0), (np.degrees(turn), est, true)
+
+
 def test_derotation_removes_the_rotation_drift_of_lk(views):
     # A robot turning on the spot: translational LK on rotating windows drifts by
     # ~0.13 px per 0.05 rad (0.9 deg after 2.5 rad, measured); with the previous

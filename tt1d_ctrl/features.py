@@ -231,14 +231,21 @@ def match(a: NDArray, b: NDArray, norm: int, ratio: float) -> NDArray[np.int_]:
     return np.array(pairs, int).reshape(-1, 2)
 
 
+#: The pinhole's phase correlation runs on the image reduced by this factor.
+_PHASE_SCALE = 4
+
+
 class ImageMotion:
-    """Global image motion between frames from 1D intensity profiles (~0.1 ms).
+    """Global image motion between frames (~0.1-0.3 ms).
 
     Omnidirectional camera: the mean grey level along 1024 rays of the annulus; a
     rotation of the robot turns the image about the projection centre and shifts this
-    profile circularly. Pinhole: the column means, shifted by a rotation's horizontal
-    image motion. The shift is the peak of the cross-correlation within 0.6 rad or
-    80 px, refined to a fraction of a bin by a parabola.
+    profile circularly; the shift is the peak of the cross-correlation within 0.6 rad,
+    refined to a fraction of a bin by a parabola. Pinhole: a rotation shifts the
+    image sideways (by ``fx tan`` of the turn); the shift is OpenCV's phase
+    correlation of the images reduced 4 times (Hanning window). The cross-correlation
+    of column means used before picked a false peak of the opposite sign once the
+    robot turned ~5 deg a frame (fx = 400 px), and LK then lost almost every track.
     """
 
     def __init__(self, camera: Camera, shape: tuple[int, ...]) -> None:
@@ -253,13 +260,15 @@ class ImageMotion:
             u = np.clip(np.rint(self.center[0] + np.cos(a)[:, None] * r), 0, w - 1)
             v = np.clip(np.rint(self.center[1] + np.sin(a)[:, None] * r), 0, h - 1)
             self._flat = (v * w + u).astype(np.intp).ravel()
-        n = self.bins if self.omni else 2 * w
-        lag = np.minimum(np.arange(n), n - np.arange(n))  # |shift| of each lag
-        limit = self.bins * 0.6 / (2 * np.pi) if self.omni else 80  # 0.6 rad, 80 px
-        self._far = lag > limit
+            n = self.bins
+            lag = np.minimum(np.arange(n), n - np.arange(n))  # |shift| of each lag
+            self._far = lag > self.bins * 0.6 / (2 * np.pi)  # at most 0.6 rad a frame
+        else:
+            small = (h // _PHASE_SCALE, w // _PHASE_SCALE)
+            self._window = cv2.createHanningWindow(small[::-1], cv2.CV_32F)
 
-    def profile(self, image: NDArray[np.uint8]) -> NDArray[np.float64]:
-        """The 1D profile of an image, mean removed.
+    def profile(self, image: NDArray[np.uint8]) -> NDArray:
+        """What :meth:`shift` compares: a 1D profile, or a reduced image.
 
         Parameters
         ----------
@@ -268,17 +277,19 @@ class ImageMotion:
 
         Returns
         -------
-        ndarray, shape (1024,) or (width,)
+        ndarray, shape (1024,) or (height // 4, width // 4)
             Omnidirectional: mean grey level along each of 1024 rays, at image angles
-            ``2 pi k / 1024`` (rad, from +u towards +v); pinhole: the column means.
+            ``2 pi k / 1024`` (rad, from +u towards +v), mean removed; pinhole: the
+            image reduced 4 times (float32).
         """
         if self.omni:
             prof = image.ravel()[self._flat].reshape(self.bins, -1).mean(1)
-        else:
-            prof = image.mean(0)
-        return prof - prof.mean()
+            return prof - prof.mean()
+        shape = self._window.shape[::-1]
+        small = cv2.resize(image, shape, interpolation=cv2.INTER_AREA)
+        return small.astype(np.float32)
 
-    def shift(self, a: NDArray[np.float64], b: NDArray[np.float64]) -> float:
+    def shift(self, a: NDArray, b: NDArray) -> float:
         """Motion from profile ``a`` to ``b``: rad of image angle, or px.
 
         Parameters
@@ -289,11 +300,14 @@ class ImageMotion:
         Returns
         -------
         float
-            Shift of ``b`` relative to ``a``: image angle (rad, from +u towards +v)
-            for the omnidirectional camera, columns (px) for the pinhole; at most
-            0.6 rad or 80 px in magnitude.
+            Shift of ``b`` relative to ``a``: image angle (rad, from +u towards +v,
+            at most 0.6 rad in magnitude) for the omnidirectional camera, columns (px)
+            for the pinhole.
         """
-        n = len(a) if self.omni else 2 * len(a)  # zero-padded: no wrap for columns
+        if not self.omni:
+            (du, _), _ = cv2.phaseCorrelate(a, b, self._window)
+            return float(du) * _PHASE_SCALE
+        n = len(a)
         c = np.fft.irfft(np.fft.rfft(b, n) * np.conj(np.fft.rfft(a, n)), n)
         c[self._far[: len(c)]] = -np.inf  # a frame's motion is bounded
         k = int(np.argmax(c))
@@ -302,7 +316,7 @@ class ImageMotion:
         frac = 0.5 * (y0 - y2) / den if den < 0 else 0.0
         s = k + frac
         s = s - n if s > n / 2 else s
-        return s * 2 * np.pi / self.bins if self.omni else s
+        return s * 2 * np.pi / self.bins
 
     def rotation(self, angle: float) -> NDArray[np.float64]:
         """2x3 affine map turning the image by ``angle`` (rad of image angle).
