@@ -71,6 +71,25 @@ def test_pb_filter_on_tracked_bearings_is_not_overconfident():
         assert v.passed, (seed, v.numbers)
 
 
+@pytest.mark.parametrize("scheme", ["ib", "pb"])
+def test_perspective_camera_closes_both_loops(scheme):
+    # A conventional camera (pinhole looking forward, 90 deg field of view) and 120
+    # landmarks in the 240 deg ahead of the target (sims/paper_*_perspective.toml),
+    # within the bounds for rendered inputs: IB 3 cm / 2 deg, PB 5 cm / 3 deg
+    # (the files' tolerances). Measured on the files' seed: IB 2.11 cm, 0.15 deg; PB
+    # 0.88 cm, 0.16 deg. Over seeds 0-5: IB 4 of 6 within (3.75 and 8.06 cm the
+    # others), PB 5 of 6 (seed 5: 3.1 deg). Before the pinhole's image shift came
+    # from phase correlation, LK lost almost every track once the robot turned ~5
+    # deg a frame (PB seed 2: 93 tracks to 7 in one step).
+    sc = load_scenario(SIMS / f"paper_{scheme}_perspective.toml")
+    assert sc.camera.model == "perspective"
+    s = simulate(sc).summary
+    assert s["stopped"] is None
+    assert s["position_error_m"] <= sc.tolerances.position
+    assert math.radians(s["orientation_error_deg"]) <= sc.tolerances.orientation
+    assert s["tracking_bearing_error_median_deg"] < 0.15
+
+
 @pytest.mark.parametrize("run", ["ib_run", "pb_run"])
 def test_summary_reports_the_tracking_figures(run, request):
     s = request.getfixturevalue(run).summary

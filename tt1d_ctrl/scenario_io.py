@@ -176,6 +176,12 @@ def validate(sc: Scenario) -> Scenario:
         )
     if sc.scene.radius_min >= sc.scene.radius_max:
         raise ValueError("scene.radius_min_m must be smaller than scene.radius_max_m")
+    lo, hi = sc.scene.sector
+    if not lo < hi <= lo + 2 * math.pi + 1e-9:
+        raise ValueError(
+            "scene.sector_deg = [low, high]: need low < high <= low + 360, got "
+            f"[{math.degrees(lo):g}, {math.degrees(hi):g}]"
+        )
     cam = sc.camera
     if any(v != round(v) for v in cam.image_size):
         raise ValueError(f"camera.image_size_px = {list(cam.image_size)}: whole pixels")
