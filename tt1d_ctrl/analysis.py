@@ -273,7 +273,9 @@ def _chattering_section(
 
 
 def _counterexample(rec: RunRecord) -> tuple[Verdict, dict[str, Any], Any]:
-    sc = rec.scenario
+    # The errata are the laws': their counter-examples run with the ideal sensor
+    # (a rendered chain only adds its own errors, and minutes).
+    sc = rec.scenario.with_overrides(camera__mode="ideal")
     if rec.scheme == "ib":
         from tt1d_ctrl.simulation import simulate
 
@@ -296,7 +298,8 @@ def _counterexample(rec: RunRecord) -> tuple[Verdict, dict[str, Any], Any]:
             "counterexample.E2",
             "Erratum E2 in closed loop: the printed D21 with φ̂1 = φ1 fails",
             "run.regulation" in failed and "ib.reaching" in failed and good.passed,
-            "the same run with decoupling = 'paper' (D21 = -sin φ1/T_N as printed) "
+            "the same scenario (ideal sensor) with decoupling = 'paper' (D21 = "
+            "-sin φ1/T_N as printed) "
             f"and φ̂1 = true φ1 = {math.degrees(phi1):.1f} deg fails the regulation "
             f"and reaching verdicts, and with the corrected D21 ({decoupling!r}) and "
             "the same φ̂1 it converges",
