@@ -19,6 +19,7 @@ import pytest
 from scipy.stats import chi2
 
 from tt1d_ctrl.conventions import bearings, wrap_angle
+from tt1d_ctrl.geometry import sign_condition
 from tt1d_ctrl.references import path_reference
 from tt1d_ctrl.scenario import Scenario, load_scenario
 from tt1d_ctrl.sensor import TensorMeter
@@ -184,8 +185,7 @@ def _grid_params(failures: dict[tuple[float, float, int], str]) -> list:
 
 def _in_front(x: float, y: float, phi: float) -> bool:
     """SPEC §4 sign condition at the start (camera 1 = start view): ty1 cos phi2 > 0."""
-    ty1 = x * math.sin(phi) - y * math.cos(phi)
-    return ty1 * math.cos(phi) > 0
+    return sign_condition((x, y, phi), (x, y, phi)) > 0
 
 
 @pytest.mark.parametrize("pose", _grid_params(IB_GRID_FAILURES))

@@ -221,10 +221,7 @@ class RunRecord:
     @property
     def camera1(self) -> Array:
         """True pose of camera 1 (m, m, rad): the start view or ``camera1_pose``."""
-        scene = self.scenario.scene
-        if scene.camera1 == "pose" and scene.camera1_pose is not None:
-            return np.array(scene.camera1_pose, dtype=float)
-        return np.array(self.scenario.robot.x0, dtype=float)
+        return self.scenario.camera1()
 
     def true_tensor(self) -> Array:
         """Exact normalised tensor ``T / T121`` of the true poses, shape (n, 8).

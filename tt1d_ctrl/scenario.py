@@ -395,6 +395,20 @@ class Scenario:
     pb: PBParams = field(default_factory=PBParams)
     tolerances: Tolerances = field(default_factory=Tolerances)
 
+    def camera1(self) -> np.ndarray:
+        """True pose of camera 1 (m, m, rad): the start view, or ``scene.camera1_pose``.
+
+        Returns
+        -------
+        ndarray, shape (3,)
+            ``robot.x0`` when ``scene.camera1 = "initial"`` (as in the paper), else the
+            stated auxiliary pose.
+        """
+        scene = self.scene
+        if scene.camera1 == "pose" and scene.camera1_pose is not None:
+            return np.array(scene.camera1_pose, dtype=float)
+        return np.array(self.robot.x0, dtype=float)
+
     def with_overrides(self, **changes: Any) -> Scenario:
         """A copy with top-level fields or ``robot__x0``-style nested fields changed.
 

@@ -196,12 +196,6 @@ class _Measure:
         return figures() if figures is not None else {}
 
 
-def _camera1(sc: Scenario) -> NDArray[np.float64]:
-    if sc.scene.camera1 == "pose":
-        return np.array(sc.scene.camera1_pose, dtype=float)
-    return np.array(sc.robot.x0, dtype=float)
-
-
 def simulate(
     sc: Scenario,
     *,
@@ -235,7 +229,7 @@ def simulate(
     n = max(1, math.ceil(sc.duration / period - 1e-9))
     rng = np.random.default_rng(sc.seed)
     robot = Robot(sc.robot, rng)
-    camera1 = _camera1(sc)
+    camera1 = sc.camera1()
     measure = _Measure(sc, camera1, rng, period, frames)
     res = _allocate(sc, n)
     res.x[0] = robot.x

@@ -122,8 +122,7 @@ def _warn_outside_design(sc) -> None:
         return
     from tt1d_ctrl.geometry import sign_condition
 
-    c1 = sc.scene.camera1_pose if sc.scene.camera1 == "pose" else sc.robot.x0
-    value = sign_condition(c1, sc.robot.x0)
+    value = sign_condition(sc.camera1(), sc.robot.x0)
     if value <= 0:
         print(
             f"tt1d simulate: warning: ty1 cos(phi2) = {value:.3g} m <= 0 at the start "
