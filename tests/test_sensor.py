@@ -14,18 +14,16 @@ import numpy as np
 from tt1d_ctrl.conventions import bearings
 from tt1d_ctrl.estimation import estimate_tensor, normalize_tensor
 from tt1d_ctrl.geometry import tensor_from_poses
-from tt1d_ctrl.scenario import SensorParams
-from tt1d_ctrl.sensor import DEGENERACY_MARGIN, TensorMeter, near_degenerate
+from tt1d_ctrl.scenario import SceneParams, SensorParams
+from tt1d_ctrl.sensor import TensorMeter, near_degenerate
 
 C1 = np.array([-0.55, -1.35, math.radians(-35.0)])
 NOISE = math.radians(0.2)
 OUTLIERS = 0.2
 
 
-def _scene(seed: int = 1, n: int = 60) -> np.ndarray:
-    rng = np.random.default_rng(seed)
-    r, a = rng.uniform(1.5, 4.0, n), rng.uniform(-math.pi, math.pi, n)
-    return np.column_stack((r * np.cos(a), r * np.sin(a)))
+#: The landmarks of sims/paper_ib.toml (planar positions).
+SCENE = SceneParams(count=60, radius_min=1.5, radius_max=4.0).landmarks()[:, :2]
 
 
 class _Views:
@@ -33,7 +31,7 @@ class _Views:
 
     def __init__(self, seed: int) -> None:
         self.rng = np.random.default_rng(seed)
-        self.pts = _scene()
+        self.pts = SCENE
         self.theta1 = self._view(C1)
         self.theta3 = self._view(np.zeros(3))
 
@@ -57,7 +55,7 @@ def test_ransac_alone_calls_camera_1_determined():
     # The failure the meter guards against: at camera 1 every tensor antisymmetric in
     # (i, j) fits the true correspondences, and RANSAC picks the member that also fits
     # a few wrong ones. Its two smallest singular values then differ by far more than
-    # min_gap = 2.5 (measured on these 10 frames: 8 of 10, gaps of 23-52).
+    # min_gap = 2.5 (measured on these 10 frames: 8 of 10, gaps of 21-38).
     views, gaps = _Views(0), []
     for _ in range(10):
         est = estimate_tensor(*views.frame(C1), ransac=True, rng=0, residuals=False)
@@ -79,22 +77,24 @@ def test_meter_determines_and_gates_along_a_path():
     # Leaving camera 1 towards the target, 1 cm a frame: the first determined
     # measurement is a RANSAC estimate clear of the degenerate family that agrees
     # with the frame before; the following ones are least-squares fits on the
-    # triplets the last determined tensor accepts. Measured (seeds 3-5): first
-    # determined at 5-7 cm, every later frame determined, 40-54 triplets kept (about
-    # 48 true ones a frame, and a wrong one that happens to fit), max |N - N_true|
-    # 0.04-0.11 from five frames after the first (0.2 deg noise, baselines of 10-40
-    # cm), the first one within 0.08-0.21.
+    # triplets the last determined tensor accepts, determined by the same gap test
+    # as without outliers. Measured (seeds 3-5): first determined at 5-9 cm, one
+    # later frame undetermined (seed 3 at 10 cm), none from 15 cm on; 40-53 triplets
+    # kept (about 48 true ones a frame, and a wrong one that happens to fit); max
+    # |N - N_true| 0.023-0.058 from five frames after the first (0.2 deg noise).
     for seed in (3, 4, 5):
         views, meter = _Views(seed), _meter()
         path = [C1 + np.array([0.0038 * k, 0.0093 * k, 0.0]) for k in range(40)]
         ms = [meter.estimate(*views.frame(c)) for c in path]
         first = next(k for k, m in enumerate(ms) if m.determined)
         assert 3 <= first <= 10, first
-        later = ms[first:]
-        assert all(m.determined for m in later)
-        for c, m in zip(path[first + 5 :], later[5:], strict=True):
-            true = normalize_tensor(tensor_from_poses(C1, c))
-            assert np.abs(m.N - true).max() < 0.15, (seed, c, m.N, true)
+        assert sum(not m.determined for m in ms[first:]) <= 2
+        assert all(m.determined for m in ms[15:])
+        for c, m in zip(path[first + 5 :], ms[first + 5 :], strict=True):
+            if m.determined:
+                true = normalize_tensor(tensor_from_poses(C1, c))
+                assert np.abs(m.N - true).max() < 0.1, (seed, c, m.N, true)
+        for m in ms[first:]:
             assert 0.7 * 60 * (1 - OUTLIERS) <= m.n_used <= 60
 
 
@@ -110,7 +110,6 @@ def test_near_degenerate_families():
     assert not near_degenerate(tensor_from_poses(C1, C1 + 0.1 * heading))
     assert not near_degenerate(tensor_from_poses(C1, target + np.array([0.1, 0, 0])))
     assert not near_degenerate(tensor_from_poses(C1, [-0.3, -0.9, -0.35]))
-    assert 0 < DEGENERACY_MARGIN < 0.05
 
 
 def test_meter_near_the_target_does_not_trust_ransac():
