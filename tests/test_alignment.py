@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from tt1d_ctrl.alignment import target_bearing_after_straight_motion
+from tt1d_ctrl.control.alignment import target_bearing_after_straight_motion
 from tt1d_ctrl.conventions import bearings
 from tt1d_ctrl.errors import DegenerateGeometryError
-from tt1d_ctrl.geometry import tensor_from_poses
+from tt1d_ctrl.geometry.tensor import tensor_from_poses
 
 
 def test_bearing_matches_the_truth_for_random_straight_motions(rng):

@@ -15,25 +15,25 @@ import control as ct
 import numpy as np
 import pytest
 
-from tt1d_ctrl.analysis import analyze, estimation_verdict
-from tt1d_ctrl.chattering import command_spectrum, high_frequency_share
-from tt1d_ctrl.functions import evaluate
-from tt1d_ctrl.monte_carlo import (
+from tt1d_ctrl.analysis.chattering import command_spectrum, high_frequency_share
+from tt1d_ctrl.analysis.observability import observability_rank, singular_cases
+from tt1d_ctrl.analysis.stability_ib import ib_stability, robust_std
+from tt1d_ctrl.analysis.stability_pb import (
+    error_dynamics_verdict,
+    pb_error_system,
+    pb_step_experiment,
+)
+from tt1d_ctrl.analysis.verdicts import analyze, estimation_verdict
+from tt1d_ctrl.campaigns.monte_carlo import (
     MonteCarloConfig,
     is_random,
     monte_carlo_verdict,
     noise_monte_carlo,
 )
-from tt1d_ctrl.observability import observability_rank, singular_cases
-from tt1d_ctrl.run_record import RunRecord
-from tt1d_ctrl.scenario import load_scenario
-from tt1d_ctrl.simulation import simulate
-from tt1d_ctrl.stability_ib import ib_stability, robust_std
-from tt1d_ctrl.stability_pb import (
-    error_dynamics_verdict,
-    pb_error_system,
-    pb_step_experiment,
-)
+from tt1d_ctrl.functions import evaluate
+from tt1d_ctrl.sim.run_record import RunRecord
+from tt1d_ctrl.sim.scenario import load_scenario
+from tt1d_ctrl.sim.simulation import simulate
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -295,7 +295,7 @@ def test_robust_std_ignores_outliers(rng):
 
 def test_ib_stability_on_a_run_from_its_folder(tmp_path):
     """The analysis reads a run folder exactly as the fresh result."""
-    from tt1d_ctrl.outputs import write_run
+    from tt1d_ctrl.sim.outputs import write_run
 
     sc = load_scenario(ROOT / "sims" / "paper_ib.toml")
     res = simulate(sc)

@@ -14,17 +14,17 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tt1d_ctrl.bearing_sensor import CentreError
-from tt1d_ctrl.campaign import (
+from tt1d_ctrl.campaigns.campaign import (
     _scenario_for,
     load_sweep,
     plan_runs,
     run_campaign,
     summarize_campaign,
 )
-from tt1d_ctrl.cli import main
-from tt1d_ctrl.scenario import load_scenario
-from tt1d_ctrl.simulation import make_filter
+from tt1d_ctrl.cli.main import main
+from tt1d_ctrl.sim.bearing_sensor import CentreError
+from tt1d_ctrl.sim.scenario import load_scenario
+from tt1d_ctrl.sim.simulation import make_filter
 
 SIMS = Path(__file__).resolve().parent.parent / "sims"
 PB = load_scenario(SIMS / "paper_pb.toml")
@@ -142,7 +142,7 @@ def test_calibration_failure_reproduces_alone(tmp_path):
 
 
 def test_rendered_images_use_the_true_centre_and_bearings_the_known_one():
-    from tt1d_ctrl.rendered_sensor import RenderedSensor, known_camera, make_camera
+    from tt1d_ctrl.sim.rendered_sensor import RenderedSensor, known_camera, make_camera
 
     sc = load_scenario(SIMS / "paper_pb_rendered.toml")
     sc = sc.with_overrides(camera__center_error=(3.0, -2.0))
@@ -186,7 +186,7 @@ def test_sweep_command_plots_calibration_errors(tmp_path):
 
 
 def test_parse_settings_reads_toml_values_and_bare_words():
-    from tt1d_ctrl.commands import parse_settings
+    from tt1d_ctrl.cli.common import parse_settings
 
     got = parse_settings(
         ["robot.ell_m=0.12", "camera.center_px=[400, 300]", "camera.mode=rendered"]

@@ -6,13 +6,13 @@ import cv2
 import numpy as np
 import pytest
 
-from tt1d_ctrl.camera import (
+from tt1d_ctrl.conventions import bearings, wrap_angle
+from tt1d_ctrl.vision.camera import (
     OmniCamera,
     PerspectiveCamera,
     bearing_from_pixel,
     load_omnidir_calibration,
 )
-from tt1d_ctrl.conventions import bearings, wrap_angle
 
 
 def _distorted_camera() -> OmniCamera:

@@ -9,15 +9,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tt1d_ctrl.campaign import (
+from tt1d_ctrl.campaigns.campaign import (
     _scenario_for,
     load_sweep,
     plan_runs,
     run_campaign,
     summarize_campaign,
 )
-from tt1d_ctrl.cli import main
-from tt1d_ctrl.simulation import simulate
+from tt1d_ctrl.cli.main import main
+from tt1d_ctrl.sim.simulation import simulate
 
 SWEEP = Path(__file__).resolve().parent.parent / "sims" / "sweep_ib.toml"
 

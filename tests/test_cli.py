@@ -11,9 +11,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tt1d_ctrl.cli import main
+from tt1d_ctrl.cli.main import main
 from tt1d_ctrl.conventions import bearings
-from tt1d_ctrl.geometry import tensor_from_poses
+from tt1d_ctrl.geometry.tensor import tensor_from_poses
 
 ROOT = Path(__file__).resolve().parents[1]
 ORIGIN = np.zeros(3)
@@ -139,7 +139,7 @@ def test_estimate_bad_input_is_one_line_and_exit_2(tmp_path, capsys, case):
 def test_estimate_bad_input_in_a_subprocess(tmp_path, case):
     path, word = _bad_inputs(tmp_path)[case]
     proc = subprocess.run(
-        [sys.executable, "-m", "tt1d_ctrl.cli", "estimate", str(path)],
+        [sys.executable, "-m", "tt1d_ctrl.cli.main", "estimate", str(path)],
         capture_output=True,
         text=True,
         cwd=tmp_path,

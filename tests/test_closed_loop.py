@@ -18,13 +18,13 @@ import numpy as np
 import pytest
 from scipy.stats import chi2
 
+from tt1d_ctrl.control.references import path_reference
+from tt1d_ctrl.control.sliding_mode import Phase
 from tt1d_ctrl.conventions import bearings, wrap_angle
-from tt1d_ctrl.geometry import sign_condition
-from tt1d_ctrl.references import path_reference
-from tt1d_ctrl.scenario import Scenario, load_scenario
-from tt1d_ctrl.sensor import TensorMeter
-from tt1d_ctrl.simulation import SimulationResult, simulate
-from tt1d_ctrl.sliding_mode import Phase
+from tt1d_ctrl.geometry.tensor import sign_condition
+from tt1d_ctrl.sim.meter import TensorMeter
+from tt1d_ctrl.sim.scenario import Scenario, load_scenario
+from tt1d_ctrl.sim.simulation import SimulationResult, simulate
 
 SIMS = Path(__file__).resolve().parent.parent / "sims"
 IB = load_scenario(SIMS / "paper_ib.toml")
@@ -124,7 +124,7 @@ def test_paper_scenario_converges_with_bearing_noise(scheme):
 def test_paper_scenario_converges_with_outliers(scheme, outliers, share):
     """Wrong correspondences in every frame (a random current bearing), on top of the
     0.2 deg noise: RANSAC until a tensor is determined, then the triplets that tensor
-    accepts (tt1d_ctrl.sensor). No run may stop: a spurious "determined" RANSAC
+    accepts (tt1d_ctrl.sim.meter). No run may stop: a spurious "determined" RANSAC
     estimate near camera 1 or the target used to flip the sign of T121.
 
     Measured: IB with 20 % outliers, seeds 0-19, 16 of 20 within 2 cm / 1 deg
@@ -200,10 +200,11 @@ def test_ib_converges_from_grid_of_starts(pose):
 
 @pytest.mark.parametrize("pose", _grid_params({}))
 def test_ib_with_alignment_converges_from_grid_of_starts(pose):
-    # The extension of tt1d_ctrl.alignment (turn towards the target, from the first
-    # determined tensor and odometry, before law (7)) removes the equiangular spiral
-    # that makes the paper's law fail from half of this grid (see above). Measured,
-    # noise-free: all 24 converge, at most 1.42 cm and 0.44 deg; the loop closes by
+    # The extension of tt1d_ctrl.control.alignment (turn towards the target, from the
+    # first determined tensor and odometry, before law (7)) removes the equiangular
+    # spiral that makes the paper's law fail from half of this grid (see above).
+    # Measured, noise-free: all 24 converge, at most 1.42 cm and 0.44 deg; the loop
+    # closes by
     # 1.5 s. (With 0.2 deg noise 20 of 24 meet 2 cm / 1 deg; the worst ends 6.3 cm.)
     x, y, phi_deg = pose
     x0 = (x, y, math.radians(phi_deg))

@@ -7,12 +7,12 @@ import pytest
 
 from tt1d_ctrl.conventions import bearings
 from tt1d_ctrl.errors import DegenerateGeometryError
-from tt1d_ctrl.estimation import (
+from tt1d_ctrl.geometry.estimation import (
     estimate_tensor,
     normalize_tensor,
     normalized_covariance,
 )
-from tt1d_ctrl.geometry import tensor_from_poses
+from tt1d_ctrl.geometry.tensor import tensor_from_poses
 
 C1 = np.array([-0.6, -1.8, 0.0])
 

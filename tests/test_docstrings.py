@@ -30,12 +30,13 @@ _SECTION = re.compile(r"^(\w[\w ]*)\n-{3,}\n", re.M)
 
 
 def _public_objects() -> Iterator[tuple[str, Any]]:
-    for info in pkgutil.iter_modules(tt1d_ctrl.__path__):
-        if info.name.startswith("_"):
+    # Every module of every layer folder; a ``_name`` module or folder is private.
+    for info in pkgutil.walk_packages(tt1d_ctrl.__path__, "tt1d_ctrl."):
+        if any(part.startswith("_") for part in info.name.split(".")):
             continue
-        mod = importlib.import_module(f"tt1d_ctrl.{info.name}")
+        mod = importlib.import_module(info.name)
         for name in getattr(mod, "__all__", []):
-            yield f"tt1d_ctrl.{info.name}.{name}", getattr(mod, name)
+            yield f"{info.name}.{name}", getattr(mod, name)
 
 
 def _public_functions() -> Iterator[tuple[str, Callable[..., Any]]]:

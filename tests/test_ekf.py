@@ -1,4 +1,4 @@
-"""Tests of tt1d_ctrl.ekf: the EKF/UKF of the camera-2 pose (SPEC §5, §6, §9)."""
+"""Tests of tt1d_ctrl.filters.ekf: the camera-2 pose EKF/UKF (SPEC §5, §6, §9)."""
 
 from __future__ import annotations
 
@@ -9,10 +9,10 @@ from filterpy.kalman import KalmanFilter
 from scipy.stats import chi2
 
 from tt1d_ctrl.conventions import bearings, wrap_angle
-from tt1d_ctrl.ekf import FilterParams, TensorEKF, initial_belief_from_tensor
 from tt1d_ctrl.errors import DegenerateGeometryError
+from tt1d_ctrl.filters.ekf import FilterParams, TensorEKF, initial_belief_from_tensor
 from tt1d_ctrl.functions import evaluate
-from tt1d_ctrl.geometry import tensor_from_poses
+from tt1d_ctrl.geometry.tensor import tensor_from_poses
 
 C1 = np.array([-0.6, -1.8, 0.0])
 TS, ELL = 0.5, 0.1

@@ -1,4 +1,4 @@
-"""Tests of tt1d_ctrl.estimation: SPEC §8 and the §10 test vectors."""
+"""Tests of tt1d_ctrl.geometry.estimation: SPEC §8 and the §10 test vectors."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 
 from tt1d_ctrl.conventions import CALIBRATION_CONSTRAINTS, bearings, trifocal_rows
 from tt1d_ctrl.errors import DegenerateGeometryError
-from tt1d_ctrl.estimation import (
+from tt1d_ctrl.geometry.estimation import (
     TensorEstimate,
     estimate_tensor,
     estimate_tensor_from_points,

@@ -9,10 +9,10 @@ import pytest
 
 from tt1d_ctrl.conventions import bearings
 from tt1d_ctrl.errors import DegenerateGeometryError
-from tt1d_ctrl.estimation import estimate_tensor
-from tt1d_ctrl.fixed_views import FixedViewsEstimator
-from tt1d_ctrl.scenario import SensorParams
-from tt1d_ctrl.sensor import TensorMeter
+from tt1d_ctrl.geometry.estimation import estimate_tensor
+from tt1d_ctrl.geometry.fixed_views import FixedViewsEstimator
+from tt1d_ctrl.sim.meter import TensorMeter
+from tt1d_ctrl.sim.scenario import SensorParams
 
 C1 = np.array([-0.55, -1.35, math.radians(-35.0)])
 

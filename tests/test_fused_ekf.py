@@ -7,11 +7,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tt1d_ctrl.ekf import FilterParams, TensorEKF
-from tt1d_ctrl.fused_ekf import FusedEKF
-from tt1d_ctrl.geometry import tensor_from_poses
-from tt1d_ctrl.scenario import load_scenario
-from tt1d_ctrl.simulation import simulate
+from tt1d_ctrl.filters.ekf import FilterParams, TensorEKF
+from tt1d_ctrl.filters.fused_ekf import FusedEKF
+from tt1d_ctrl.geometry.tensor import tensor_from_poses
+from tt1d_ctrl.sim.scenario import load_scenario
+from tt1d_ctrl.sim.simulation import simulate
 
 SIMS = Path(__file__).resolve().parent.parent / "sims"
 

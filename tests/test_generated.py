@@ -26,7 +26,7 @@ from derivations import dynamics, estimation_model, tensor
 from derivations.generate import generate
 from tt1d_ctrl.conventions import CALIBRATION_CONSTRAINTS, bearings, rotation
 from tt1d_ctrl.functions import NAMES, Evaluator, evaluate
-from tt1d_ctrl.geometry import tensor_from_poses, trifocal_residuals
+from tt1d_ctrl.geometry.tensor import tensor_from_poses, trifocal_residuals
 
 ROOT = Path(__file__).resolve().parents[1]
 DEG = np.pi / 180.0

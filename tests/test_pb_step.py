@@ -7,9 +7,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tt1d_ctrl.bench import _scenario
-from tt1d_ctrl.scenario import load_scenario
-from tt1d_ctrl.simulation import _Measure, _pb_step_applies, simulate
+from tt1d_ctrl.campaigns.bench import _scenario
+from tt1d_ctrl.sim.scenario import load_scenario
+from tt1d_ctrl.sim.simulation import _Measure, _pb_step_applies, simulate
 
 SIMS = Path(__file__).resolve().parent.parent / "sims"
 PB = load_scenario(SIMS / "paper_pb.toml").with_overrides(pb__filter="ekf_fused")

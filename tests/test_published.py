@@ -7,8 +7,8 @@ from pathlib import Path
 
 import pytest
 
-from tt1d_ctrl.scenario import load_scenario
-from tt1d_ctrl.simulation import simulate
+from tt1d_ctrl.sim.scenario import load_scenario
+from tt1d_ctrl.sim.simulation import simulate
 
 ROOT = Path(__file__).resolve().parent.parent
 

@@ -1,4 +1,4 @@
-"""Tests of tt1d_ctrl.recovery: pose recovery from a calibrated tensor (SPEC §9)."""
+"""Tests of tt1d_ctrl.geometry.recovery: poses from a calibrated tensor (SPEC §9)."""
 
 from __future__ import annotations
 
@@ -8,8 +8,8 @@ from conftest import SPEC_POINTS, tensor_oracle
 
 from tt1d_ctrl.conventions import bearings, wrap_angle
 from tt1d_ctrl.errors import DegenerateGeometryError
-from tt1d_ctrl.estimation import estimate_tensor
-from tt1d_ctrl.recovery import PosePrior, PoseRecovery, recover_poses
+from tt1d_ctrl.geometry.estimation import estimate_tensor
+from tt1d_ctrl.geometry.recovery import PosePrior, PoseRecovery, recover_poses
 
 ORIGIN = (0.0, 0.0, 0.0)
 DEG = np.pi / 180.0

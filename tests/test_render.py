@@ -6,10 +6,10 @@ import cv2
 import numpy as np
 import pytest
 
-from tt1d_ctrl.camera import OmniCamera, PerspectiveCamera
 from tt1d_ctrl.conventions import bearings, wrap_angle
-from tt1d_ctrl.render import Renderer, RenderParams
-from tt1d_ctrl.scenario import SceneParams
+from tt1d_ctrl.sim.scenario import SceneParams
+from tt1d_ctrl.vision.camera import OmniCamera, PerspectiveCamera
+from tt1d_ctrl.vision.render import Renderer, RenderParams
 
 LANDMARKS = SceneParams(count=60, radius_min=1.5, radius_max=4.0).landmarks()
 START = np.array([-0.55, -1.35, np.radians(-35.0)])

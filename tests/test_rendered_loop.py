@@ -9,11 +9,16 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tt1d_ctrl.cli import main
+from tt1d_ctrl.cli.main import main
 from tt1d_ctrl.conventions import bearings, wrap_angle
-from tt1d_ctrl.rendered_sensor import RenderedSensor, make_camera
-from tt1d_ctrl.scenario import CameraParams, SensorParams, load_scenario, parse_scenario
-from tt1d_ctrl.simulation import simulate
+from tt1d_ctrl.sim.rendered_sensor import RenderedSensor, make_camera
+from tt1d_ctrl.sim.scenario import (
+    CameraParams,
+    SensorParams,
+    load_scenario,
+    parse_scenario,
+)
+from tt1d_ctrl.sim.simulation import simulate
 
 SIMS = Path(__file__).resolve().parent.parent / "sims"
 
@@ -54,15 +59,15 @@ def test_pb_converges_with_rendered_inputs(pb_run):
 
 
 def test_pb_filter_on_tracked_bearings_is_not_overconfident():
-    # The verdict of the PB report (tt1d_ctrl.analysis.estimation_verdict) over four
-    # seeds: >= 95 % of the x, y, phi errors within 3 sigma and the mean NEES below
+    # The verdict of the PB report (tt1d_ctrl.analysis.verdicts.estimation_verdict) over
+    # four seeds: >= 95 % of the x, y, phi errors within 3 sigma and the mean NEES below
     # the upper end of its 95 % chi2 band. Tracked bearings carry the drift of their
     # track for up to camera.redetect_every frames, and R is scaled by that count
-    # (tt1d_ctrl.simulation._Measure). Measured, seeds 0-3: mean NEES 0.17-1.54,
+    # (tt1d_ctrl.sim.simulation._Measure). Measured, seeds 0-3: mean NEES 0.17-1.54,
     # every error within 3 sigma; without the scale seed 2 fails (mean NEES 8.8, 84 %
     # of the y errors within 3 sigma).
-    from tt1d_ctrl.analysis import estimation_verdict
-    from tt1d_ctrl.run_record import RunRecord
+    from tt1d_ctrl.analysis.verdicts import estimation_verdict
+    from tt1d_ctrl.sim.run_record import RunRecord
 
     sc = load_scenario(SIMS / "paper_pb_rendered.toml")
     for seed in range(4):

@@ -14,12 +14,12 @@ from pathlib import Path
 
 import pytest
 
-from tt1d_ctrl.cli import main
-from tt1d_ctrl.report import DERIVATIONS, build_report
-from tt1d_ctrl.report_content import ERRATA, FIGURES
-from tt1d_ctrl.run_record import RunRecord
-from tt1d_ctrl.scenario import load_scenario
-from tt1d_ctrl.simulation import simulate
+from tt1d_ctrl.cli.main import main
+from tt1d_ctrl.report.build import DERIVATIONS, build_report
+from tt1d_ctrl.report.content import ERRATA, FIGURES
+from tt1d_ctrl.sim.run_record import RunRecord
+from tt1d_ctrl.sim.scenario import load_scenario
+from tt1d_ctrl.sim.simulation import simulate
 
 ROOT = Path(__file__).resolve().parents[1]
 

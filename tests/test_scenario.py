@@ -1,4 +1,4 @@
-"""Tests of tt1d_ctrl.scenario: loading, unit conversion, validation, overrides."""
+"""Tests of tt1d_ctrl.sim.scenario: loading, unit conversion, validation, overrides."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from tt1d_ctrl.scenario import Scenario, load_scenario, parse_scenario
+from tt1d_ctrl.sim.scenario import Scenario, load_scenario, parse_scenario
 
 SIMS = Path(__file__).resolve().parent.parent / "sims"
 FILES = {"ib": SIMS / "paper_ib.toml", "pb": SIMS / "paper_pb.toml"}

@@ -12,10 +12,10 @@ import math
 import numpy as np
 
 from tt1d_ctrl.conventions import bearings
-from tt1d_ctrl.estimation import estimate_tensor, normalize_tensor
-from tt1d_ctrl.geometry import tensor_from_poses
-from tt1d_ctrl.scenario import SceneParams, SensorParams
-from tt1d_ctrl.sensor import TensorMeter, near_degenerate
+from tt1d_ctrl.geometry.estimation import estimate_tensor, normalize_tensor
+from tt1d_ctrl.geometry.tensor import tensor_from_poses
+from tt1d_ctrl.sim.meter import TensorMeter, near_degenerate
+from tt1d_ctrl.sim.scenario import SceneParams, SensorParams
 
 C1 = np.array([-0.55, -1.35, math.radians(-35.0)])
 NOISE = math.radians(0.2)

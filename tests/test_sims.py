@@ -7,8 +7,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tt1d_ctrl.scenario import load_scenario
-from tt1d_ctrl.simulation import simulate
+from tt1d_ctrl.sim.scenario import load_scenario
+from tt1d_ctrl.sim.simulation import simulate
 
 SIMS = sorted((Path(__file__).resolve().parent.parent / "sims").glob("*.toml"))
 

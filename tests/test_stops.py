@@ -7,10 +7,10 @@ from pathlib import Path
 
 import numpy as np
 
-from tt1d_ctrl.cli import main
-from tt1d_ctrl.geometry import tensor_from_poses
-from tt1d_ctrl.scenario import load_scenario
-from tt1d_ctrl.simulation import simulate
+from tt1d_ctrl.cli.main import main
+from tt1d_ctrl.geometry.tensor import tensor_from_poses
+from tt1d_ctrl.sim.scenario import load_scenario
+from tt1d_ctrl.sim.simulation import simulate
 
 SIMS = Path(__file__).resolve().parent.parent / "sims"
 # A start from which the constant-bearing spiral of the IB references sweeps the

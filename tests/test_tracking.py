@@ -11,21 +11,21 @@ import cv2
 import numpy as np
 import pytest
 
-from tt1d_ctrl.camera import OmniCamera, PerspectiveCamera
 from tt1d_ctrl.conventions import bearings, wrap_angle
 from tt1d_ctrl.errors import TrackingLostError
-from tt1d_ctrl.estimation import estimate_tensor
-from tt1d_ctrl.features import (
+from tt1d_ctrl.geometry.estimation import estimate_tensor
+from tt1d_ctrl.geometry.tensor import tensor_from_poses
+from tt1d_ctrl.sim.scenario import SceneParams
+from tt1d_ctrl.vision.camera import OmniCamera, PerspectiveCamera
+from tt1d_ctrl.vision.features import (
     ImageMotion,
     detect,
     detect_in_windows,
     detection_mask,
     match,
 )
-from tt1d_ctrl.geometry import tensor_from_poses
-from tt1d_ctrl.render import Renderer, RenderParams
-from tt1d_ctrl.scenario import SceneParams
-from tt1d_ctrl.tracking import FeatureTracker, TrackerParams
+from tt1d_ctrl.vision.render import Renderer, RenderParams
+from tt1d_ctrl.vision.tracking import FeatureTracker, TrackerParams
 
 LANDMARKS = SceneParams(count=60, radius_min=1.5, radius_max=4.0).landmarks()
 START = np.array([-0.55, -1.35, np.radians(-35.0)])  # the paper's IB start

@@ -23,33 +23,36 @@ from tt1d_ctrl.conventions import (
     wrap_angle,
 )
 from tt1d_ctrl.errors import DegenerateGeometryError, TrackingLostError
-from tt1d_ctrl.estimation import (
+from tt1d_ctrl.functions import Evaluator, casadi_function, evaluate
+from tt1d_ctrl.geometry.estimation import (
     TensorEstimate,
     estimate_tensor,
     estimate_tensor_from_points,
     normalize_tensor,
     transfer_errors,
 )
-from tt1d_ctrl.functions import Evaluator, casadi_function, evaluate
-from tt1d_ctrl.geometry import tensor_from_poses, trifocal_residuals
-from tt1d_ctrl.recovery import PosePrior, PoseRecovery, recover_poses
+from tt1d_ctrl.geometry.recovery import PosePrior, PoseRecovery, recover_poses
+from tt1d_ctrl.geometry.tensor import tensor_from_poses, trifocal_residuals
 
 
 def __getattr__(name: str):
     # The closed loop pulls in filterpy and the scenario machinery: imported lazily so
     # that ``import tt1d_ctrl`` (and ``tt1d --help``) stay fast.
     lazy = {
-        "simulate": ("tt1d_ctrl.simulation", "simulate"),
-        "SimulationResult": ("tt1d_ctrl.simulation", "SimulationResult"),
-        "load_scenario": ("tt1d_ctrl.scenario", "load_scenario"),
-        "Scenario": ("tt1d_ctrl.scenario", "Scenario"),
-        "SlidingModeController": ("tt1d_ctrl.sliding_mode", "SlidingModeController"),
+        "simulate": ("tt1d_ctrl.sim.simulation", "simulate"),
+        "SimulationResult": ("tt1d_ctrl.sim.simulation", "SimulationResult"),
+        "load_scenario": ("tt1d_ctrl.sim.scenario", "load_scenario"),
+        "Scenario": ("tt1d_ctrl.sim.scenario", "Scenario"),
+        "SlidingModeController": (
+            "tt1d_ctrl.control.sliding_mode",
+            "SlidingModeController",
+        ),
         "IOLinearizingController": (
-            "tt1d_ctrl.io_linearizing",
+            "tt1d_ctrl.control.io_linearizing",
             "IOLinearizingController",
         ),
-        "TensorEKF": ("tt1d_ctrl.ekf", "TensorEKF"),
-        "FilterParams": ("tt1d_ctrl.ekf", "FilterParams"),
+        "TensorEKF": ("tt1d_ctrl.filters.ekf", "TensorEKF"),
+        "FilterParams": ("tt1d_ctrl.filters.ekf", "FilterParams"),
     }
     if name in lazy:
         import importlib

@@ -65,7 +65,7 @@ class Evaluator:
     ----------
     name : str or casadi.Function
         One of :data:`NAMES`, or a function composed from them (dense inputs and
-        outputs), e.g. the fused EKF steps of :mod:`tt1d_ctrl.fused_ekf`.
+        outputs), e.g. the fused EKF steps of :mod:`tt1d_ctrl.filters.fused_ekf`.
 
     Attributes
     ----------

@@ -1,0 +1,286 @@
+"""Stability verdicts of the position-based scheme (paper §IV-B, SPEC §7).
+
+* **error dynamics** ``xi_{k+1} = (1 - k Ts) xi_k`` of law (13): discrete
+  eigenvalues from python-control (``ct.ss``, ``poles``), against the decay measured
+  in a step experiment on the true plant;
+* **zero dynamics** (the heading): linearised along the reference path.
+
+Every derived quantity comes from the generated functions.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+from typing import Any
+
+import control as ct
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from tt1d_ctrl.control.references import path_reference
+from tt1d_ctrl.conventions import wrap_angle
+from tt1d_ctrl.functions import Evaluator
+from tt1d_ctrl.sim.robot import Robot
+from tt1d_ctrl.sim.run_record import RunRecord, Verdict
+from tt1d_ctrl.sim.scenario import Scenario
+
+__all__ = [
+    "STEP_RATIO_ATOL",
+    "error_dynamics_verdict",
+    "pb_error_system",
+    "pb_stability",
+    "pb_step_experiment",
+    "pb_zero_dynamics",
+]
+
+Array = NDArray[np.float64]
+
+#: Largest difference of the measured per-step ratio from the eigenvalue 1 - k Ts.
+STEP_RATIO_ATOL = 0.02
+
+
+def pb_error_system(k: ArrayLike, Ts: float) -> ct.StateSpace:
+    """Closed-loop error dynamics of law (13): ``xi_{k+1} = (1 - k Ts) xi_k + Ts w``.
+
+    Parameters
+    ----------
+    k : array_like, shape (2,)
+        Gains (1/s).
+    Ts : float
+        Sampling period (s).
+
+    Returns
+    -------
+    control.StateSpace
+        Discrete-time (``dt = Ts``), 2 states (position errors, m), input ``w`` the
+        velocity mismatch (m/s), outputs the errors.
+    """
+    k = np.asarray(k, dtype=float)
+    return ct.ss(np.diag(1.0 - k * Ts), Ts * np.eye(2), np.eye(2), np.zeros((2, 2)), Ts)
+
+
+def pb_step_experiment(
+    sc: Scenario,
+    k: ArrayLike | None = None,
+    offset: ArrayLike = (0.001, -0.001),
+    steps: int = 8,
+) -> dict[str, Array]:
+    """Decay of a position offset under law (13) on the true plant.
+
+    The robot of the scenario (exact flow, actuators; actuator noise off) starts at
+    ``robot.x0`` with a constant reference displaced by ``offset`` (m), fed back with
+    its true pose: the controller and plant of the run, without the filter. The
+    offset is small (1 mm) so that the heading turns little in a step: the exact flow
+    departs from eq. (2) by about ``omega Ts / 2`` of the step, ``omega ~ k e / ell``.
+
+    Parameters
+    ----------
+    sc : Scenario
+        The scenario: its robot (start ``robot.x0``, ``ell``, actuators) and its PB
+        period ``pb.Ts`` (s) and gains ``pb.k``.
+    k : array_like, shape (2,), optional
+        Gains of law (13) (1/s); default the scenario's ``pb.k``.
+    offset : array_like, shape (2,), optional
+        Offset of the reference from the start position (m); default (1 mm, -1 mm).
+    steps : int, optional
+        Number of control periods simulated (default 8).
+
+    Returns
+    -------
+    dict
+        ``t`` (steps+1,) s, ``error`` (steps+1, 2) m, ``ratio`` (2,) least-squares
+        per-step ratio ``sum e_{k+1} e_k / sum e_k^2``, ``predicted`` (steps+1, 2)
+        the python-control response of :func:`pb_error_system`.
+    """
+    p = sc.pb
+    gains = np.asarray(p.k if k is None else k, dtype=float)
+    robot = Robot(
+        replace(sc.robot, noise_v=0.0, noise_omega=0.0), np.random.default_rng(0)
+    )
+    io = Evaluator("io_linearization")
+    ref = robot.x[:2] + np.asarray(offset, dtype=float)
+    e = np.zeros((steps + 1, 2))
+    for j in range(steps):
+        e[j] = robot.x[:2] - ref
+        _, m_inv = io(robot.x[2], sc.robot.ell)
+        robot.command(m_inv @ (-gains * e[j]))
+        robot.advance(p.Ts)
+    e[steps] = robot.x[:2] - ref
+    ratio = np.sum(e[1:] * e[:-1], axis=0) / np.sum(e[:-1] ** 2, axis=0)
+    t = np.arange(steps + 1) * p.Ts
+    resp = ct.initial_response(pb_error_system(gains, p.Ts), T=t, X0=e[0])
+    return {"t": t, "error": e, "ratio": ratio, "predicted": np.asarray(resp.outputs).T}
+
+
+def pb_zero_dynamics(rec: RunRecord) -> dict[str, Array]:
+    """The heading under perfect tracking, linearised along the reference path.
+
+    With ``xi = 0`` law (13) sets ``omega(phi) = [M^-1(phi) xd']_2``; the discrete zero
+    dynamics ``phi_{k+1} = phi_k + Ts omega(phi_k)`` have the eigenvalue
+    ``1 + Ts d omega / d phi`` at the path tangent heading (central difference of the
+    generated ``io_linearization``).
+
+    Parameters
+    ----------
+    rec : RunRecord
+        A PB run: its times ``t``, first reference ``refs[0]`` (m), true headings
+        (rad) and the scenario's path (``pb.tau``, ``pb.path_exponent``), ``pb.Ts``
+        (s) and ``robot.ell`` (m).
+
+    Returns
+    -------
+    dict
+        ``t`` (n,) s, ``eigenvalue`` (n,) (dimensionless), ``moving`` (n,) bool
+        (reference speed > 1 mm/s), ``tangent`` (n,) rad and ``lag`` (n,) rad, the
+        true heading minus the tangent (wrapped).
+    """
+    sc = rec.scenario
+    p = sc.pb
+    t = rec.get("t")[: rec.n]
+    start = rec.get("refs")[0]
+    io = Evaluator("io_linearization")
+    rates = np.array([path_reference(tk, start, p.tau, p.path_exponent)[1] for tk in t])
+    tangent = np.arctan2(-rates[:, 0], rates[:, 1])
+    h = 1e-6
+    eig = np.ones(rec.n)
+    for j in range(rec.n):
+        w = [(io(tangent[j] + d, sc.robot.ell)[1] @ rates[j])[1] for d in (h, -h)]
+        eig[j] = 1.0 + p.Ts * (w[0] - w[1]) / (2 * h)
+    moving = np.hypot(rates[:, 0], rates[:, 1]) > 1e-3
+    lag = wrap_angle(rec.get("x")[: rec.n, 2] - tangent)
+    return {"t": t, "eigenvalue": eig, "moving": moving, "tangent": tangent, "lag": lag}
+
+
+def pb_stability(
+    rec: RunRecord, k: ArrayLike | None = None
+) -> tuple[list[Verdict], dict[str, Any], dict[str, Any]]:
+    """Verdicts on the PB error dynamics and zero dynamics.
+
+    Parameters
+    ----------
+    rec : RunRecord
+        A PB run.
+    k : array_like, shape (2,), optional
+        Gains to analyse instead of the scenario's (to show an unstable choice; the
+        run itself is not repeated).
+
+    Returns
+    -------
+    verdicts, details, series
+        ``pb.error_dynamics`` and ``pb.zero_dynamics``; JSON-ready figures; arrays for
+        the figures (``step``: the step experiment, ``zero``: the zero dynamics).
+    """
+    sc = rec.scenario
+    gains = np.asarray(sc.pb.k if k is None else k, dtype=float)
+    Ts = sc.pb.Ts
+    verdicts = [error_dynamics_verdict(sc, gains)]
+    step = pb_step_experiment(sc, gains)
+    zd = pb_zero_dynamics(rec)
+    mv: NDArray[np.bool_] = np.asarray(zd["moving"], dtype=bool)
+    final_phi = float(wrap_angle(rec.get("x")[-1, 2]))
+    tol = sc.tolerances.orientation
+    eig_mv = zd["eigenvalue"][mv]
+    ok = bool(mv.any() and np.all(np.abs(eig_mv) < 1.0) and abs(final_phi) <= tol)
+    verdicts.append(
+        Verdict(
+            "pb.zero_dynamics",
+            "Zero dynamics (orientation) of the IO-linearised loop",
+            ok,
+            "the linearised heading dynamics along the reference, 1 + Ts·∂ω/∂φ, lie "
+            "inside the unit circle while the reference moves, and the final heading "
+            f"is within the tolerance ({math.degrees(tol):g} deg)",
+            {
+                "eigenvalue_min": float(eig_mv.min()) if mv.any() else None,
+                "eigenvalue_max": float(eig_mv.max()) if mv.any() else None,
+                "eigenvalue_at_rest": float(zd["eigenvalue"][~mv].mean())
+                if (~mv).any()
+                else None,
+                "max_abs_heading_lag_deg": float(
+                    np.degrees(np.abs(zd["lag"][mv]).max())
+                )
+                if mv.any()
+                else None,
+                "heading_lag_at_arrival_deg": float(np.degrees(zd["lag"][mv][-1]))
+                if mv.any()
+                else None,
+                "final_heading_deg": math.degrees(final_phi),
+            },
+            "The heading follows the path tangent (eigenvalue 1 - Ts·V/ℓ for speed V; "
+            "the lag is largest at the start, where the path leaves at an angle to "
+            "the start heading) and is not driven once the reference stops "
+            "(eigenvalue 1): the path must arrive tangent to the y axis (SPEC §7).",
+        )
+    )
+    verdicts[0] = _with_measured(verdicts[0], step)
+    details = {"gains": gains, "Ts": Ts, "step_ratio": step["ratio"]}
+    return verdicts, details, {"step": step, "zero": zd}
+
+
+def error_dynamics_verdict(sc: Scenario, gains: ArrayLike) -> Verdict:
+    """``pb.error_dynamics`` from python-control alone (for any gains ``k``).
+
+    Parameters
+    ----------
+    sc : Scenario
+        The scenario; only its PB period ``pb.Ts`` (s) is used.
+    gains : array_like, shape (2,)
+        Gains ``k`` of law (13) for x and y (1/s).
+
+    Returns
+    -------
+    Verdict
+        Passed when every discrete eigenvalue ``1 - k_i Ts`` of
+        :func:`pb_error_system` lies inside the unit circle; numbers give the gains,
+        ``k Ts`` and the poles (dimensionless).
+    """
+    gains = np.asarray(gains, dtype=float)
+    Ts = sc.pb.Ts
+    poles = np.sort(np.real(pb_error_system(gains, Ts).poles()))
+    kTs = gains * Ts
+    stable = bool(np.all(np.abs(poles) < 1.0))
+    return Verdict(
+        "pb.error_dynamics",
+        "Closed-loop error dynamics ξ_{k+1} = (1 - k·Ts) ξ_k of law (13)",
+        stable,
+        "the discrete eigenvalues 1 - k_i·Ts (python-control poles) lie inside the "
+        "unit circle (0 < k_i·Ts < 2, SPEC E11), and the per-step ratio measured on "
+        f"the true plant is within {STEP_RATIO_ATOL:g} of them",
+        {
+            "k_1": gains[0],
+            "k_2": gains[1],
+            "Ts_s": Ts,
+            "kTs_1": kTs[0],
+            "kTs_2": kTs[1],
+            "pole_1": 1.0 - kTs[0],
+            "pole_2": 1.0 - kTs[1],
+            "max_abs_pole": float(np.abs(poles).max()),
+            "monotone": bool(np.all(kTs <= 1.0)),
+        },
+        "The paper's 'stable iff k > 0' is continuous-time; sampled at Ts the loop "
+        "needs k·Ts < 2."
+        if stable
+        else "An eigenvalue lies outside the unit circle: the tracking error grows "
+        "by |1 - k·Ts| per step.",
+    )
+
+
+def _with_measured(v: Verdict, step: dict[str, Array]) -> Verdict:
+    ratio = step["ratio"]
+    poles = np.array([v.numbers["pole_1"], v.numbers["pole_2"]])
+    close = bool(np.all(np.abs(ratio - poles) <= STEP_RATIO_ATOL))
+    numbers = dict(v.numbers)
+    numbers |= {
+        "measured_ratio_1": ratio[0],
+        "measured_ratio_2": ratio[1],
+        "step_offset_m": float(np.abs(step["error"][0]).max()),
+        "step_steps": int(step["t"].size - 1),
+    }
+    passed = v.passed and close and bool(np.all(np.abs(ratio) < 1.0))
+    offset_mm = 1000 * float(np.abs(step["error"][0]).max())
+    detail = v.detail + (
+        " Measured in a small-signal step experiment (true plant and actuators, "
+        f"true-pose feedback, reference displaced by {offset_mm:g} mm per axis): the "
+        "paper run starts on its reference and has no transient to measure."
+    )
+    return replace(v, passed=passed, numbers=numbers, detail=detail)

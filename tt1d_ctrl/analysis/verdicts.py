@@ -1,0 +1,425 @@
+"""Analysis of a finished run: every verdict of the report, with its numbers.
+
+:func:`analyze` gathers, for one :class:`~tt1d_ctrl.sim.run_record.RunRecord`:
+
+* **regulation**: the final true pose against the scenario's tolerances, and, when
+  asked for, over many seeded noise draws (:mod:`tt1d_ctrl.campaigns.monte_carlo`);
+* **stability** (:mod:`~tt1d_ctrl.analysis.stability_ib`,
+:mod:`~tt1d_ctrl.analysis.stability_pb`):
+  IB reaching condition, Lyapunov function, commutation and second-step decay; PB
+  error-dynamics eigenvalues (python-control) against the measured decay, and the
+  zero dynamics;
+* **estimation** (PB): EKF errors within their ±3σ bounds, NEES against its χ² band;
+* **observability** (:mod:`tt1d_ctrl.analysis.observability`): rank and conditioning of
+  ``[H; HF; HF^2]`` along the run, and the configurations of SPEC §6 where it drops;
+* **chattering** (:mod:`tt1d_ctrl.analysis.chattering`, IB): the switching functions
+  compared at 10 Hz and at a finer rate;
+* **counter-example**: a configuration the corrected theory says must fail, run to
+  show that the verdicts can fail (IB: the printed D21 of eq. (6) with the true
+  ``phi1``, erratum E2; PB: ``k Ts = 2.1``, erratum E11).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from scipy import stats
+
+from tt1d_ctrl.analysis.chattering import (
+    CUTOFF_HZ,
+    GRID_HZ,
+    compare_switching,
+    high_frequency_share,
+    ranking_verdict,
+)
+from tt1d_ctrl.analysis.observability import (
+    observability_along,
+    singular_cases,
+    singular_cases_verdict,
+    trajectory_verdict,
+)
+from tt1d_ctrl.analysis.stability_ib import ib_stability
+from tt1d_ctrl.analysis.stability_pb import (
+    error_dynamics_verdict,
+    pb_stability,
+    pb_step_experiment,
+)
+from tt1d_ctrl.campaigns.monte_carlo import (
+    MonteCarloConfig,
+    is_random,
+    monte_carlo_verdict,
+    noise_monte_carlo,
+)
+from tt1d_ctrl.conventions import wrap_angle
+from tt1d_ctrl.sim.metrics import chattering
+from tt1d_ctrl.sim.run_record import RunRecord, Verdict, json_safe
+
+__all__ = [
+    "Analysis",
+    "RunRecord",
+    "Verdict",
+    "analyze",
+    "estimation_verdict",
+    "regulation_verdict",
+]
+
+#: Gain of the PB counter-example: k Ts = 2.1 at Ts = 0.5 s (SPEC §7: diverges).
+UNSTABLE_KTS = 2.1
+
+
+@dataclass(slots=True)
+class Analysis:
+    """Verdicts and figures of one run.
+
+    Attributes
+    ----------
+    record : RunRecord
+        The run analysed.
+    verdicts : list of Verdict
+        Every verdict, in report order.
+    details : dict
+        JSON-ready sections (``stability``, ``observability``, ``chattering``,
+        ``estimation``, ``counterexample``).
+    series : dict
+        Arrays for the figures (not written to JSON).
+    """
+
+    record: RunRecord
+    verdicts: list[Verdict]
+    details: dict[str, Any] = field(default_factory=dict)
+    series: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def passed(self) -> bool:
+        """Whether every verdict passed."""
+        return all(v.passed for v in self.verdicts)
+
+    def verdict(self, key: str) -> Verdict:
+        """The verdict with this key (``KeyError`` listing the keys otherwise).
+
+        Parameters
+        ----------
+        key : str
+            Stable identifier of the verdict (``"ib.reaching"``).
+
+        Returns
+        -------
+        Verdict
+
+        Raises
+        ------
+        KeyError
+            If no verdict has this key; the message lists the keys.
+        """
+        for v in self.verdicts:
+            if v.key == key:
+                return v
+        raise KeyError(f"no verdict {key!r}; have {[v.key for v in self.verdicts]}")
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready content of ``analysis.json`` (without the figure list).
+
+        Returns
+        -------
+        dict
+            ``run``, ``scheme``, ``passed``, ``verdicts`` (each from
+            :meth:`Verdict.to_dict`), ``summary`` and the sections of
+            :attr:`details`, passed through :func:`json_safe`.
+        """
+        rec = self.record
+        return json_safe(
+            {
+                "run": rec.name,
+                "scheme": rec.scheme,
+                "passed": self.passed,
+                "verdicts": [v.to_dict() for v in self.verdicts],
+                "summary": rec.summary,
+                **self.details,
+            }
+        )
+
+
+def regulation_verdict(rec: RunRecord) -> Verdict:
+    """``run.regulation``: the run finished with its true pose within tolerances.
+
+    Parameters
+    ----------
+    rec : RunRecord
+        The run; its last true pose ``x[-1]`` (m, m, rad), its summary's ``stopped``
+        and the scenario's ``tolerances`` (position in m, orientation in rad).
+
+    Returns
+    -------
+    Verdict
+        Passed when the run was not stopped and the final distance to the target and
+        the wrapped heading are within the tolerances; numbers in cm and degrees.
+    """
+    tol = rec.scenario.tolerances
+    x = rec.get("x")[-1]
+    pos = float(np.hypot(x[0], x[1]))
+    ang = abs(float(wrap_angle(x[2])))
+    stopped = rec.summary.get("stopped")
+    return Verdict(
+        "run.regulation",
+        "Pose regulation: final pose at the target",
+        stopped is None and pos <= tol.position and ang <= tol.orientation,
+        f"the run was not stopped, and its final |position| ≤ {100 * tol.position:g}"
+        f" cm and |φ| ≤ {math.degrees(tol.orientation):g} deg (scenario "
+        "tolerances, true pose)",
+        {
+            "position_error_cm": 100 * pos,
+            "orientation_error_deg": math.degrees(ang),
+            "final_pose": [float(x[0]), float(x[1]), math.degrees(float(x[2]))],
+            "duration_s": float(rec.get("t")[-1]),
+            "stopped": stopped,
+        },
+        f"The run stopped early: {stopped}." if stopped else "",
+    )
+
+
+def estimation_verdict(rec: RunRecord) -> tuple[Verdict, dict[str, Any]]:
+    """``pb.estimation``: EKF errors within ±3σ and NEES against its χ² band.
+
+    The per-sample 95% band of a 3-dof NEES is ``[chi2.ppf(0.025, 3),
+    chi2.ppf(0.975, 3)]``; for the time average of ``M`` samples it is
+    ``chi2.ppf(., 3 M) / M`` (indicative: successive errors are correlated).
+
+    Parameters
+    ----------
+    rec : RunRecord
+        A PB run: true poses ``x``, estimates ``x_hat`` and standard deviations
+        ``sigma`` (n + 1, 3) in m, m, rad, and ``nees`` (n,) (non-finite values are
+        skipped).
+
+    Returns
+    -------
+    verdict : Verdict
+        Passed when at least 95% of the errors of each coordinate are within ±3σ and
+        the mean NEES is below the upper end of its band.
+    bands : dict
+        ``nees_band`` and ``mean_nees_band``: (low, high) of the per-sample and of
+        the mean NEES (dimensionless).
+    """
+    x, x_hat, sigma = rec.get("x"), rec.get("x_hat"), rec.get("sigma")
+    err = x_hat - x
+    err[:, 2] = wrap_angle(err[:, 2])
+    inside = np.abs(err) <= 3.0 * sigma
+    share = inside.mean(axis=0)
+    nees = rec.get("nees")
+    nees = nees[np.isfinite(nees)]
+    M = max(int(nees.size), 1)
+    band = (float(stats.chi2.ppf(0.025, 3)), float(stats.chi2.ppf(0.975, 3)))
+    mean_band = (
+        float(stats.chi2.ppf(0.025, 3 * M) / M),
+        float(stats.chi2.ppf(0.975, 3 * M) / M),
+    )
+    mean_nees = float(nees.mean()) if nees.size else math.nan
+    in_band = float(np.mean((nees >= band[0]) & (nees <= band[1]))) if nees.size else 0
+    ok = bool(np.all(share >= 0.95) and mean_nees <= mean_band[1])
+    tone = (
+        "conservative (covariance larger than the errors)"
+        if mean_nees < mean_band[0]
+        else "consistent"
+        if mean_nees <= mean_band[1]
+        else "overconfident"
+    )
+    verdict = Verdict(
+        "pb.estimation",
+        "EKF errors within ±3σ, NEES not overconfident",
+        ok,
+        "at least 95% of the errors of x, y and φ within ±3σ, and the mean NEES "
+        "below the upper end of its 95% χ² band (3 dof)",
+        {
+            "within_3sigma_x": share[0],
+            "within_3sigma_y": share[1],
+            "within_3sigma_phi": share[2],
+            "mean_nees": mean_nees,
+            "mean_nees_band_low": mean_band[0],
+            "mean_nees_band_high": mean_band[1],
+            "share_nees_in_95_band": in_band,
+            "max_abs_error_cm": 100 * float(np.abs(err[:, :2]).max()),
+            "max_abs_error_deg": math.degrees(float(np.abs(err[:, 2]).max())),
+        },
+        f"The filter is {tone}.",
+    )
+    return verdict, {"nees_band": band, "mean_nees_band": mean_band}
+
+
+def _chattering_section(
+    rec: RunRecord, run_comparison: bool
+) -> tuple[list[Verdict], dict[str, Any], dict[str, Any]]:
+    dt = rec.period
+    k0 = rec.closed_loop_start() if rec.scheme == "ib" else 0
+    u = rec.get("u")[k0:]
+    own = {
+        "variant": rec.scenario.ib.switching
+        if rec.scheme == "ib"
+        else "IO-linearising",
+        "rate_hz": 1.0 / dt,
+        "noise_deg": math.degrees(rec.scenario.sensor.noise),
+        **chattering(u, u.shape[0] * dt),
+        "omega_hf_share": high_frequency_share(u[:, 1], dt),
+        "v_hf_share": high_frequency_share(u[:, 0], dt),
+    }
+    section: dict[str, Any] = {"cutoff_hz": CUTOFF_HZ, "grid_hz": GRID_HZ, "run": own}
+    if not (run_comparison and rec.scheme == "ib"):
+        return [], section, {}
+    rows, traces = compare_switching(rec.scenario)
+    section["rows"] = rows
+    return [ranking_verdict(rows)], section, traces
+
+
+def _counterexample(rec: RunRecord) -> tuple[Verdict, dict[str, Any], Any]:
+    # The errata are the laws': their counter-examples run with the ideal sensor
+    # (a rendered chain only adds its own errors, and minutes).
+    sc = rec.scenario.with_overrides(camera__mode="ideal")
+    if rec.scheme == "ib":
+        from tt1d_ctrl.sim.simulation import simulate
+
+        phi1 = float(rec.camera1[2])
+        decoupling = "A" if sc.ib.decoupling == "paper" else sc.ib.decoupling
+        runs = {
+            d: RunRecord.from_result(
+                simulate(sc.with_overrides(ib__decoupling=d, ib__phi1=phi1)),
+                name=f"{rec.name}, D21 {label}",
+            )
+            for d, label in ((decoupling, "corrected"), ("paper", "as printed"))
+        }
+        bad_rec, good_rec = runs["paper"], runs[decoupling]
+        verdicts, _, series = ib_stability(bad_rec)
+        verdicts = [regulation_verdict(bad_rec), *verdicts]
+        failed = [v.key for v in verdicts if not v.passed]
+        reg = verdicts[0].numbers
+        good = regulation_verdict(good_rec)
+        verdict = Verdict(
+            "counterexample.E2",
+            "Erratum E2 in closed loop: the printed D21 with φ̂1 = φ1 fails",
+            "run.regulation" in failed and "ib.reaching" in failed and good.passed,
+            "the same scenario (ideal sensor) with decoupling = 'paper' (D21 = "
+            "-sin φ1/T_N as printed) "
+            f"and φ̂1 = true φ1 = {math.degrees(phi1):.1f} deg fails the regulation "
+            f"and reaching verdicts, and with the corrected D21 ({decoupling!r}) and "
+            "the same φ̂1 it converges",
+            {
+                "position_error_cm": reg["position_error_cm"],
+                "orientation_error_deg": reg["orientation_error_deg"],
+                "failed_verdicts": failed,
+                "corrected_position_error_cm": good.numbers["position_error_cm"],
+                "corrected_orientation_error_deg": good.numbers[
+                    "orientation_error_deg"
+                ],
+            },
+            "SPEC §4: the printed D21 gives det D·T_N² = -(tx2 sin 2φ1 + ty2 cos 2φ1) "
+            "instead of -ty2; with φ̂1 = 0, as the paper recommends, the error "
+            "disappears.",
+        )
+        details = {
+            "config": {"decoupling": "paper", "phi1_deg": math.degrees(phi1)},
+            "verdicts": [v.to_dict() for v in verdicts],
+        }
+        return (
+            verdict,
+            details,
+            {
+                "record": bad_rec,
+                "corrected": good_rec,
+                "series": series,
+            },
+        )
+    k = np.full(2, UNSTABLE_KTS / sc.pb.Ts)
+    v = error_dynamics_verdict(sc, k)
+    step = pb_step_experiment(sc, k)
+    ratio = step["ratio"]
+    verdict = Verdict(
+        "counterexample.E11",
+        f"Erratum E11: k·Ts = {UNSTABLE_KTS:g} is unstable although k > 0",
+        (not v.passed) and bool(np.all(np.abs(ratio) > 1.0)),
+        f"with k = {k[0]:g} 1/s (k·Ts = {UNSTABLE_KTS:g}) the python-control "
+        "eigenvalues leave the unit circle and the step experiment grows",
+        {
+            "k_1": k[0],
+            "pole_1": v.numbers["pole_1"],
+            "measured_ratio_1": ratio[0],
+            "measured_ratio_2": ratio[1],
+        },
+        "The paper's condition k > 0 is for continuous time (SPEC §7).",
+    )
+    details = {"config": {"k": k, "kTs": UNSTABLE_KTS}, "verdicts": [v.to_dict()]}
+    return verdict, details, {"step": step}
+
+
+def analyze(
+    rec: RunRecord,
+    *,
+    compare_variants: bool = True,
+    counterexample: bool = True,
+    monte_carlo: MonteCarloConfig | None = None,
+    monte_carlo_progress: Callable[[int], None] | None = None,
+) -> Analysis:
+    """Every verdict of the report for one run.
+
+    Parameters
+    ----------
+    rec : RunRecord
+        A finished run (IB or PB).
+    compare_variants : bool
+        Run the switching-function comparison (IB; 12 short simulations, ~1 s).
+    counterexample : bool
+        Run the counter-example of the scheme (E2 for IB, E11 for PB).
+    monte_carlo : MonteCarloConfig, optional
+        Also run the scenario over that many seeds (``run.monte_carlo``); skipped
+        when the seed changes nothing (no noise, outliers or drops).
+    monte_carlo_progress : callable, optional
+        Called with 1 after each Monte Carlo run.
+
+    Returns
+    -------
+    Analysis
+    """
+    N_true = rec.true_tensor()
+    verdicts = [regulation_verdict(rec)]
+    details: dict[str, Any] = {}
+    series: dict[str, Any] = {"N_true": N_true}
+    if monte_carlo is not None and is_random(rec.scenario):
+        results = noise_monte_carlo(
+            rec.scenario,
+            monte_carlo.runs,
+            workers=monte_carlo.workers,
+            progress=monte_carlo_progress,
+        )
+        verdicts.append(monte_carlo_verdict(results, rec.scenario, monte_carlo))
+        keep = ("seed", "converged", "stopped", "error", "final_pose")
+        details["monte_carlo"] = [{k: r[k] for k in keep if k in r} for r in results]
+        series["monte_carlo"] = results
+    if rec.scheme == "ib":
+        v, d, s = ib_stability(rec, N_true)
+    else:
+        v, d, s = pb_stability(rec)
+        est, est_d = estimation_verdict(rec)
+        v.append(est)
+        details["estimation"] = est_d
+    verdicts += v
+    details["stability"] = d
+    series |= s
+
+    obs = observability_along(rec)
+    rows = singular_cases()
+    verdicts += [trajectory_verdict(rec, obs), singular_cases_verdict(rows)]
+    details["observability"] = {"singular_cases": rows}
+    series["observability"] = obs
+
+    cv, cd, traces = _chattering_section(rec, compare_variants)
+    verdicts += cv
+    details["chattering"] = cd
+    series["chattering"] = traces
+
+    if counterexample:
+        ce, ce_d, ce_s = _counterexample(rec)
+        verdicts.append(ce)
+        details["counterexample"] = ce_d
+        series["counterexample"] = ce_s
+    return Analysis(rec, verdicts, details, series)

@@ -1,0 +1,214 @@
+"""The benchmark: medians of repeated timings of the per-step and whole-loop paths.
+
+Each figure is the median over ``repeats`` timings of a batch of calls (so timer
+resolution does not matter), on one thread. Figures (keys of :func:`run_benchmark`):
+
+* ``tensor_estimate_us``: calibrated 5-point estimate from 20 bearing triplets;
+* ``ransac_estimate_us``: RANSAC estimate from 20 triplets, 30 % of them outliers;
+* ``ib_step_us``: one image-based control step (sliding-mode law on a tensor);
+* ``pb_step_us``: one position-based step (EKF predict + update and law (13)), with
+  the fused EKF (:mod:`tt1d_ctrl.filters.fused_ekf`); ``pb_step_filterpy_us`` the same
+  with the filterpy EKF it is tested against;
+* ``ib_loop_400_ms``, ``pb_loop_400_ms``: 400-step ideal-sensor closed loops, 20
+  landmarks, bearing noise, tensor (and for PB its covariance) estimated every step,
+  the PB loop with the fused EKF, i.e. the fused step of :mod:`tt1d_ctrl.sim.pb_step`;
+* ``render_frame_ms``, ``track_frame_ms``: one 800x600 rendered omnidirectional
+  frame (median), and one tracked frame (LK, verification and re-detection; the
+  mean over whole re-detection cycles in steady state, see :func:`_rendering`);
+  ``track_frame_median_ms`` a frame without re-detection, ``redetect_frame_ms``
+  a frame with one, ``render_track_frame_ms`` a rendered and tracked frame (the
+  project's target: under 1.5 ms).
+"""
+
+from __future__ import annotations
+
+import math
+import statistics
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["run_benchmark"]
+
+_SIMS = Path(__file__).resolve().parents[2] / "sims"
+
+
+def _median_time(fn: Callable[[], object], number: int, repeats: int) -> float:
+    """Median over ``repeats`` of the mean time (s) of ``number`` calls of ``fn``."""
+    fn()  # warm up (caches, first CasADi calls)
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        for _ in range(number):
+            fn()
+        times.append((time.perf_counter() - t0) / number)
+    return statistics.median(times)
+
+
+def _triplets(rng: np.random.Generator, n: int, outliers: float = 0.0):
+    from tt1d_ctrl.conventions import bearings
+
+    pts = rng.uniform(-4.0, 4.0, (n, 2))
+    c1, c2 = np.array([-0.55, -1.35, -0.61]), np.array([-0.3, -0.9, -0.35])
+    th = [
+        bearings(c, pts) + 0.003 * rng.standard_normal(n) for c in (c1, c2, np.zeros(3))
+    ]
+    k = round(outliers * n)
+    th[1][:k] = rng.uniform(-math.pi, math.pi, k)
+    return th
+
+
+def _scenario(scheme: str, steps: int):
+    from tt1d_ctrl.sim.scenario import load_scenario
+
+    name = "paper_ib.toml" if scheme == "ib" else "paper_pb.toml"
+    path = _SIMS / name
+    if not path.is_file():
+        raise ValueError(f"benchmark scenario {path} not found (run from a checkout)")
+    sc = load_scenario(path).with_overrides(scene__count=20)
+    # 400 steps of motion, not of waiting at the target: IB at its 10 Hz with the
+    # first step over 3/4 of the run; PB at Ts = 0.1 s over its 40 s task.
+    if scheme == "ib":
+        duration = steps / sc.ib.rate
+        return sc.with_overrides(duration=duration, ib__tau=0.75 * duration)
+    return sc.with_overrides(
+        duration=steps * 0.1, pb__Ts=0.1, pb__tau=steps * 0.1, pb__filter="ekf_fused"
+    )
+
+
+def run_benchmark(*, quick: bool = False, seed: int = 0) -> dict[str, float | None]:
+    """Measure every figure; ``quick`` uses few repetitions (for tests and CI).
+
+    Parameters
+    ----------
+    quick : bool, optional
+        Few repetitions (3 repeats of 20 calls instead of 15 of 200), default False.
+    seed : int, optional
+        Seed of the random test data (default 0).
+
+    Returns
+    -------
+    dict
+        Figure name -> value (units in the name: ``_us`` microseconds, ``_ms``
+        milliseconds); medians over the repeats, except the means over
+        re-detection cycles ``track_frame_ms`` and ``render_track_frame_ms``.
+    """
+    from tt1d_ctrl.control.io_linearizing import IOLinearizingController
+    from tt1d_ctrl.control.sliding_mode import SlidingModeController
+    from tt1d_ctrl.geometry.estimation import estimate_tensor
+    from tt1d_ctrl.geometry.tensor import tensor_from_poses
+    from tt1d_ctrl.sim.simulation import make_filter, simulate
+
+    rng = np.random.default_rng(seed)
+    reps, number = (3, 20) if quick else (15, 200)
+    out: dict[str, float | None] = {}
+    th = _triplets(rng, 20)
+    out["tensor_estimate_us"] = 1e6 * _median_time(
+        lambda: estimate_tensor(*th), number, reps
+    )
+    tho = _triplets(rng, 20, outliers=0.3)
+    out["ransac_estimate_us"] = 1e6 * _median_time(
+        lambda: estimate_tensor(*tho, ransac=True, rng=seed), max(1, number // 10), reps
+    )
+    sc_ib = _scenario("ib", 400)
+    c1 = np.array(sc_ib.robot.x0)
+    T = tensor_from_poses(c1, [-0.3, -0.9, -0.35])
+    N = T / T[2]
+    ctrl = SlidingModeController(sc_ib.ib, 0.0)
+    ctrl.start(0.0, N)
+    out["ib_step_us"] = 1e6 * _median_time(lambda: ctrl(1.0, N), number, reps)
+    sc_pb = _scenario("pb", 400)
+    p = sc_pb.pb
+    x0 = np.array(sc_pb.robot.x0)
+    law = IOLinearizingController(p, sc_pb.robot.ell)
+    law.start(0.0, x0)
+    Tp = tensor_from_poses(x0, [-0.5, -1.5, 0.1])
+    z = (Tp / Tp[2])[[3, 4, 0]]
+    u = np.array([0.05, 0.01])
+    for key, kind in (("pb_step_us", "ekf_fused"), ("pb_step_filterpy_us", "ekf")):
+        ekf, _ = make_filter(sc_pb.with_overrides(pb__filter=kind), x0)
+
+        def pb_step(ekf=ekf) -> None:
+            ekf.predict(u)
+            b = ekf.update(z)
+            law(1.0, b.x)
+
+        out[key] = 1e6 * _median_time(pb_step, number, reps)
+    loop_reps = 3 if quick else 7
+    for sc in (sc_ib, sc_pb):  # a loop that stops early would time fewer steps
+        res = simulate(sc)
+        if res.stopped is not None or res.u.shape[0] != 400:
+            raise RuntimeError(
+                f"the {sc.scheme} benchmark loop ran {res.u.shape[0]} of 400 steps "
+                f"({res.stopped})"
+            )
+    out["ib_loop_400_ms"] = 1e3 * _median_time(lambda: simulate(sc_ib), 1, loop_reps)
+    out["pb_loop_400_ms"] = 1e3 * _median_time(lambda: simulate(sc_pb), 1, loop_reps)
+    out.update(_rendering(quick))
+    return out
+
+
+def _rendering(quick: bool) -> dict[str, float | None]:
+    """Time rendering and tracking over whole re-detection cycles in steady state.
+
+    The frames follow the paper's IB start moving 1 cm and 0.01 rad per frame, the
+    scene of ``sims/paper_ib.toml`` and its ``[camera]`` table. Tracking includes the
+    per-frame 1D-TT RANSAC verification and, every ``redetect_every`` frames, the
+    re-detection. The frames up to the first re-detection are a warm-up (the first
+    re-detection comes only once a track is lost); then ``k`` complete cycles are
+    timed, from the frame after one re-detection to the k-th re-detection after it
+    (k = 1 quick, 3 otherwise), so that the means weigh re-detection as in steady
+    state (1 frame in ``redetect_every``).
+
+    Returns
+    -------
+    dict
+        ``render_frame_ms`` (median), ``track_frame_ms`` (mean over the cycles),
+        ``track_frame_median_ms`` (a frame without re-detection),
+        ``redetect_frame_ms`` (mean of the re-detection frames, None if none came)
+        and ``render_track_frame_ms`` (mean of render + track per frame).
+    """
+    from tt1d_ctrl.sim.rendered_sensor import RenderedSensor
+
+    sc = _scenario("ib", 10)
+    x0 = np.array(sc.robot.x0)
+    sensor = RenderedSensor(sc.scene.landmarks(), x0, sc.camera, sc.sensor, seed=0)
+    tracker = sensor.tracker
+    cycles = 1 if quick else 3
+    limit = 4 * tracker.params.redetect_every  # frames a cycle may take at most
+    step = 0.01 * np.array([-math.sin(x0[2]), math.cos(x0[2]), 1.0])
+
+    def frame(k: int) -> tuple[float, float, bool]:
+        before = tracker.redetections
+        t0 = time.perf_counter()
+        image = sensor.renderer.render(x0 + (k + 1) * step).image
+        t1 = time.perf_counter()
+        tracker.step(image)
+        t2 = time.perf_counter()
+        return t1 - t0, t2 - t1, tracker.redetections > before
+
+    k = 0
+    while k < limit and not frame(k)[2]:  # warm-up: up to the first re-detection
+        k += 1
+    render: list[float] = []
+    track: list[float] = []
+    redetect: list[float] = []
+    for _ in range(cycles):
+        for _ in range(limit):
+            k += 1
+            r, t, again = frame(k)
+            render.append(r)
+            (redetect if again else track).append(t)
+            if again:
+                break
+    every = track + redetect
+    return {
+        "render_frame_ms": 1e3 * statistics.median(render),
+        "track_frame_ms": 1e3 * statistics.mean(every),
+        "track_frame_median_ms": 1e3 * statistics.median(every),
+        "redetect_frame_ms": 1e3 * statistics.mean(redetect) if redetect else None,
+        "render_track_frame_ms": 1e3
+        * (statistics.mean(render) + statistics.mean(every)),
+    }

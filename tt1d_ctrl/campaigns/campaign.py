@@ -1,0 +1,455 @@
+"""Monte Carlo robustness campaigns: many closed loops over starts and disturbances.
+
+A campaign draws ``runs`` variations of a scenario from its ``[sweep]`` table:
+
+.. code-block:: toml
+
+    [sweep]
+    mode = "random"              # "random": uniform draws; "grid": full factorial
+    x_m = [-0.8, 0.8]            # start x range (m)
+    y_m = [-2.0, -1.0]           # start y range (m)
+    phi_deg = [-30.0, 30.0]      # start heading range (deg)
+    noise_deg = [0.0, 0.5]       # bearing noise std range (deg)
+    outlier_fraction = [0.0, 0.2]
+    ell_error_m = [-0.02, 0.02]  # error of the camera offset the controller assumes (m)
+    center_error_u_px = [-3.0, 3.0]  # error of the known projection centre (px)
+    center_error_v_px = [-3.0, 3.0]
+    camera = ["ideal", "rendered"]   # with and without rendering (a choice per run)
+    grid_points = 3              # values per swept quantity in "grid" mode
+
+A quantity left out keeps the scenario's value. Ranges are drawn uniformly (grid:
+``grid_points`` values each); ``camera`` lists modes to choose from (grid: each).
+Run ``i`` gets seed ``seed + i``, so any run (a failure, say) can be rerun alone with
+``tt1d simulate`` and the printed arguments (``--set`` for the calibration errors).
+Runs execute in a process pool, each worker on one BLAS/OpenCV thread.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import os
+import tomllib
+from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from tt1d_ctrl.sim.scenario import Scenario, load_scenario
+from tt1d_ctrl.sim.scenario_io import _number
+
+__all__ = [
+    "SweepSpec",
+    "load_sweep",
+    "percentiles",
+    "plan_runs",
+    "rerun_command",
+    "run_campaign",
+    "summarize_campaign",
+]
+
+_RANGES = (
+    "x_m",
+    "y_m",
+    "phi_deg",
+    "noise_deg",
+    "outlier_fraction",
+    "ell_error_m",
+    "center_error_u_px",
+    "center_error_v_px",
+)
+_CHOICES = {"camera": ("ideal", "rendered")}
+#: Swept quantities set through ``tt1d simulate --set`` in a rerun command.
+_SETTINGS = {
+    "outlier_fraction": "sensor.outlier_fraction",
+    "ell_error_m": "robot.ell_error_m",
+}
+
+
+@dataclass(frozen=True, slots=True)
+class SweepSpec:
+    """What a campaign varies.
+
+    ``ranges``: name -> (low, high), in the key's unit; ``choices``: name -> the
+    options to choose from (``camera``: modes).
+    """
+
+    mode: str
+    ranges: dict[str, tuple[float, float]]
+    grid_points: int = 3
+    choices: dict[str, tuple[str, ...]] = field(default_factory=dict)
+
+
+def load_sweep(path: str | Path) -> tuple[Scenario, SweepSpec]:
+    """The scenario and its ``[sweep]`` table; ``ValueError`` names a bad key.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        A scenario TOML file with a ``[sweep]`` table (format in the module
+        docstring).
+
+    Returns
+    -------
+    scenario : Scenario
+        The scenario, as :func:`~tt1d_ctrl.sim.scenario.load_scenario` reads it.
+    spec : SweepSpec
+        The mode, the swept ranges (low, high) in each key's unit (m, deg or a
+        fraction) and the number of grid points.
+
+    Raises
+    ------
+    ValueError
+        If the table is missing, or a key, range, mode or ``grid_points`` is invalid.
+    """
+    sc = load_scenario(path)
+    table = tomllib.loads(Path(path).read_text()).get("sweep")
+    if not isinstance(table, dict):
+        raise ValueError(f"{path}: no [sweep] table (see 'tt1d sweep --help')")
+    mode = table.get("mode", "random")
+    if mode not in ("random", "grid"):
+        raise ValueError(f"sweep.mode = {mode!r}: expected 'random' or 'grid'")
+    ranges: dict[str, tuple[float, float]] = {}
+    choices: dict[str, tuple[str, ...]] = {}
+    for key, value in table.items():
+        if key in ("mode", "grid_points"):
+            continue
+        if key in _CHOICES:
+            options = _CHOICES[key]
+            ok = isinstance(value, list) and value and set(value) <= set(options)
+            if not ok or len(set(value)) != len(value):
+                raise ValueError(
+                    f"sweep.{key} = {value!r}: expected a list of distinct values "
+                    f"among {', '.join(repr(o) for o in options)}"
+                )
+            choices[key] = tuple(value)
+            continue
+        if key not in _RANGES:
+            expected = ", ".join(("mode", "grid_points", *_RANGES, *_CHOICES))
+            raise ValueError(f"unknown key 'sweep.{key}'; expected one of {expected}")
+        if not isinstance(value, list) or len(value) != 2:
+            raise ValueError(f"sweep.{key} = {value!r}: expected [low, high]")
+        lo, hi = (_number(v, f"sweep.{key}", {}) for v in value)
+        if lo > hi:
+            raise ValueError(f"sweep.{key} = {value}: low must not exceed high")
+        ranges[key] = (lo, hi)
+    points = table.get("grid_points", 3)
+    if isinstance(points, bool) or not isinstance(points, int) or points < 1:
+        raise ValueError(f"sweep.grid_points = {points!r}: expected an integer >= 1")
+    return sc, SweepSpec(mode, ranges, points, choices)
+
+
+def plan_runs(sc: Scenario, spec: SweepSpec, runs: int, seed: int) -> list[dict]:
+    """The override dictionary of each run (values in the sweep's units).
+
+    Grid mode cycles through the full factorial design until ``runs`` runs.
+
+    Parameters
+    ----------
+    sc : Scenario
+        The campaign's scenario.
+    spec : SweepSpec
+        What to vary, and how (``"random"`` or ``"grid"``).
+    runs : int
+        Number of runs to plan (at least 1).
+    seed : int
+        Seed of the random draws; run ``i`` gets the scenario seed ``seed + i``.
+
+    Returns
+    -------
+    list of dict
+        One dict per run: ``seed`` and a value for each swept key (``x_m``, ``y_m``
+        in m, ``phi_deg``, ``noise_deg`` in deg, ``outlier_fraction``).
+
+    Raises
+    ------
+    ValueError
+        If ``runs < 1``.
+    """
+    if runs < 1:
+        raise ValueError(f"--runs must be >= 1, got {runs}")
+    rng = np.random.default_rng(seed)
+    keys = sorted(spec.ranges)
+    picks = sorted(spec.choices)
+    if spec.mode == "grid":
+        axes: list[list] = [
+            [float(v) for v in np.linspace(*spec.ranges[k], spec.grid_points)]
+            for k in keys
+        ]
+        axes += [list(spec.choices[k]) for k in picks]
+        design = list(itertools.product(*axes)) or [()]
+        rows = [design[i % len(design)] for i in range(runs)]
+    else:
+        rows = []
+        for _ in range(runs):  # draws in a fixed order: ranges, then choices
+            row: list[Any] = [float(rng.uniform(*spec.ranges[k])) for k in keys]
+            row += [spec.choices[k][rng.integers(len(spec.choices[k]))] for k in picks]
+            rows.append(tuple(row))
+    return [
+        {"seed": seed + i, **dict(zip(keys + picks, row, strict=True))}
+        for i, row in enumerate(rows)
+    ]
+
+
+def _scenario_for(sc: Scenario, run: dict) -> Scenario:
+    x0 = list(sc.robot.x0)
+    for i, key in enumerate(("x_m", "y_m")):
+        if key in run:
+            x0[i] = run[key]
+    if "phi_deg" in run:
+        x0[2] = math.radians(run["phi_deg"])
+    changes: dict[str, Any] = {"seed": run["seed"], "robot__x0": tuple(x0)}
+    if "noise_deg" in run:
+        changes["sensor__noise"] = math.radians(run["noise_deg"])
+    if "outlier_fraction" in run:
+        changes["sensor__outlier_fraction"] = run["outlier_fraction"]
+    if "ell_error_m" in run:
+        changes["robot__ell_error"] = run["ell_error_m"]
+    if "center_error_u_px" in run or "center_error_v_px" in run:
+        du, dv = sc.camera.center_error
+        changes["camera__center_error"] = (
+            run.get("center_error_u_px", du),
+            run.get("center_error_v_px", dv),
+        )
+    if "camera" in run:
+        changes["camera__mode"] = run["camera"]
+    return sc.with_overrides(**changes)
+
+
+def _one_run(args: tuple[Scenario, dict]) -> dict:
+    """Worker: simulate one run; never raises (a failure is a result)."""
+    from tt1d_ctrl.sim.simulation import simulate
+
+    sc, run = args
+    one = _scenario_for(sc, run)
+    run = {
+        **run,
+        "x0": [one.robot.x0[0], one.robot.x0[1], math.degrees(one.robot.x0[2])],
+        "noise_deg": math.degrees(one.sensor.noise),
+    }
+    if any(one.camera.center_error):
+        run["center_error"] = list(one.camera.center_error)
+    try:
+        res = simulate(one)
+    except (ValueError, RuntimeError, ArithmeticError) as exc:
+        return {**run, "error": f"{type(exc).__name__}: {exc}", "converged": False}
+    pos = np.hypot(res.x[:, 0], res.x[:, 1])
+    inside = pos <= sc.tolerances.position
+    # Convergence time: first instant after which the position stays within tolerance.
+    outside = np.flatnonzero(~inside)
+    k = 0 if outside.size == 0 else int(outside[-1]) + 1
+    s = res.summary
+    return {
+        **run,
+        "converged": s["converged"],
+        "stopped": s["stopped"],
+        "final_pose": s["final_pose"],
+        "position_error_m": s["position_error_m"],
+        "orientation_error_deg": s["orientation_error_deg"],
+        "convergence_time_s": float(res.t[k]) if k < res.t.shape[0] else None,
+        "omega_sign_changes_per_s": s["chattering"]["omega_sign_changes_per_s"],
+        "omega_total_variation": s["chattering"]["omega_total_variation"],
+    }
+
+
+def _init_worker() -> None:
+    for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ[var] = "1"
+    import cv2
+
+    cv2.setNumThreads(1)
+
+
+def run_campaign(
+    sc: Scenario,
+    planned: list[dict],
+    *,
+    workers: int = 1,
+    progress: Callable[[int], None] | None = None,
+    scheduler: str | None = None,
+) -> list[dict]:
+    """Simulate every planned run; results in plan order.
+
+    In ``workers`` local processes, or, with ``scheduler`` (an address such as
+    ``tcp://10.0.0.5:8786``), on a Dask distributed cluster (optional dependency
+    ``dask[distributed]``, not installed by default).
+
+    Parameters
+    ----------
+    sc : Scenario
+        The campaign's scenario, which each run's overrides modify.
+    planned : list of dict
+        The runs, from :func:`plan_runs`.
+    workers : int, optional
+        Number of local processes (default 1: in this process).
+    progress : callable, optional
+        Called with 1 after each finished run.
+    scheduler : str, optional
+        Address of a Dask scheduler; when given, ``workers`` is ignored.
+
+    Returns
+    -------
+    list of dict
+        One result per run, in plan order: the plan's values, the start ``x0``
+        (m, m, deg), ``noise_deg``, ``converged``, ``stopped``, ``final_pose`` (m, m,
+        deg), final errors
+        (``position_error_m``, ``orientation_error_deg``), ``convergence_time_s``
+        and chattering figures; or ``error`` (a message) for a run that raised.
+
+    Raises
+    ------
+    ValueError
+        If ``scheduler`` is given and Dask is not installed.
+    """
+    jobs = [(sc, run) for run in planned]
+    if scheduler is not None:
+        return _run_on_dask(jobs, scheduler, progress)
+    if workers <= 1:
+        out = []
+        for job in jobs:
+            out.append(_one_run(job))
+            if progress is not None:
+                progress(1)
+        return out
+    with ProcessPoolExecutor(max_workers=workers, initializer=_init_worker) as pool:
+        out = []
+        for r in pool.map(_one_run, jobs, chunksize=max(1, len(jobs) // (8 * workers))):
+            out.append(r)
+            if progress is not None:
+                progress(1)
+        return out
+
+
+def require_dask() -> None:
+    """Raise a one-line ``ValueError`` unless ``dask.distributed`` can be imported."""
+    try:
+        import dask.distributed  # noqa: F401
+    except ImportError:
+        raise ValueError(
+            "--scheduler needs Dask: pip install 'dask[distributed]' (on the "
+            "workers too), or use --workers for local processes"
+        ) from None
+
+
+def _run_on_dask(
+    jobs: list[tuple[Scenario, dict]],
+    scheduler: str,
+    progress: Callable[[int], None] | None,
+) -> list[dict]:
+    require_dask()
+    from dask.distributed import Client, as_completed
+
+    with Client(scheduler) as client:
+        client.run(_init_worker)
+        futures = client.map(_one_run, jobs, pure=False)
+        for _ in as_completed(futures):
+            if progress is not None:
+                progress(1)
+        return client.gather(futures)
+
+
+def percentiles(values: list[float]) -> dict[str, float] | None:
+    """``{"p50", "p90", "p95", "max"}`` of ``values``; None when there are none.
+
+    Parameters
+    ----------
+    values : list of float
+        The figures (any unit).
+
+    Returns
+    -------
+    dict or None
+        The 50th, 90th and 95th percentiles and the maximum, in the unit of
+        ``values``.
+    """
+    if not values:
+        return None
+    q = np.percentile(values, [50, 90, 95, 100])
+    return {
+        "p50": float(q[0]),
+        "p90": float(q[1]),
+        "p95": float(q[2]),
+        "max": float(q[3]),
+    }
+
+
+def rerun_command(run: dict, scenario_path: str) -> str:
+    """The ``tt1d simulate`` command that repeats one run of a campaign alone.
+
+    Parameters
+    ----------
+    run : dict
+        A result of :func:`run_campaign` (its seed, start, noise and swept values).
+    scenario_path : str
+        The scenario file, as written in the command.
+
+    Returns
+    -------
+    str
+        The command line (``--set`` for the swept calibration errors).
+    """
+    x, y, phi = run["x0"]
+    cmd = (
+        f"tt1d simulate {scenario_path} --seed {run['seed']} "
+        f"--x0 {x:.17g} {y:.17g} {phi:.17g} --noise-deg {run['noise_deg']:.17g}"
+    )
+    for key, target in _SETTINGS.items():
+        if key in run:
+            cmd += f" --set {target}={run[key]:.17g}"
+    if "center_error" in run:
+        du, dv = run["center_error"]
+        cmd += f" --set camera.center_error_px=[{du:.17g},{dv:.17g}]"
+    if "camera" in run:
+        cmd += f" --camera {run['camera']}"
+    return cmd
+
+
+def summarize_campaign(results: list[dict], scenario_path: str) -> dict:
+    """The statistics of ``campaign.json``, with each failure's rerun command.
+
+    Parameters
+    ----------
+    results : list of dict
+        The results of :func:`run_campaign`.
+    scenario_path : str
+        The scenario file, as written in the rerun commands.
+
+    Returns
+    -------
+    dict
+        ``runs``, ``success_rate`` (fraction), ``success_by_camera`` (runs and
+        success rate per camera mode, when swept), counts of ``errors`` and ``stopped``
+        runs, percentiles (p50, p90, p95, max) of the final position error (m),
+        orientation error (deg), convergence time (s) and chattering figures, the
+        ``failures`` with a ``rerun`` command each, and all ``results``.
+    """
+    ok = [r for r in results if "error" not in r]
+    failures = []
+    for r in results:
+        if r["converged"]:
+            continue
+        failures.append({**r, "rerun": rerun_command(r, scenario_path)})
+    times = [r["convergence_time_s"] for r in ok if r["convergence_time_s"] is not None]
+    by_camera = {}
+    for mode in sorted({r["camera"] for r in results if "camera" in r}):
+        group = [r["converged"] for r in results if r.get("camera") == mode]
+        by_camera[mode] = {"runs": len(group), "success_rate": sum(group) / len(group)}
+    return {
+        "runs": len(results),
+        "success_rate": sum(r["converged"] for r in results) / max(1, len(results)),
+        "success_by_camera": by_camera,
+        "errors": sum("error" in r for r in results),
+        "stopped": sum(bool(r.get("stopped")) for r in results),
+        "position_error_m": percentiles([r["position_error_m"] for r in ok]),
+        "orientation_error_deg": percentiles([r["orientation_error_deg"] for r in ok]),
+        "convergence_time_s": percentiles(times),
+        "omega_sign_changes_per_s": percentiles(
+            [r["omega_sign_changes_per_s"] for r in ok]
+        ),
+        "omega_total_variation": percentiles([r["omega_total_variation"] for r in ok]),
+        "failures": failures,
+        "results": results,
+    }

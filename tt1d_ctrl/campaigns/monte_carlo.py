@@ -1,0 +1,203 @@
+"""Monte Carlo over the noise draws of a scenario: one start, many seeds.
+
+With bearing noise the final error of a closed loop is a random variable, and one
+run says little about it. :func:`noise_monte_carlo` runs the scenario with the seeds
+``seed, seed + 1, ...`` (same start, same landmarks; only the noise draws and
+RANSAC's samples change) through :func:`tt1d_ctrl.campaigns.campaign.run_campaign`, and
+:func:`monte_carlo_verdict` states which share of the runs ends within the
+scenario's tolerances, with the worst runs and the commands that rerun them.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from tt1d_ctrl.campaigns.campaign import percentiles, run_campaign
+from tt1d_ctrl.sim.run_record import Verdict
+from tt1d_ctrl.sim.scenario import Scenario
+
+__all__ = [
+    "DEFAULT_RUNS",
+    "DEFAULT_SHARE",
+    "MonteCarloConfig",
+    "is_random",
+    "monte_carlo_verdict",
+    "noise_monte_carlo",
+]
+
+#: Runs of the report's Monte Carlo (``tt1d report --mc-runs``).
+DEFAULT_RUNS = 100
+#: Share of the runs that must end within the tolerances (``--mc-share``).
+DEFAULT_SHARE = 0.95
+#: Worst runs listed, with their rerun commands.
+_LISTED = 5
+
+
+@dataclass(frozen=True, slots=True)
+class MonteCarloConfig:
+    """What the report's Monte Carlo runs.
+
+    ``runs``: number of seeds; ``share``: the fraction, in (0, 1], of them that must
+    end within the tolerances; ``workers``: local processes; ``scenario_path``: the
+    scenario file as written in the rerun commands (None: no commands).
+    """
+
+    runs: int = DEFAULT_RUNS
+    share: float = DEFAULT_SHARE
+    workers: int = 1
+    scenario_path: str | None = None
+
+    def __post_init__(self) -> None:
+        if self.runs < 1:
+            raise ValueError(f"Monte Carlo runs must be >= 1, got {self.runs}")
+        if not 0.0 < self.share <= 1.0:
+            raise ValueError(f"Monte Carlo share must be in (0, 1], got {self.share}")
+        if self.workers < 1:
+            raise ValueError(f"workers must be >= 1, got {self.workers}")
+
+
+def is_random(sc: Scenario) -> bool:
+    """Whether the seed changes a run of ``sc`` (noise, outliers, drops, images).
+
+    Parameters
+    ----------
+    sc : Scenario
+        The scenario.
+
+    Returns
+    -------
+    bool
+        True with bearing noise, outliers, dropped points or actuator noise, and
+        always with the rendered camera (the seed draws its marker patterns, image
+        noise and occlusions); runs of a scenario without any of these are identical
+        whatever the seed.
+    """
+    s, r = sc.sensor, sc.robot
+    return bool(
+        sc.camera.mode == "rendered"
+        or s.noise > 0
+        or s.outlier_fraction > 0
+        or s.dropout_fraction > 0
+        or r.noise_v > 0
+        or r.noise_omega > 0
+    )
+
+
+def noise_monte_carlo(
+    sc: Scenario,
+    runs: int,
+    *,
+    workers: int = 1,
+    progress: Callable[[int], None] | None = None,
+) -> list[dict]:
+    """Run ``sc`` with the seeds ``sc.seed, ..., sc.seed + runs - 1``.
+
+    Parameters
+    ----------
+    sc : Scenario
+        The scenario; only its seed changes from run to run.
+    runs : int
+        Number of runs, at least 1.
+    workers : int, optional
+        Local processes (default 1: in this process).
+    progress : callable, optional
+        Called with 1 after each finished run.
+
+    Returns
+    -------
+    list of dict
+        The results of :func:`tt1d_ctrl.campaigns.campaign.run_campaign`, in seed order
+        (``seed``, ``converged``, ``final_pose`` (m, m, deg), ``position_error_m``,
+        ``orientation_error_deg``, ...; ``error`` for a run that raised).
+    """
+    planned = [{"seed": sc.seed + i} for i in range(runs)]
+    return run_campaign(sc, planned, workers=workers, progress=progress)
+
+
+def monte_carlo_verdict(
+    results: list[dict], sc: Scenario, cfg: MonteCarloConfig
+) -> Verdict:
+    """``run.monte_carlo``: the share of seeded runs within the tolerances.
+
+    Parameters
+    ----------
+    results : list of dict
+        From :func:`noise_monte_carlo`.
+    sc : Scenario
+        The scenario (its tolerances and noise).
+    cfg : MonteCarloConfig
+        The required share and the scenario path of the rerun commands.
+
+    Returns
+    -------
+    Verdict
+        Passed when at least ``cfg.share`` of the runs ended within the tolerances
+        (a stopped or failed run counts as outside). Numbers: the runs and seeds,
+        the share, percentiles of the final errors (cm, deg) and the worst runs.
+    """
+    n = len(results)
+    ok = [r for r in results if "error" not in r]
+    within = sum(bool(r["converged"]) for r in results)
+    pos = [100.0 * r["position_error_m"] for r in ok]
+    ang = [r["orientation_error_deg"] for r in ok]
+    tol = sc.tolerances
+    # Worst first: failed runs, then by position error relative to its tolerance.
+    outside = sorted(
+        (r for r in results if not r["converged"]),
+        key=lambda r: (
+            -np.inf if "error" in r else -r["position_error_m"] / tol.position
+        ),
+    )
+    listed: list[dict[str, Any]] = []
+    for r in outside[:_LISTED]:
+        item: dict[str, Any] = {"seed": r["seed"]}
+        if "error" in r:
+            item["error"] = r["error"]
+        else:
+            item |= {
+                "position_error_cm": 100.0 * r["position_error_m"],
+                "orientation_error_deg": r["orientation_error_deg"],
+                "stopped": r["stopped"],
+            }
+        if cfg.scenario_path is not None:
+            item["rerun"] = f"tt1d simulate {cfg.scenario_path} --seed {r['seed']}"
+        listed.append(item)
+    share = within / n
+    numbers: dict[str, Any] = {
+        "runs": n,
+        "seeds": [results[0]["seed"], results[-1]["seed"]],
+        "noise_deg": float(np.degrees(sc.sensor.noise)),
+        "within": within,
+        "share": share,
+        "required_share": cfg.share,
+        "errors": n - len(ok),
+        "position_error_cm": percentiles(pos),
+        "orientation_error_deg": percentiles(ang),
+        "outside": listed,
+    }
+    detail = ""
+    if listed:
+        worst = listed[0]
+        what = (
+            worst["error"]
+            if "error" in worst
+            else f"{worst['position_error_cm']:.3g} cm, "
+            f"{worst['orientation_error_deg']:.3g} deg"
+        )
+        detail = f"{n - within} of {n} runs end outside; the worst is seed "
+        detail += f"{worst['seed']} ({what})"
+        detail += f": `{worst['rerun']}`." if "rerun" in worst else "."
+    return Verdict(
+        "run.monte_carlo",
+        f"Pose regulation over {n} seeded noise draws",
+        share >= cfg.share,
+        f"at least {100 * cfg.share:g} % of {n} runs (seeds {numbers['seeds'][0]}-"
+        f"{numbers['seeds'][1]}: same start and scene, new noise draws) end within "
+        f"{100 * tol.position:g} cm and {np.degrees(tol.orientation):g} deg",
+        numbers,
+        detail,
+    )

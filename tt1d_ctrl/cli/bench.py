@@ -1,0 +1,50 @@
+"""``tt1d bench``: time the per-step control path and whole closed loops."""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+from tt1d_ctrl.cli.common import new_parser
+
+HELP = """\
+Measure, with repetitions and medians, on one thread: tensor estimation from 20
+bearing triplets (calibrated, and RANSAC with 30 % outliers), one image-based
+control step, one position-based step (EKF predict + update and law (13)), 400-step
+ideal-sensor closed loops of both schemes including estimation, one rendered and
+one tracked 800x600 omnidirectional frame (tracking: the mean over whole
+re-detection cycles, and the median frame and the re-detection frame apart).
+Prints a table, or JSON with --json. --quick uses few repetitions (noisier).
+"""
+
+#: Targets on the reference 2-core machine (issue 6), for the table's last column;
+#: the frame's target is for rendering and tracking it together.
+TARGETS = {"pb_loop_400_ms": 15.0, "render_track_frame_ms": 1.5}
+
+
+def add_parser(sub: argparse._SubParsersAction, name: str, help_text: str) -> None:
+    """Register the ``bench`` subcommand."""
+    p = new_parser(sub, name, help_text, HELP)
+    p.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    p.add_argument("--quick", action="store_true", help="few repetitions")
+    p.add_argument("--seed", type=int, default=0, help="seed of the synthetic data")
+    p.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the benchmark and print it; return the exit code."""
+    import cv2
+
+    cv2.setNumThreads(1)
+    from tt1d_ctrl.campaigns.bench import run_benchmark
+
+    figures = run_benchmark(quick=args.quick, seed=args.seed)
+    if args.json:
+        print(json.dumps(figures, indent=2))
+        return 0
+    print(f"{'figure':<24}{'value':>10}  target")
+    for key, value in figures.items():
+        shown = "n/a" if value is None else f"{value:.1f}"
+        target = TARGETS.get(key)
+        print(f"{key:<24}{shown:>10}  {'' if target is None else f'< {target:g}'}")
+    return 0

@@ -1,0 +1,118 @@
+"""``tt1d estimate``: the 1D trifocal tensor from a CSV file of bearing triplets."""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import math
+from pathlib import Path
+
+from tt1d_ctrl.cli.common import new_parser
+
+HELP = """\
+Read bearing triplets from a CSV file with a header row naming the columns
+theta1,theta2,theta3 (cameras 1, 2, 3 = auxiliary, current, target view; radians,
+zero straight ahead, positive to the right; --deg for degrees). Other columns are
+ignored. Prints the estimated tensor as JSON: T (unit norm, order T111..T222),
+normalized (T / T121), inliers, residuals (rad), singular values, degeneracy.
+
+The calibrated 5-point method (default) needs at least 5 triplets, --uncalibrated
+(7-point) at least 7. Use --ransac when some correspondences may be wrong.
+
+example:
+  tt1d estimate triplets.csv --ransac --threshold-deg 1.5 --seed 1 --out est.json
+"""
+
+COLUMNS = ("theta1", "theta2", "theta3")
+
+
+def add_parser(sub: argparse._SubParsersAction, name: str, help_text: str) -> None:
+    """Register the ``estimate`` subcommand."""
+    p = new_parser(sub, name, help_text, HELP)
+    p.add_argument("file", type=Path, metavar="FILE.csv", help="bearing triplets")
+    p.add_argument("--deg", action="store_true", help="bearings are in degrees")
+    p.add_argument(
+        "--uncalibrated",
+        action="store_true",
+        help="7-point method without the calibration constraints",
+    )
+    p.add_argument("--ransac", action="store_true", help="robust to outliers")
+    p.add_argument(
+        "--threshold-deg",
+        type=float,
+        default=None,
+        help="RANSAC inlier threshold on the bearing error, degrees "
+        "(default 1.43, i.e. 0.025 rad)",
+    )
+    p.add_argument("--seed", type=int, default=0, help="RANSAC seed (default 0)")
+    p.add_argument(
+        "--out", type=Path, default=None, help="also write the JSON to this file"
+    )
+    p.add_argument("--force", action="store_true", help="overwrite --out if it exists")
+    p.set_defaults(run=run)
+
+
+def read_triplets(path: Path, *, deg: bool) -> tuple[list[float], ...]:
+    """Columns theta1, theta2, theta3 of ``path`` in radians; ``ValueError`` if bad."""
+    if not path.is_file():
+        raise ValueError(f"{path}: no such file (expected a CSV of bearing triplets)")
+    with path.open(newline="") as fh:
+        reader = csv.DictReader(fh)
+        header = [h.strip() for h in (reader.fieldnames or [])]
+        missing = [c for c in COLUMNS if c not in header]
+        if missing:
+            raise ValueError(
+                f"{path}: missing column(s) {', '.join(missing)}; expected a header "
+                f"with {','.join(COLUMNS)} (found {','.join(header) or 'no header'})"
+            )
+        reader.fieldnames = header
+        cols: tuple[list[float], ...] = ([], [], [])
+        for line, row in enumerate(reader, start=2):
+            for col, c in zip(cols, COLUMNS, strict=True):
+                text = (row.get(c) or "").strip()
+                try:
+                    value = float(text)
+                except ValueError:
+                    raise ValueError(
+                        f"{path}:{line}: {c} = {text!r} is not a number"
+                    ) from None
+                if not math.isfinite(value):
+                    raise ValueError(f"{path}:{line}: {c} = {text} is not finite")
+                col.append(math.radians(value) if deg else value)
+    return cols
+
+
+def run(args: argparse.Namespace) -> int:
+    """Estimate and print the tensor; return the exit code."""
+    if args.out is not None and args.out.exists() and not args.force:
+        raise ValueError(f"{args.out} exists; pass --force to overwrite it")
+    if args.threshold_deg is not None and not args.threshold_deg > 0:
+        raise ValueError(f"--threshold-deg must be positive, got {args.threshold_deg}")
+    theta = read_triplets(args.file, deg=args.deg)
+    need = 7 if args.uncalibrated else 5
+    if len(theta[0]) < need:
+        method = (
+            "7-point (--uncalibrated)" if args.uncalibrated else "calibrated 5-point"
+        )
+        raise ValueError(
+            f"{args.file}: {len(theta[0])} triplets; the {method} method "
+            f"needs at least {need}"
+        )
+    from tt1d_ctrl.geometry.estimation import RANSAC_THRESHOLD, estimate_tensor
+
+    threshold = RANSAC_THRESHOLD
+    if args.threshold_deg is not None:
+        threshold = math.radians(args.threshold_deg)
+    est = estimate_tensor(
+        *theta,
+        calibrated=not args.uncalibrated,
+        ransac=args.ransac,
+        rng=args.seed,
+        threshold=threshold,
+    )
+    text = json.dumps(est.to_dict(), indent=2)
+    print(text)
+    if args.out is not None:
+        args.out.write_text(text + "\n")
+    return 0

@@ -1,0 +1,181 @@
+"""``tt1d simulate``: run a closed-loop scenario and write its results."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+
+from tt1d_ctrl.cli.common import new_parser, parse_settings, step_progress
+
+HELP = """\
+Run a closed-loop scenario (a TOML file, see sims/) and write into the output folder:
+  summary.json     final errors, convergence verdict, commands' range, chattering,
+                   the IB commutation and second-step times or the PB estimation error
+  trajectory.csv   one row per control step: time, true pose, executed command,
+                   controlled outputs and references, PB estimate, the eight
+                   normalised tensor elements
+  arrays.npz       every time-major array of the run (SI units, radians)
+  scenario.json    the effective scenario after overrides (SI units, radians)
+Angles are in degrees in summary.json and trajectory.csv (names ending _deg).
+A run that cannot go on (the IB normalisation crossing T121 = 0, too few tracked
+features) stops with a message, writes what it has, and exits with status 1.
+With --camera rendered (or camera.mode = "rendered" in the file) the bearings come
+from rendered images (matched, tracked and verified features; summary.json adds the
+tracking figures); --save-frames writes frames/frame_NNNN.png into the output folder
+and --video FILE (.mp4 or .avi) a video of the camera's view with the tracks drawn.
+
+examples:
+  tt1d simulate sims/paper_ib.toml --out runs/ib
+  tt1d simulate sims/paper_pb.toml --x0 -0.4 -1.5 10 --noise-deg 0.5 --seed 3 \\
+      --out runs/pb_noisy --force
+  tt1d simulate sims/paper_ib.toml --camera rendered --video runs/ib.mp4 \\
+      --out runs/ib_rendered
+"""
+
+
+def add_parser(sub: argparse._SubParsersAction, name: str, help_text: str) -> None:
+    """Register the ``simulate`` subcommand."""
+    p = new_parser(sub, name, help_text, HELP)
+    p.add_argument("scenario", type=Path, metavar="SCENARIO.toml")
+    p.add_argument(
+        "--x0",
+        nargs=3,
+        type=float,
+        metavar=("X", "Y", "PHI_DEG"),
+        help="true start pose of the camera (m, m, degrees), instead of robot.x0",
+    )
+    p.add_argument("--seed", type=int, help="seed of every random draw")
+    p.add_argument(
+        "--noise-deg",
+        type=float,
+        help="bearing noise std (degrees) of the ideal sensor",
+    )
+    p.add_argument(
+        "--camera",
+        choices=("ideal", "rendered"),
+        help="bearings from the ideal sensor or from rendered images (camera.mode)",
+    )
+    p.add_argument(
+        "--save-frames",
+        action="store_true",
+        help="write the rendered views with their tracks to OUT/frames/",
+    )
+    p.add_argument(
+        "--video", type=Path, metavar="FILE", help="write them as a video (.mp4/.avi)"
+    )
+    p.add_argument("--duration", type=float, help="simulated time (s)")
+    p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="set a scenario key as the file would, in its unit (repeatable), e.g. "
+        "--set robot.ell_error_m=0.01 --set camera.center_error_px=[2,0]",
+    )
+    p.add_argument(
+        "--out", type=Path, default=Path("runs/latest"), help="output folder"
+    )
+    p.add_argument("--force", action="store_true", help="overwrite the output folder")
+    p.add_argument("--quiet", action="store_true", help="no progress bar, no summary")
+    p.set_defaults(run=run)
+
+
+def _overrides(args: argparse.Namespace) -> dict:
+    changes: dict = {}
+    if args.x0 is not None:
+        x, y, phi_deg = args.x0
+        if not all(math.isfinite(v) for v in args.x0):
+            raise ValueError(f"--x0 must be finite, got {args.x0}")
+        changes["robot__x0"] = (x, y, math.radians(phi_deg))
+    if args.seed is not None:
+        if args.seed < 0:
+            raise ValueError(f"--seed must be >= 0, got {args.seed}")
+        changes["seed"] = args.seed
+    if args.noise_deg is not None:
+        if not (math.isfinite(args.noise_deg) and args.noise_deg >= 0):
+            raise ValueError(f"--noise-deg must be >= 0, got {args.noise_deg}")
+        changes["sensor__noise"] = math.radians(args.noise_deg)
+    if args.duration is not None:
+        if not (math.isfinite(args.duration) and args.duration > 0):
+            raise ValueError(f"--duration must be positive (s), got {args.duration}")
+        changes["duration"] = args.duration
+    if args.camera is not None:
+        changes["camera__mode"] = args.camera
+    return changes
+
+
+def prepare_out(out: Path, force: bool) -> None:
+    """Create ``out``; refuse a non-empty folder unless ``force`` (``ValueError``)."""
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"--out {out} exists and is not a folder")
+    if out.is_dir() and any(out.iterdir()) and not force:
+        raise ValueError(f"output folder {out} is not empty; pass --force to overwrite")
+    out.mkdir(parents=True, exist_ok=True)
+
+
+def _warn_outside_design(sc) -> None:
+    """One line on stderr when an IB start breaks the sign condition of law (8)."""
+    if sc.scheme != "ib":
+        return
+    from tt1d_ctrl.geometry.tensor import sign_condition
+
+    value = sign_condition(sc.camera1(), sc.robot.x0)
+    if value <= 0:
+        print(
+            f"tt1d simulate: warning: ty1 cos(phi2) = {value:.3g} m <= 0 at the start "
+            "(the target is not in front of camera 1): the bounded law (8) needs it "
+            "positive (SPEC §4), so the image-based scheme is not expected to converge",
+            file=sys.stderr,
+        )
+
+
+def run(args: argparse.Namespace) -> int:
+    """Simulate, write the outputs, print a summary; return the exit code."""
+    from tt1d_ctrl.sim.scenario import load_scenario
+
+    sc = load_scenario(args.scenario, parse_settings(args.set))
+    changes = _overrides(args)
+    if changes:
+        sc = sc.with_overrides(**changes)
+    if (args.save_frames or args.video) and sc.camera.mode != "rendered":
+        raise ValueError(
+            "--save-frames and --video need rendered images: pass --camera rendered"
+        )
+    prepare_out(args.out, args.force)
+    _warn_outside_design(sc)
+    writer = None
+    if args.save_frames or args.video:
+        from tt1d_ctrl.sim.rendered_sensor import FrameWriter
+
+        period = 1.0 / sc.ib.rate if sc.scheme == "ib" else sc.pb.Ts
+        folder = args.out / "frames" if args.save_frames else None
+        writer = FrameWriter(folder, args.video, fps=1.0 / period)
+
+    from tt1d_ctrl.sim.outputs import write_run
+    from tt1d_ctrl.sim.simulation import simulate
+
+    progress, close = step_progress(f"{sc.scheme} closed loop", args.quiet)
+    try:
+        res = simulate(sc, progress=progress, frames=writer)
+    finally:
+        close()
+        if writer is not None:
+            writer.close()
+    write_run(res, args.out)
+    if res.stopped is not None:
+        print(f"tt1d simulate: {res.stopped}; wrote {args.out}/", file=sys.stderr)
+        return 1
+    if not args.quiet:
+        s = res.summary
+        verdict = "converged" if s["converged"] else "did NOT converge"
+        print(
+            f"{sc.scheme.upper()} {verdict}: final error "
+            f"{100 * s['position_error_m']:.2f} cm, "
+            f"{s['orientation_error_deg']:.2f} deg after {s['duration_s']:.1f} s "
+            f"({s['steps']} steps at {s['control_rate_hz']:g} Hz); wrote {args.out}/"
+        )
+        print(json.dumps({k: s[k] for k in ("final_pose", "chattering")}, indent=None))
+    return 0

@@ -1,0 +1,194 @@
+"""Input-output linearising control of the camera position (paper §IV-B, SPEC §7).
+
+With ``M(phi) = [[-s, -ell c], [c, -ell s]]`` (``det M = ell``), eq. (12) reads
+``xi_{k+1} = xi_k + Ts (M u - xd')`` for the position error ``xi = (x, y) - (x_d,
+y_d)`` (called xi in the paper; a different quantity from the IB outputs, E14). The
+law (13), ``u = M^-1 nu`` with ``nu = -k xi + xd'``, gives ``xi_{k+1} = (1 - k Ts)
+xi_k``: exponentially stable iff ``0 < k Ts < 2`` (E11), monotone for ``k Ts <= 1``.
+With the feed-forward taken as the reference's increment over one period,
+``(x_d(t + Ts) - x_d(t)) / Ts`` (the default), that recursion is exact for the
+discrete model (2); the paper's derivative ``x_d'(t)`` leaves a small error.
+The heading is the zero dynamics; the path reference arrives tangent to the y axis
+so that it ends near 0 (see :func:`tt1d_ctrl.control.references.path_reference`).
+"""
+
+from __future__ import annotations
+
+from functools import cache
+
+import casadi as ca
+import numpy as np
+from numpy.typing import NDArray
+
+from tt1d_ctrl.control.references import path_point
+from tt1d_ctrl.functions import Evaluator, casadi_function
+from tt1d_ctrl.sim.scenario import PBParams
+
+__all__ = ["IOLinearizingController", "io_law"]
+
+
+class IOLinearizingController:
+    """Law (13) tracking a path reference that reaches the target at ``tau``.
+
+    Parameters
+    ----------
+    params : PBParams
+        ``Ts`` (s), ``tau`` (s), gains ``k`` (1/s).
+    ell : float
+        Camera offset ahead of the axle (m); must not be 0.
+
+    Raises
+    ------
+    ValueError
+        If ``ell == 0`` (the law is singular) or some ``k Ts`` is outside (0, 2).
+    """
+
+    def __init__(self, params: PBParams, ell: float) -> None:
+        if ell == 0 or not np.isfinite(ell):
+            raise ValueError(
+                f"ell = {ell}: the IO-linearising law (13) needs a camera offset "
+                "ell != 0 (det M = ell)"
+            )
+        for i, k in enumerate(params.k):
+            if not 0 < k * params.Ts < 2:
+                raise ValueError(
+                    f"k[{i}] = {k} with Ts = {params.Ts}: k Ts = {k * params.Ts:.3g} "
+                    "must lie in (0, 2) (SPEC E11)"
+                )
+        self.params = params
+        self._law = Evaluator(io_law())
+        self._law.inputs[3][...], self._law.inputs[4][...] = params.k, ell
+        self.t0: float | None = None
+        self._x0 = self._y0 = 0.0  # the path's start (m), set by start()
+
+    def start(self, t: float, x_hat: NDArray[np.float64]) -> None:
+        """Start the reference at time ``t`` (s) from the estimated position.
+
+        Parameters
+        ----------
+        t : float
+            Start time of the reference (s).
+        x_hat : ndarray, shape (3,)
+            Estimated pose ``(x, y, phi)`` (m, m, rad); its position is the path's
+            start.
+
+        Raises
+        ------
+        ValueError
+            If the start has ``y == 0`` (no path from abeam of the target).
+        """
+        self.t0 = t
+        self._x0, self._y0 = float(x_hat[0]), float(x_hat[1])
+        self.reference(t)  # validates the start (y0 != 0)
+
+    def reference(self, t: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Reference position (m) and velocity (m/s) at time ``t`` (s).
+
+        Parameters
+        ----------
+        t : float
+            Time (s), on the clock passed to :meth:`start`.
+
+        Returns
+        -------
+        value, rate : ndarray, shape (2,)
+            Reference position (m) and velocity (m/s) of
+            :func:`~tt1d_ctrl.control.references.path_reference`, ``t - t0`` after the
+            start.
+
+        Raises
+        ------
+        RuntimeError
+            If :meth:`start` was not called.
+        """
+        p = self.params
+        xd, yd, xd_dot, yd_dot = path_point(
+            self._since_start(t), self._x0, self._y0, p.tau, p.path_exponent
+        )
+        return np.array([xd, yd]), np.array([xd_dot, yd_dot])
+
+    def __call__(
+        self, t: float, x_hat: NDArray[np.float64]
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        """Command ``(v, omega)`` from the estimated pose ``x_hat`` (3,) at ``t``.
+
+        Parameters
+        ----------
+        t : float
+            Time (s), on the clock passed to :meth:`start`.
+        x_hat : ndarray, shape (3,)
+            Estimated pose ``(x, y, phi)`` (m, m, rad).
+
+        Returns
+        -------
+        u : ndarray, shape (2,)
+            ``(v, omega)`` in m/s and rad/s.
+        error : ndarray, shape (2,)
+            Position tracking error ``xi`` (m).
+        ref : ndarray, shape (2,)
+            Reference position (m).
+        """
+        ref, rate = self.feedforward(t)
+        ev = self._law
+        ev.inputs[0][...], ev.inputs[1][...], ev.inputs[2][...] = x_hat, ref, rate
+        u, err = ev.run()
+        return u.copy(), err.copy(), np.array(ref)
+
+    def _since_start(self, t: float) -> float:
+        if self.t0 is None:
+            raise RuntimeError("IOLinearizingController.start() must be called first")
+        return t - self.t0
+
+    def feedforward(self, t: float) -> tuple[tuple[float, float], tuple[float, float]]:
+        """The reference position (m) at ``t`` (s) and the rate law (13) feeds forward.
+
+        Parameters
+        ----------
+        t : float
+            Time (s), on the clock passed to :meth:`start`.
+
+        Returns
+        -------
+        ref : (float, float)
+            Reference position ``(x_d, y_d)`` (m).
+        rate : (float, float)
+            ``(x_d(t + Ts) - x_d(t)) / Ts`` with ``feedforward = "increment"``, else
+            the derivative ``x_d'(t)`` (m/s).
+
+        Raises
+        ------
+        RuntimeError
+            If :meth:`start` was not called.
+        """
+        p = self.params
+        t = self._since_start(t)  # scalar arithmetic: this runs every control step
+        xd, yd, xd_dot, yd_dot = path_point(
+            t, self._x0, self._y0, p.tau, p.path_exponent
+        )
+        if p.feedforward == "increment":
+            xn, yn, _, _ = path_point(
+                t + p.Ts, self._x0, self._y0, p.tau, p.path_exponent
+            )
+            xd_dot, yd_dot = (xn - xd) / p.Ts, (yn - yd) / p.Ts
+        return (xd, yd), (xd_dot, yd_dot)
+
+
+@cache
+def io_law() -> ca.Function:
+    """``io_law(x_hat, ref, rate, k, ell) -> (u, error)``: law (13), one function.
+
+    ``error = x_hat[:2] - ref`` (m), ``nu = rate - k error`` and ``u = M^-1(phi) nu``
+    with the generated ``io_linearization``; ``k`` (2,) gains (1/s), ``ell`` (m).
+    """
+    m_inv = casadi_function("io_linearization")
+    x, ref, rate, k = (
+        ca.SX.sym(n, m) for n, m in (("x_hat", 3), ("ref", 2), ("rate", 2), ("k", 2))
+    )
+    ell = ca.SX.sym("ell")
+    _, M_inv = m_inv(x[2], ell)
+    err = x[:2] - ref
+    u = M_inv @ (rate - k * err)
+    return ca.Function(
+        "io_law", [x, ref, rate, k, ell], [u, err],
+        ["x_hat", "ref", "rate", "k", "ell"], ["u", "error"],
+    )  # fmt: skip

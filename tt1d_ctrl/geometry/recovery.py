@@ -1,0 +1,409 @@
+"""Pose recovery from a calibrated 1D trifocal tensor (SPEC §9).
+
+Three 2-vectors are linear in the tensor (any scale and sign):
+
+* ``g = R(phi1) t2``, ``h = R(phi2) t1`` and ``m = R(phi2)^T t1 - R(phi1)^T t2``,
+* and eliminating ``t`` gives ``m = R(-2 phi2) h - R(-2 phi1) g``.
+
+So ``a = R(-2 phi2) h`` is an intersection of the circles ``|a| = |h|`` and
+``|a - m| = |g|``: ``a = alpha m ± beta J m``, with ``beta`` clipped to 0 when noise
+makes the circles miss each other. Each root gives ``phi2 = (∠h - ∠a) / 2`` and
+``phi1 = (∠g - ∠(a - m)) / 2`` modulo pi, then ``t1 = R(phi2)^T h``,
+``t2 = R(phi1)^T g`` and ``C_i = -R(phi_i) t_i``. The 16 algebraic candidates (sign of
+``T`` × root × phi1 + pi × phi2 + pi) all reproduce ``±T``. Cheirality (every point
+in front of the three cameras, as omnidirectional bearings are full directions)
+removes the sign and the pi-flips; the two roots are a genuine ambiguity that
+sometimes survives it and then needs a prior.
+
+Positions are known up to one common positive scale: they are returned with
+``|C1| = 1``, the distance from camera 1 to the target being the unit (camera 1 at
+the target is degenerate). :meth:`PoseRecovery.scaled` applies a metric scale.
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass, replace
+from typing import Any, Final
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from tt1d_ctrl.conventions import wrap_angle
+from tt1d_ctrl.errors import DegenerateGeometryError
+from tt1d_ctrl.geometry.estimation import TensorEstimate
+
+__all__ = ["PoseCandidate", "PosePrior", "PoseRecovery", "recover_poses"]
+
+#: Norm of g, h or m, relative to |T|, below which the poses are not determined.
+DEGENERATE_RTOL: Final = 1e-9
+#: beta below this means the two roots coincide (a single candidate family).
+_ROOT_TOL: Final = 1e-9
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class PoseCandidate:
+    """One algebraic solution of the pose recovery.
+
+    Attributes
+    ----------
+    phi1, phi2 : float
+        Headings (rad) of cameras 1 and 2, in (-pi, pi].
+    c1, c2 : ndarray, shape (2,)
+        Positions of cameras 1 and 2, global frame, in the result's length unit.
+    cheirality : float or None
+        Fraction of the informative points triangulated in front of all three
+        cameras; None when no bearings were given.
+    root : int
+        +1 or -1: which intersection of the two circles (module docstring).
+    """
+
+    phi1: float
+    phi2: float
+    c1: NDArray[np.float64]
+    c2: NDArray[np.float64]
+    cheirality: float | None
+    root: int
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class PosePrior:
+    """Prior poses used to pick among candidates, e.g. known C1 or an EKF prediction.
+
+    Attributes
+    ----------
+    c1, c2 : array_like, shape (3,), or None
+        Poses ``(x, y, phi)`` of cameras 1 and 2, global frame (rad for phi). Positions
+        may be in any unit: the candidate is scaled optimally before comparison.
+    """
+
+    c1: ArrayLike | None = None
+    c2: ArrayLike | None = None
+
+    def cost(self, cand: PoseCandidate) -> float:
+        """Squared heading errors (rad²) plus relative squared position error.
+
+        The candidate's positions are first scaled by the factor ``s >= 0`` that best
+        fits the prior positions (least squares); the position term is the squared
+        error of the scaled positions divided by the squared norm of the prior ones.
+
+        Parameters
+        ----------
+        cand : PoseCandidate
+            The candidate compared with the prior poses that are given.
+
+        Returns
+        -------
+        float
+            The cost, >= 0; smaller is closer to the prior.
+
+        Raises
+        ------
+        ValueError
+            If neither ``c1`` nor ``c2`` is given, or a given pose is not a finite
+            ``(x, y, phi)``.
+        """
+        pairs = [
+            (np.asarray(p, dtype=float), c, phi)
+            for p, c, phi in (
+                (self.c1, cand.c1, cand.phi1),
+                (self.c2, cand.c2, cand.phi2),
+            )
+            if p is not None
+        ]
+        if not pairs:
+            raise ValueError("PosePrior needs c1 and/or c2 as (x, y, phi)")
+        for p, _, _ in pairs:
+            if p.shape != (3,) or not np.isfinite(p).all():
+                raise ValueError(f"prior poses must be finite (x, y, phi), got {p}")
+        cost = sum(float(wrap_angle(phi - p[2]) ** 2) for p, _, phi in pairs)
+        ref = sum(float(p[:2] @ p[:2]) for p, _, _ in pairs)
+        own = sum(float(c @ c) for _, c, _ in pairs)
+        if ref > 0.0 and own > 0.0:
+            s = max(0.0, sum(float(c @ p[:2]) for p, c, _ in pairs) / own)
+            cost += sum(float(np.sum((s * c - p[:2]) ** 2)) for p, c, _ in pairs) / ref
+        return cost
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class PoseRecovery:
+    """Recovered poses of cameras 1 and 2 (camera 3 is the origin, SPEC §1).
+
+    Attributes
+    ----------
+    phi1, phi2 : float
+        Headings (rad) of the selected candidate.
+    c1, c2 : ndarray, shape (2,)
+        Positions of the selected candidate, global frame, in the unit stated by
+        ``scale_source``.
+    candidates : tuple of PoseCandidate
+        Candidates surviving cheirality; all 16 (8 if the roots coincide) without
+        bearings.
+    ambiguous : bool
+        Candidates from both roots remain, and the roots differ.
+    resolved : bool
+        Whether cheirality was applied (bearings given).
+    selected_by : str
+        ``"cheirality"``, ``"prior"`` or ``"unresolved"`` (the first candidate).
+    scale_source : str
+        What fixes the length unit: ``"|C1| = 1"`` or the argument of
+        :meth:`scaled`.
+    """
+
+    phi1: float
+    phi2: float
+    c1: NDArray[np.float64]
+    c2: NDArray[np.float64]
+    candidates: tuple[PoseCandidate, ...]
+    ambiguous: bool
+    resolved: bool
+    selected_by: str
+    scale_source: str
+
+    @property
+    def pose1(self) -> NDArray[np.float64]:
+        """Pose ``(x1, y1, phi1)`` of camera 1, shape (3,)."""
+        return np.array([*self.c1, self.phi1])
+
+    @property
+    def pose2(self) -> NDArray[np.float64]:
+        """Pose ``(x2, y2, phi2)`` of camera 2, shape (3,)."""
+        return np.array([*self.c2, self.phi2])
+
+    def scaled(
+        self,
+        *,
+        c1_distance: float | None = None,
+        c2_distance: float | None = None,
+        baseline: float | None = None,
+    ) -> PoseRecovery:
+        """Apply a metric scale from one known length (m).
+
+        Parameters
+        ----------
+        c1_distance : float, optional
+            Known ``|C1|``, distance from camera 1 to the target (known ``x1, y1``).
+        c2_distance : float, optional
+            Known ``|C2|``, distance from camera 2 to the target.
+        baseline : float, optional
+            Known ``|C1 - C2|``, e.g. from odometry between views 1 and 2.
+
+        Returns
+        -------
+        PoseRecovery
+            The same recovery with every position multiplied by one positive factor
+            so that the selected candidate has the given length.
+
+        Raises
+        ------
+        ValueError
+            Unless exactly one length, positive and finite, is given.
+        DegenerateGeometryError
+            If that length is zero in the recovery.
+        """
+        given = {
+            "c1_distance": (c1_distance, self.c1),
+            "c2_distance": (c2_distance, self.c2),
+            "baseline": (baseline, self.c1 - self.c2),
+        }
+        lengths = {k: (float(d), v) for k, (d, v) in given.items() if d is not None}
+        if len(lengths) != 1:
+            raise ValueError("give exactly one of c1_distance, c2_distance, baseline")
+        [(name, (length, vec))] = lengths.items()
+        if not (np.isfinite(length) and length > 0):
+            raise ValueError(
+                f"{name} must be a positive finite length (m), got {length}"
+            )
+        current = float(np.hypot(*vec))
+        if current <= DEGENERATE_RTOL * (np.hypot(*self.c1) + np.hypot(*self.c2)):
+            raise DegenerateGeometryError(f"{name} is zero in this recovery: no scale")
+        k = length / current
+        cands = tuple(replace(c, c1=c.c1 * k, c2=c.c2 * k) for c in self.candidates)
+        return replace(
+            self,
+            c1=self.c1 * k,
+            c2=self.c2 * k,
+            candidates=cands,
+            scale_source=f"{name} = {length:g} m",
+        )
+
+
+def _rot(phi: NDArray) -> NDArray:
+    """Stack of rotation matrices R(phi), shape (..., 2, 2)."""
+    c, s = np.cos(phi), np.sin(phi)
+    return np.stack((np.stack((c, -s), -1), np.stack((s, c), -1)), -2)
+
+
+def _angle(v: NDArray) -> NDArray:
+    return np.arctan2(v[..., 1], v[..., 0])
+
+
+def _algebraic(T: NDArray) -> tuple[list, float]:
+    """All 16 candidates (phi1, phi2, c1, c2, root) and the relative beta."""
+    T111, T112, T121, T122, T211, T212, T221, T222 = T
+    g = 0.5 * np.array([T111 - T122 + T212 + T221, T112 + T121 + T222 - T211])
+    h = 0.5 * np.array([(T212 - T221) - (T111 + T122), (T121 - T112) - (T211 + T222)])
+    m = 0.5 * np.array([(T212 - T221) + (T111 + T122), (T121 - T112) + (T211 + T222)])
+    ng, nh, nm = (float(np.hypot(*x)) for x in (g, h, m))
+    for norm, what in (
+        (nm, "camera 2 at camera 1 (m = 0)"),
+        (nh, "camera 1 at the target position (h = 0): phi2 and C2 not separable"),
+        (ng, "camera 2 at the target position (g = 0): phi1 and C1 not separable"),
+    ):
+        if norm <= DEGENERATE_RTOL:
+            raise DegenerateGeometryError(f"poses not determined: {what}")
+    alpha = (nh**2 - ng**2 + nm**2) / (2.0 * nm**2)
+    beta = float(np.sqrt(max(nh**2 / nm**2 - alpha**2, 0.0)))  # clip: SPEC §9
+    jm = np.array([-m[1], m[0]])
+    out = []
+    for root, sign, f1, f2 in itertools.product((1, -1), (1.0, -1.0), (0, 1), (0, 1)):
+        if root == -1 and beta <= _ROOT_TOL:
+            continue  # the two roots coincide
+        a = alpha * m + root * beta * jm
+        phi2 = float(wrap_angle(0.5 * (_angle(h) - _angle(a)) + f2 * np.pi))
+        phi1 = float(wrap_angle(0.5 * (_angle(g) - _angle(a - m)) + f1 * np.pi))
+        r1, r2 = _rot(np.array(phi1)), _rot(np.array(phi2))
+        c1 = -r1 @ (r2.T @ (sign * h))
+        c2 = -r2 @ (r1.T @ (sign * g))
+        out.append((phi1, phi2, c1, c2, root))
+    return out, beta
+
+
+def _cheirality(cands: list, p: NDArray) -> tuple[NDArray, NDArray]:
+    """Cheirality score and mean squared angular triangulation residual per candidate.
+
+    Each point is triangulated from the three rays by least squares (perpendicular
+    distances); its depth ``d_i . (P - C_i)`` must be positive in every view.
+    """
+    phi = np.array([[c[0], c[1], 0.0] for c in cands])  # (K, 3)
+    centres = np.array([[c[2], c[3], np.zeros(2)] for c in cands])  # (K, 3, 2)
+    d = np.einsum("kvab,vnb->kvna", _rot(phi), p)  # global ray directions (K, 3, n, 2)
+    nrm = np.stack((-d[..., 1], d[..., 0]), -1)
+    M = np.einsum("kvna,kvnb->knab", nrm, nrm)
+    b = np.einsum("kvna,kvn->kna", nrm, np.einsum("kvna,kva->kvn", nrm, centres))
+    det = M[..., 0, 0] * M[..., 1, 1] - M[..., 0, 1] ** 2
+    trace = M[..., 0, 0] + M[..., 1, 1]
+    ok = det > 1e-10 * trace**2  # rays not all parallel: the point is informative
+    safe = np.where(ok, det, 1.0)
+    P = (
+        np.stack(
+            (
+                M[..., 1, 1] * b[..., 0] - M[..., 0, 1] * b[..., 1],
+                M[..., 0, 0] * b[..., 1] - M[..., 0, 1] * b[..., 0],
+            ),
+            -1,
+        )
+        / safe[..., None]
+    )
+    rel = P[:, None] - centres[:, :, None]  # (K, 3, n, 2)
+    depth = (d * rel).sum(-1)
+    front = (depth > 0).all(axis=1) & ok
+    n_ok = np.maximum(ok.sum(-1), 1)
+    sin2 = (nrm * rel).sum(-1) ** 2 / np.maximum((rel * rel).sum(-1), 1e-300)
+    return front.sum(-1) / n_ok, np.where(ok[:, None], sin2, 0.0).mean(axis=(1, 2))
+
+
+def recover_poses(
+    T: ArrayLike | TensorEstimate,
+    theta1: ArrayLike | None = None,
+    theta2: ArrayLike | None = None,
+    theta3: ArrayLike | None = None,
+    *,
+    prior: PosePrior | None = None,
+    cheirality_tol: float = 0.0,
+) -> PoseRecovery:
+    """Recover the poses of cameras 1 and 2 from a calibrated tensor (SPEC §9).
+
+    Parameters
+    ----------
+    T : array_like, shape (8,), or TensorEstimate
+        Tensor of any scale and sign. A 7-point estimate is implicitly projected on
+        the calibration constraints (``g`` averages its two expressions).
+    theta1, theta2, theta3 : array_like, shape (n,), optional
+        Bearings (rad) of the features the tensor was estimated from, for cheirality.
+        All three or none.
+    prior : PosePrior, optional
+        Picks the candidate closest to it among the cheirality survivors (or among
+        all candidates without bearings).
+    cheirality_tol : float
+        Candidates whose cheirality score is within this of the best survive. 0
+        keeps only the best; with noisy bearings a small value (0.05) keeps a
+        candidate that loses a few points to noise.
+
+    Returns
+    -------
+    PoseRecovery
+        Selected poses (positions with ``|C1| = 1``), surviving candidates, flags.
+
+    Raises
+    ------
+    ValueError
+        Bad shapes or non-finite values.
+    DegenerateGeometryError
+        ``T = 0``, camera 2 at camera 1, or camera 1 or 2 at the target position.
+    """
+    t = np.asarray(T.T if isinstance(T, TensorEstimate) else T, dtype=float)
+    if t.shape != (8,) or not np.isfinite(t).all():
+        raise ValueError(f"T must be a finite array of shape (8,), got shape {t.shape}")
+    if not np.any(t):
+        raise DegenerateGeometryError("T is zero: no poses")
+    if not 0.0 <= cheirality_tol <= 1.0:
+        raise ValueError(f"cheirality_tol must be in [0, 1], got {cheirality_tol}")
+    algebraic, beta = _algebraic(t / np.linalg.norm(t))
+    scale = 1.0 / float(np.hypot(*algebraic[0][2]))  # |C1| = |h| for every candidate
+    thetas = (theta1, theta2, theta3)
+    given = [th is not None for th in thetas]
+    if any(given) and not all(given):
+        raise ValueError("give all three of theta1, theta2, theta3, or none")
+    if all(given):
+        th = [np.asarray(x, dtype=float) for x in thetas]
+        if (
+            any(x.ndim != 1 for x in th)
+            or len({len(x) for x in th}) != 1
+            or not th[0].size
+        ):
+            raise ValueError(
+                "theta1, theta2, theta3 must be 1-D of one equal length > 0"
+            )
+        if not all(np.isfinite(x).all() for x in th):
+            raise ValueError("bearings must be finite (rad)")
+        p = np.stack([np.column_stack((np.sin(x), np.cos(x))) for x in th])
+        score: Any
+        score, resid = _cheirality(algebraic, p)
+        keep = np.flatnonzero(score >= score.max() - cheirality_tol)
+    else:
+        score = [None] * len(algebraic)
+        resid = np.zeros(len(algebraic))
+        keep = np.arange(len(algebraic))
+    cands = tuple(
+        PoseCandidate(
+            a[0],
+            a[1],
+            a[2] * scale,
+            a[3] * scale,
+            None if score[i] is None else float(score[i]),
+            a[4],
+        )
+        for i, a in ((i, algebraic[i]) for i in keep)
+    )
+    if prior is not None:
+        best, by = min(range(len(cands)), key=lambda i: prior.cost(cands[i])), "prior"
+    elif all(given):
+        order = sorted(
+            range(len(cands)), key=lambda i: (-score[keep[i]], resid[keep[i]])
+        )
+        best, by = order[0], "cheirality"
+    else:
+        best, by = 0, "unresolved"
+    sel = cands[best]
+    return PoseRecovery(
+        phi1=sel.phi1,
+        phi2=sel.phi2,
+        c1=sel.c1,
+        c2=sel.c2,
+        candidates=cands,
+        ambiguous=beta > _ROOT_TOL and len({c.root for c in cands}) == 2,
+        resolved=all(given),
+        selected_by=by,
+        scale_source="|C1| = 1",
+    )

@@ -1,0 +1,370 @@
+"""Bearings measured from rendered images: render, match, track, verify.
+
+:class:`RenderedSensor` has the interface of
+:class:`~tt1d_ctrl.sim.bearing_sensor.BearingSensor` (``measure(pose) -> (theta1,
+theta2, theta3, index)`` and the bearings ``theta1``, ``theta3`` of the auxiliary
+and target views), but its bearings come from pixels: the three views are rendered
+(:mod:`tt1d_ctrl.vision.render`), the target and auxiliary images are matched and the
+current image tracked (:mod:`tt1d_ctrl.vision.tracking`), and every pixel is turned into
+a bearing with the projection centre only (:mod:`tt1d_ctrl.vision.camera`). ``index``
+numbers the correspondences, not landmarks.
+
+Ground truth enters only the statistics: the world point of each correspondence is
+where the ray of its target-image keypoint meets the marker it lies on, and the
+errors of the tracked pixels (reprojection) and bearings against it are recorded at
+every step, with the time spent rendering and tracking.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import replace
+from pathlib import Path
+from typing import Any, Final
+
+import cv2
+import numpy as np
+from numpy.typing import NDArray
+
+from tt1d_ctrl.conventions import bearings, wrap_angle
+from tt1d_ctrl.sim.scenario import CameraParams, SensorParams
+from tt1d_ctrl.vision.camera_base import Camera
+from tt1d_ctrl.vision.omni_camera import OmniCamera, load_omnidir_calibration
+from tt1d_ctrl.vision.perspective_camera import PerspectiveCamera
+from tt1d_ctrl.vision.render import Renderer, RenderParams
+from tt1d_ctrl.vision.tracking import FeatureTracker, TrackerParams
+
+__all__ = ["FrameSink", "FrameWriter", "RenderedSensor", "known_camera", "make_camera"]
+
+#: Receives ``(step, annotated BGR image)`` for every measured frame.
+FrameSink = Callable[[int, NDArray[np.uint8]], None]
+
+_TARGET = np.zeros(3)
+
+
+def make_camera(p: CameraParams) -> Camera:
+    """The camera model a ``[camera]`` table describes.
+
+    Parameters
+    ----------
+    p : CameraParams
+        Model, intrinsics (or a ``cv2.omnidir`` calibration file) and mounting.
+
+    Returns
+    -------
+    OmniCamera or PerspectiveCamera
+    """
+    size = (round(p.image_size[0]), round(p.image_size[1]))
+    if p.model == "perspective":
+        f = p.focal if p.focal is not None else (400.0, 400.0)
+        K = np.array([[f[0], 0.0, p.center[0]], [0.0, f[1], p.center[1]], [0, 0, 1]])
+        return PerspectiveCamera(K=K, image_size=size, height=p.height)
+    mount: dict[str, Any] = {
+        "height": p.height,
+        "mirrored": p.mirrored,
+        "forward": p.forward,
+        "rim_radius": p.rim_radius,
+        "blind_radius": p.blind_radius,
+    }
+    if p.calibration:
+        return load_omnidir_calibration(p.calibration, **mount)
+    f = p.focal if p.focal is not None else (130.0, 130.0)
+    K = np.array([[f[0], 0.0, p.center[0]], [0.0, f[1], p.center[1]], [0, 0, 1]])
+    return OmniCamera(K=K, xi=p.xi, D=np.array(p.distortion), image_size=size, **mount)
+
+
+def known_camera(p: CameraParams) -> Camera:
+    """The camera model the robot knows: :func:`make_camera` with ``center_error``.
+
+    Its projection centre is ``center + center_error`` (px); images are made with the
+    true model of :func:`make_camera`, bearings computed with this one.
+
+    Parameters
+    ----------
+    p : CameraParams
+        The ``[camera]`` table.
+
+    Returns
+    -------
+    OmniCamera or PerspectiveCamera
+        The same model as :func:`make_camera` (that very model when the error is 0).
+    """
+    true = make_camera(p)
+    if not any(p.center_error):
+        return true
+    assert isinstance(true, OmniCamera | PerspectiveCamera)
+    K = true.K.copy()
+    K[0, 2] += p.center_error[0]
+    K[1, 2] += p.center_error[1]
+    return replace(true, K=K)
+
+
+class RenderedSensor:
+    """Bearing triplets from rendered, matched and tracked images.
+
+    Parameters
+    ----------
+    landmarks : ndarray, shape (n, 3)
+        Marker centres (m).
+    camera1 : ndarray, shape (3,)
+        True pose of the auxiliary view (m, m, rad).
+    camera : CameraParams
+        Camera model, appearance, occlusion and tracking settings.
+    sensor : SensorParams
+        ``min_gap`` of the verification.
+    start : ndarray, shape (3,), optional
+        Pose of the first current view; matched to the target like camera 1 when it
+        is not camera 1 (default: it is).
+    seed : int
+        Seed of the patterns, image noise, occlusions and RANSAC.
+    period : float
+        Time between frames (s), to time the occluder.
+    frames : FrameSink, optional
+        Called with every annotated frame (``--save-frames``, ``--video``).
+    """
+
+    def __init__(
+        self,
+        landmarks: NDArray[np.float64],
+        camera1: NDArray[np.float64],
+        camera: CameraParams,
+        sensor: SensorParams,
+        *,
+        start: NDArray[np.float64] | None = None,
+        seed: int = 0,
+        period: float = 0.1,
+        frames: FrameSink | None = None,
+    ) -> None:
+        cv2.setNumThreads(1)  # small images: threads only add synchronisation
+        self.camera = make_camera(camera)
+        rp = RenderParams(
+            marker_size=camera.marker_size,
+            noise=camera.noise,
+            blur=camera.blur,
+            occluder_width=camera.occluder_width,
+            occluder_bearing=camera.occluder_bearing,
+            occluder_start=camera.occluder_start,
+            occlusion_fraction=camera.occlusion_fraction,
+            occlusion_frames=camera.occlusion_frames,
+            period=period,
+            seed=seed,
+        )
+        self.renderer = Renderer(self.camera, landmarks, rp)
+        self.params = TrackerParams(
+            detector=camera.detector,
+            max_tracks=camera.max_tracks,
+            min_tracks=camera.min_tracks,
+            redetect_every=camera.redetect_every,
+            ransac_threshold=camera.ransac_threshold,
+            min_gap=sensor.min_gap,
+        )
+        self._frames = frames
+        self._period = period
+        c1 = np.asarray(camera1, dtype=float)
+        f1 = self.renderer.render(c1)
+        f3 = self.renderer.render(_TARGET)
+        fs = None
+        if start is not None and not np.allclose(start, c1, rtol=0, atol=1e-9):
+            fs = self.renderer.render(np.asarray(start, dtype=float))
+        self.renderer.frames_rendered = 0  # the occluder's clock starts at step 0
+        rng = np.random.default_rng([seed, 3])
+        self.tracker = FeatureTracker(
+            known_camera(camera),  # bearings from the centre the robot knows
+            self.params,
+            f3.image,
+            f1.image,
+            rng,
+            None if fs is None else fs.image,
+        )
+        t = self.tracker
+        self.theta1, self.theta3 = t.theta1, t.theta3
+        # Ground truth of each correspondence: its target keypoint's world point.
+        self.marker, self.points = self.renderer.ground_truth(f3, t.target_px)
+        _, p1 = self.renderer.ground_truth(f1, t.initial_px)
+        self.correct = np.isfinite(self.points).all(1) & (
+            np.linalg.norm(p1 - self.points, axis=1) < 0.02
+        )
+        self._ok: NDArray[np.bool_] = np.asarray(np.isfinite(self.points).all(axis=1))
+        self.steps = 0
+        self.render_time = 0.0
+        self.alive: list[int] = []
+        self.used: list[int] = []
+        self.bearing_errors: list[NDArray[np.float64]] = []
+        self.pixel_errors: list[NDArray[np.float64]] = []
+
+    def measure(
+        self, pose: NDArray[np.float64]
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray]:
+        """Render the current view, track it and return the verified triplets.
+
+        Parameters
+        ----------
+        pose : ndarray, shape (3,)
+            True pose of the current view, camera 2 (m, m, rad).
+
+        Returns
+        -------
+        theta1, theta2, theta3 : ndarray, shape (m,)
+            Bearings (rad) in cameras 1, 2 and 3 of the verified correspondences.
+        index : ndarray of int, shape (m,)
+            Which correspondences they are.
+
+        Raises
+        ------
+        TrackingLostError
+            Too few verified tracks survive (the message says how many).
+        """
+        t0 = time.perf_counter()
+        frame = self.renderer.render(pose)
+        self.render_time += time.perf_counter() - t0
+        try:
+            th1, th2, th3, idx = self.tracker.step(frame.image)
+        finally:
+            if self._frames is not None:
+                self._emit(frame.image)
+            self.steps += 1
+        self._record(np.asarray(pose, dtype=float), th2, idx)
+        return th1, th2, th3, idx
+
+    @property
+    def determined(self) -> bool:
+        """Whether the last verification found the tensor determined.
+
+        The noise floor of :class:`~tt1d_ctrl.vision.tracking.TrackerParams` included.
+        """
+        return self.tracker.determined
+
+    def _record(self, pose: NDArray[np.float64], th2: NDArray, idx: NDArray) -> None:
+        self.alive.append(self.tracker.n_alive)
+        self.used.append(len(idx))
+        ok: NDArray[np.bool_] = self._ok[idx]
+        if ok.any():
+            P = self.points[idx[ok]]
+            self.bearing_errors.append(wrap_angle(th2[ok] - bearings(pose, P)))
+            uv, _ = self.camera.project(pose, P)
+            cur = self.tracker.current_px[idx[ok]]
+            self.pixel_errors.append(np.linalg.norm(uv - cur, axis=1))
+
+    def _emit(self, image: NDArray[np.uint8]) -> None:
+        t = self.tracker
+        text = (
+            f"t = {self.steps * self._period:5.1f} s   tracks {t.n_alive}   "
+            f"lost {t.lost}   recovered {t.recovered}   rejected {t.rejections}"
+        )
+        assert self._frames is not None
+        self._frames(self.steps, t.annotate(image, text))
+
+    def figures(self) -> dict[str, float | int | None]:
+        """Tracking figures for ``summary.json`` (units in the key names).
+
+        Returns
+        -------
+        dict of str to float, int or None
+            Counts (correspondences, correct matches, tracks alive, losses,
+            redetections, rejections), bearing errors (deg) and reprojection errors
+            (px) as median and 90th percentile (None before any frame), and the mean
+            render, track, verify and redetect times per frame (ms).
+        """
+        t = self.tracker
+        n = max(self.steps, 1)
+
+        def stat(chunks: list[NDArray], q: float, scale: float = 1.0) -> float | None:
+            if not chunks:
+                return None
+            return float(np.percentile(np.abs(np.concatenate(chunks)), q) * scale)
+
+        deg = 180.0 / math.pi
+        return {
+            "tracking_correspondences": len(t.alive),
+            "tracking_correct_matches": int(self.correct.sum()),
+            "tracking_tracks_alive_min": min(self.alive, default=0),
+            "tracking_tracks_alive_final": self.alive[-1] if self.alive else 0,
+            "tracking_triplets_used_mean": float(np.mean(self.used))
+            if self.used
+            else 0,
+            "tracking_lost": t.lost,
+            "tracking_redetections": t.redetections,
+            "tracking_recovered": t.recovered,
+            "tracking_reanchored": t.anchored,
+            "tracking_rejected_outliers": t.rejections,
+            "tracking_bearing_error_median_deg": stat(self.bearing_errors, 50, deg),
+            "tracking_bearing_error_p90_deg": stat(self.bearing_errors, 90, deg),
+            "tracking_reprojection_error_median_px": stat(self.pixel_errors, 50),
+            "tracking_reprojection_error_p90_px": stat(self.pixel_errors, 90),
+            "render_ms_per_frame": 1e3 * self.render_time / n,
+            "track_ms_per_frame": 1e3 * t.times["track"] / n,
+            "verify_ms_per_frame": 1e3 * t.times["verify"] / n,
+            "redetect_ms_per_frame": 1e3 * t.times["recover"] / n,
+        }
+
+
+#: Video codec of each supported suffix.
+_CODECS: Final = {".mp4": "mp4v", ".avi": "MJPG"}
+
+
+class FrameWriter:
+    """A :data:`FrameSink` that writes annotated frames to PNG files and/or a video.
+
+    Parameters
+    ----------
+    folder : Path, optional
+        Folder for ``frame_0000.png``, ``frame_0001.png``, ... (created).
+    video : Path, optional
+        Video file: ``.mp4`` (codec mp4v) or ``.avi`` (MJPG).
+    fps : float
+        Frame rate of the video (the control rate plays it in real time).
+
+    Raises
+    ------
+    ValueError
+        An unsupported video suffix, or a video OpenCV cannot open for writing.
+    """
+
+    def __init__(
+        self, folder: Path | None = None, video: Path | None = None, fps: float = 10.0
+    ) -> None:
+        if video is not None and video.suffix.lower() not in _CODECS:
+            raise ValueError(f"--video {video}: expected a .mp4 or .avi file")
+        if folder is not None:
+            folder.mkdir(parents=True, exist_ok=True)
+        self.folder, self.video, self.fps = folder, video, fps
+        self._writer: cv2.VideoWriter | None = None
+        self.count = 0
+
+    def __call__(self, step: int, image: NDArray[np.uint8]) -> None:
+        """Write one frame.
+
+        Parameters
+        ----------
+        step : int
+            Control step of the frame; names the PNG file ``frame_{step:04d}.png``.
+        image : ndarray of uint8, shape (height, width, 3)
+            Annotated BGR image; the first one fixes the video's frame size.
+
+        Raises
+        ------
+        ValueError
+            If the video file cannot be opened for writing.
+        """
+        if self.folder is not None:
+            cv2.imwrite(str(self.folder / f"frame_{step:04d}.png"), image)
+        if self.video is not None:
+            if self._writer is None:
+                cv: Any = cv2  # the stubs lack VideoWriter_fourcc
+                fourcc = cv.VideoWriter_fourcc(*_CODECS[self.video.suffix.lower()])
+                h, w = image.shape[:2]
+                self._writer = cv2.VideoWriter(
+                    str(self.video), fourcc, self.fps, (w, h)
+                )
+                if not self._writer.isOpened():
+                    raise ValueError(f"--video {self.video}: cannot open for writing")
+            self._writer.write(image)
+        self.count += 1
+
+    def close(self) -> None:
+        """Finish the video file."""
+        if self._writer is not None:
+            self._writer.release()
+            self._writer = None

@@ -1,0 +1,124 @@
+"""The simulated camera-robot: eq. (1) integrated exactly under held commands.
+
+The plant is the generated ``exact_flow`` (eq. (1) solved in closed form for a
+constant command), so there is no integration error however long a command is held.
+Commands pass through the actuators first: velocity limits, an actuation rate above
+which new commands are ignored (10 Hz by default: the paper's robot cannot execute
+commands faster), and optional Gaussian actuator noise.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+from numpy.typing import NDArray
+
+from tt1d_ctrl.conventions import wrap_angle
+from tt1d_ctrl.functions import Evaluator
+from tt1d_ctrl.sim.scenario import RobotParams
+
+__all__ = ["Robot"]
+
+
+class Robot:
+    """A unicycle carrying a camera ``ell`` ahead of its axle, with real actuators.
+
+    Parameters
+    ----------
+    params : RobotParams
+        Start pose, camera offset, limits, actuation rate, actuator noise.
+    rng : numpy.random.Generator
+        Source of actuator noise.
+
+    Attributes
+    ----------
+    x : ndarray, shape (3,)
+        True camera pose (m, m, rad), heading wrapped to (-pi, pi].
+    u : ndarray, shape (2,)
+        Command being executed (m/s, rad/s), after limits and noise.
+    u_nominal : ndarray, shape (2,)
+        The same before actuator noise: what the robot's own controller knows.
+    t : float
+        Time (s).
+    """
+
+    def __init__(self, params: RobotParams, rng: np.random.Generator) -> None:
+        self.params = params
+        self._rng = rng
+        self._flow = Evaluator("exact_flow")
+        self._flow.inputs[2][...] = params.ell
+        self.x = np.array(params.x0, dtype=float)
+        self.u = np.zeros(2)
+        self.u_nominal = np.zeros(2)
+        self.t = 0.0
+        self._period = 1.0 / params.actuation_rate
+        self._next_accept = 0.0
+        self.accepted = 0
+        self.ignored = 0
+
+    def command(self, u: Sequence[float] | NDArray[np.float64]) -> bool:
+        """Offer a command (v, omega); return whether the actuators took it.
+
+        A command arriving less than one actuation period after the last accepted
+        one is ignored (the robot keeps executing the previous command).
+
+        Parameters
+        ----------
+        u : sequence of float or ndarray, shape (2,)
+            ``(v, omega)`` (m/s, rad/s); clipped to ``v_max`` and ``omega_max``, then,
+            if configured, perturbed by Gaussian actuator noise.
+
+        Returns
+        -------
+        bool
+            True if the command was accepted (it is now :attr:`u`), False if it was
+            ignored.
+
+        Raises
+        ------
+        ValueError
+            If an accepted command is not finite.
+        """
+        if self.t + 1e-9 < self._next_accept:
+            self.ignored += 1
+            return False
+        p = self.params
+        v, w = float(u[0]), float(u[1])
+        if not (math.isfinite(v) and math.isfinite(w)):
+            raise ValueError(f"command must be finite, got v={v}, omega={w}")
+        v = min(max(v, -p.v_max), p.v_max)
+        w = min(max(w, -p.omega_max), p.omega_max)
+        self.u_nominal[0], self.u_nominal[1] = v, w
+        if p.noise_v > 0 or p.noise_omega > 0:
+            v += p.noise_v * self._rng.standard_normal()
+            w += p.noise_omega * self._rng.standard_normal()
+        self.u[0], self.u[1] = v, w
+        self._next_accept = self.t + self._period
+        self.accepted += 1
+        return True
+
+    def advance(self, dt: float) -> NDArray[np.float64]:
+        """Execute the held command for ``dt`` seconds; return the new true pose.
+
+        Parameters
+        ----------
+        dt : float
+            Duration (s); the pose follows eq. (1) exactly under the held :attr:`u`.
+
+        Returns
+        -------
+        ndarray, shape (3,)
+            :attr:`x` itself (not a copy): the true camera pose (m, m, rad), heading
+            wrapped to (-pi, pi].
+        """
+        ev = self._flow
+        ev.inputs[0][...] = self.x
+        ev.inputs[1][...] = self.u
+        ev.inputs[3][...] = dt
+        (x_next,) = ev.run()
+        self.x[:2] = x_next[:2]
+        self.x[2] = wrap_angle(x_next[2])
+        self.t += dt
+        return self.x

@@ -1,0 +1,267 @@
+"""The per-step control logic of both schemes: from the current view to a command.
+
+One concept: the step of the closed loop of :func:`tt1d_ctrl.sim.simulation.simulate`.
+Each stepper returns ``step(k, t, pose)``, which takes the current view through the
+simulation's sensor wrapper, maps the measurement to a command (IB: the sliding-mode
+law (9), with its bootstrap and alignment; PB: the filter and law (13)) and logs the
+step into the result record. :func:`make_filter` builds the PB scheme's filter; it
+is re-exported by :mod:`tt1d_ctrl.sim.simulation`, where users import it from.
+
+With ``pb.filter = "ekf_fused"`` and the ideal sensor seeing every landmark, the PB
+step after the tensor's SVD is one CasADi function (:mod:`tt1d_ctrl.sim.pb_step`, the
+same functions composed; ``simulate(..., fused=False)`` runs them one by one).
+
+Start at camera 1 (``scene.camera1 = "initial"``, as in the paper): the tensor is not
+determined while camera 2 is at camera 1 (SPEC E13). The IB scheme then drives
+straight ahead at ``ib.bootstrap_v`` until the estimate is determined and starts its
+references from that first determined measurement; the PB filter only predicts
+(from its stated prior) until then. Both choices use no ground truth.
+
+Near the target (camera 2 at camera 3 in position, SPEC E12) the estimate is
+undetermined again (paper IB run: every step from about 8.5 s on). The IB law keeps
+using it, because its outputs and law (9) survive there (every null-space member has
+the same xi and N122 / N112); the PB filter only predicts, because T211 / T121 does
+not survive.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING
+
+import numpy as np
+from numpy.typing import NDArray
+
+from tt1d_ctrl.control.alignment import target_bearing_after_straight_motion
+from tt1d_ctrl.control.sliding_mode import Phase, SlidingModeController
+from tt1d_ctrl.conventions import MEASURED_ELEMENTS
+from tt1d_ctrl.errors import DegenerateGeometryError
+from tt1d_ctrl.sim.bearing_sensor import BearingSensor
+from tt1d_ctrl.sim.meter import T121_ZERO
+from tt1d_ctrl.sim.robot import Robot
+from tt1d_ctrl.sim.scenario import Scenario
+
+if TYPE_CHECKING:  # types only: tt1d_ctrl.sim.simulation imports this module
+    from tt1d_ctrl.sim.simulation import SimulationResult, _Measure
+
+__all__ = ["ALIGNED", "MEASURED", "make_filter"]
+
+#: The turn towards the target ends within this bearing (rad).
+ALIGNED = math.radians(1.0)
+
+#: Measured elements of the EKF: (T122, T211, T111) / T121.
+MEASURED = np.array(MEASURED_ELEMENTS)
+_MEASURED_BLOCK = np.ix_(MEASURED, MEASURED)
+
+
+def _ib_stepper(
+    sc: Scenario, res: SimulationResult, robot: Robot, period: float, measure: _Measure
+):
+    ctrl = SlidingModeController(sc.ib, sc.robot.ell_model)
+    res.events.update(loop_closed_s=None)
+    remaining: list[float] = []  # the bearing still to turn, once measured
+
+    def step(k: int, t: float, pose: NDArray[np.float64]) -> NDArray[np.float64]:
+        m = measure(pose)
+        res.N[k], res.determined[k] = m.N, m.determined
+        if m.t121_crossed:
+            raise DegenerateGeometryError(
+                "the normalising element T121 changed sign (the robot crossed "
+                "T121 = 0, SPEC §2): the normalised outputs xi jumped through "
+                "infinity and the image-based law cannot continue"
+            )
+        if ctrl.t0 is None:
+            if not m.determined:
+                if t >= sc.ib.tau:  # the first step could no longer start
+                    raise DegenerateGeometryError(
+                        f"the tensor is still undetermined at the end of the first "
+                        f"step (tau = {sc.ib.tau:g} s): camera 2 never left a "
+                        "degenerate configuration (SPEC §8: camera 2 at camera 1, "
+                        "or camera 1 at the target)"
+                    )
+                res.phase[k] = Phase.BOOTSTRAP
+                return np.array([sc.ib.bootstrap_v, 0.0])
+            if sc.ib.align:
+                if not remaining:
+                    remaining.append(target_bearing_after_straight_motion(m.N))
+                    res.events["target_bearing_deg"] = math.degrees(remaining[0])
+                else:  # odometry of the turn so far: the commands executed
+                    remaining[0] += robot.u_nominal[1] * period
+                if abs(remaining[0]) > ALIGNED:
+                    res.phase[k] = Phase.ALIGN
+                    return np.array([0.0, -sc.ib.align_gain * remaining[0]])
+            ctrl.start(t, m.N)
+            res.events["loop_closed_s"] = t
+        u, st = ctrl(t, m.N)
+        res.outputs[k], res.refs[k], res.s[k] = st.xi, st.ref, st.s
+        res.det[k], res.phase[k] = st.det, st.phase
+        res.events["switch_time_s"] = ctrl.switch_time
+        res.events["step2_start_s"] = ctrl.step2_time
+        return u
+
+    return step
+
+
+def make_filter(sc: Scenario, camera1: NDArray[np.float64]):
+    """The PB scheme's filter (``pb.filter``) and its stated prior of the start pose.
+
+    Camera 1 as the filter knows it: the stated prior when camera 1 is the start
+    view (``scene.camera1 = "initial"``), else the stated auxiliary pose ``camera1``.
+
+    Parameters
+    ----------
+    sc : Scenario
+        The scenario: its ``pb`` table (filter kind, period, noise and prior
+        standard deviations), ``robot.ell_model`` (m, the offset the filter assumes)
+        and ``scene.camera1``.
+    camera1 : ndarray, shape (3,)
+        The pose of camera 1 (m, m, rad), used when it is not the start view.
+
+    Returns
+    -------
+    filter : TensorEKF or FusedEKF
+        Initialised at the prior, with ``R = measurement_sigma^2 I`` by default.
+    prior : ndarray, shape (3,)
+        ``pb.prior_pose``, or the nominal start ``robot.x0`` (m, m, rad).
+    """
+    from tt1d_ctrl.filters.ekf import FilterParams, TensorEKF
+    from tt1d_ctrl.filters.fused_ekf import FusedEKF
+
+    p = sc.pb
+    prior = np.array(p.prior_pose if p.prior_pose is not None else sc.robot.x0)
+    c1_hat = prior.copy() if sc.scene.camera1 == "initial" else camera1
+    params = FilterParams(
+        Ts=p.Ts,
+        ell=sc.robot.ell_model,
+        c1=c1_hat,
+        Q=np.diag(np.square(p.process_sigma)),
+        R=np.eye(3) * p.measurement_sigma**2,
+        kind="ukf" if p.filter == "ukf" else "ekf",
+    )
+    filter_class = FusedEKF if p.filter == "ekf_fused" else TensorEKF
+    return filter_class(params, prior, np.diag(np.square(p.prior_sigma))), prior
+
+
+def _pb_parts(sc: Scenario, camera1: NDArray[np.float64], robot: Robot):
+    """The PB scheme's filter, its law (13) started at the prior, the belief logger."""
+    from tt1d_ctrl.control.io_linearizing import IOLinearizingController
+
+    ekf, prior = make_filter(sc, camera1)
+    ctrl = IOLinearizingController(sc.pb, sc.robot.ell_model)
+    ctrl.start(0.0, prior)
+
+    def belief(final: bool):
+        """The filter's mean and covariance; at the end, predicted to the last time."""
+        if final:
+            ekf.advance(robot.u_nominal, None)
+        return ekf.mean, ekf.covariance
+
+    return ekf, ctrl, belief
+
+
+def _pb_stepper(
+    sc: Scenario,
+    res: SimulationResult,
+    camera1: NDArray[np.float64],
+    robot: Robot,
+    measure: _Measure,
+):
+    ekf, ctrl, belief = _pb_parts(sc, camera1, robot)
+    floor = np.eye(3) * sc.pb.measurement_sigma**2
+
+    def step(k: int, t: float, pose: NDArray[np.float64]) -> NDArray[np.float64]:
+        m = measure(pose)
+        res.N[k], res.determined[k] = m.N, m.determined
+        z = R = None
+        if m.determined:
+            z = m.N[MEASURED]
+            if m.cov is not None:
+                R = m.cov[_MEASURED_BLOCK] + floor
+        # Predict with the command the robot executed (odometry), then update.
+        nis = ekf.advance(robot.u_nominal if k > 0 else None, z, R)
+        if z is not None:
+            assert res.nis is not None
+            res.nis[k] = nis
+        x = ekf.mean
+        u, err, ref = ctrl(t, x)
+        res.outputs[k], res.refs[k], res.s[k] = x[:2], ref, err
+        res.phase[k] = 1 if m.determined else 0
+        return u
+
+    return step, belief
+
+
+def _pb_step_applies(sc: Scenario, measure: _Measure) -> bool:
+    """The fused step (:mod:`tt1d_ctrl.sim.pb_step`) covers this PB scenario."""
+    return (
+        sc.pb.filter == "ekf_fused"
+        and measure.fixed
+        and not measure.analytic
+        and not any(sc.camera.center_error)  # not a CasADi function (the model's)
+        and sc.pb.measurement_noise in ("estimated", "fixed")
+    )
+
+
+def _pb_fused_stepper(
+    sc: Scenario,
+    res: SimulationResult,
+    camera1: NDArray[np.float64],
+    robot: Robot,
+    measure: _Measure,
+):
+    """:func:`_pb_stepper` with everything after the SVD in one CasADi call."""
+    from tt1d_ctrl.filters.fused_ekf import FusedEKF
+    from tt1d_ctrl.functions import Evaluator
+    from tt1d_ctrl.geometry._linear_fit import _null_vectors
+    from tt1d_ctrl.sim.pb_step import INPUTS, pb_step_function, rows_from_pose_function
+
+    p = sc.pb
+    ekf, ctrl, belief = _pb_parts(sc, camera1, robot)
+    assert isinstance(ekf, FusedEKF)
+    fixed = measure.meter.fixed_views
+    assert isinstance(measure.sensor, BearingSensor) and fixed is not None
+    sensor = measure.sensor
+    pre = Evaluator(rows_from_pose_function(fixed.n))  # the view and its rows
+    pose_arg, z_arg = pre.inputs[0], pre.inputs[3]
+    pre.inputs[1][...], pre.inputs[2][...] = (
+        sensor.landmarks[:, :2],
+        sensor.params.noise,
+    )
+    pre.inputs[5][...], pre.inputs[6][...] = fixed.contractions
+    ev = Evaluator(pb_step_function())
+    arg = {name: ev.inputs[i] for i, name in enumerate(INPUTS)}
+    fp = ekf.params
+    constants = {
+        "n": fixed.n, "Q": fp.Q, "Ts": fp.Ts, "ell": fp.ell, "R": fp.R,
+        "use_cov": p.measurement_noise == "estimated",
+        "floor": np.eye(3) * p.measurement_sigma**2, "min_gap": sc.sensor.min_gap,
+        "gate": math.inf if fp.gate_nis is None else fp.gate_nis, "c1": fp.c1,
+        "k": p.k,
+    }  # fmt: skip
+    for name, value in constants.items():
+        arg[name][...] = value
+    x_arg, P_arg, u_arg, predict = arg["x"], arg["P"], arg["u"], arg["predict"]
+    ref_arg, rate_arg, vt_arg, s_arg = arg["ref"], arg["rate"], arg["vt"], arg["s"]
+    assert res.nis is not None
+    nis_log = res.nis
+
+    def step(k: int, t: float, pose: NDArray[np.float64]) -> NDArray[np.float64]:
+        pose_arg[...] = pose
+        sensor.draw(z_arg)
+        s, vt = _null_vectors(pre.run()[0])
+        vt_arg[...], s_arg[...] = vt, s
+        x_arg[...], P_arg[...] = ekf.mean, ekf.covariance
+        u_arg[...], predict[...] = robot.u_nominal, k > 0
+        ref_arg[...], rate_arg[...] = ctrl.feedforward(t)
+        x, P, u, err, N, _, determined, degenerate, nis, _ = ev.run()
+        if determined[0]:
+            if degenerate[0]:
+                raise DegenerateGeometryError(T121_ZERO)
+            nis_log[k] = nis[0]
+        ekf.set_state(x, P)
+        res.N[k], res.determined[k] = N, determined[0]
+        res.outputs[k], res.refs[k], res.s[k] = x[:2], ref_arg, err
+        res.phase[k] = determined[0]
+        return u.copy()
+
+    return step, belief
