@@ -181,7 +181,7 @@ def verify() -> dict[str, str]:
 
 
 def functions() -> list:
-    """Specs of the generated image-based control functions."""
+    """Specs of the generated element-rate and image-based control functions."""
     from derivations.emit import Spec
 
     d = decoupling()
@@ -193,6 +193,28 @@ def functions() -> list:
     T = tensor_from_poses()
     subs_b = {**_pose_subs(T121m), T121m: T[2]}
     return [
+        Spec(
+            "tensor_rates",
+            "Element rates T' under eq. (1) from the elements themselves (SPEC §4).",
+            (
+                ("T", N, "elements (8,) in units of the normaliser"),
+                ("u", U, "command (v, omega) in m/s, rad/s"),
+                ("phi1", phi1, "camera 1 heading, rad"),
+                ("ell", ell, "camera offset ahead of the axle, m"),
+                (
+                    "scale",
+                    sp.Symbol("scale", real=True),
+                    "normaliser (1 for metric), m",
+                ),
+            ),
+            (
+                (
+                    "Tdot",
+                    tensor_rates(N, sp.Symbol("scale", real=True)),
+                    "rates (8,) with the normaliser held constant, 1/s",
+                ),
+            ),
+        ),
         Spec(
             "ib_terms",
             "Outputs xi (eq. (5)) and the decoupling matrices of the IB scheme.",

@@ -126,9 +126,7 @@ def verify() -> dict[str, str]:
 
 def functions() -> list:
     """Specs of the generated tensor functions."""
-    from derivations.dynamics import tensor_rates
     from derivations.emit import Spec
-    from derivations.symbols import N, U, ell, phi1
 
     pose = "pose (x, y, phi) in m, m, rad, frame of camera 3"
     return [
@@ -137,27 +135,5 @@ def functions() -> list:
             "Metric 1D trifocal tensor, eq. (4), derived from the projection matrices.",
             (("c1", C1, f"camera 1 {pose}"), ("c2", C2, f"camera 2 {pose}")),
             (("T", tensor_from_poses(), "elements [T111..T222] (8,), metres"),),
-        ),
-        Spec(
-            "tensor_rates",
-            "Element rates T' under eq. (1) from the elements themselves (SPEC §4).",
-            (
-                ("T", N, "elements (8,) in units of the normaliser"),
-                ("u", U, "command (v, omega) in m/s, rad/s"),
-                ("phi1", phi1, "camera 1 heading, rad"),
-                ("ell", ell, "camera offset ahead of the axle, m"),
-                (
-                    "scale",
-                    sp.Symbol("scale", real=True),
-                    "normaliser (1 for metric), m",
-                ),
-            ),
-            (
-                (
-                    "Tdot",
-                    tensor_rates(N, sp.Symbol("scale", real=True)),
-                    "rates (8,) with the normaliser held constant, 1/s",
-                ),
-            ),
         ),
     ]

@@ -32,7 +32,7 @@ from tt1d_ctrl.campaigns.monte_carlo import (
 )
 from tt1d_ctrl.functions import evaluate
 from tt1d_ctrl.sim.run_record import RunRecord
-from tt1d_ctrl.sim.scenario import load_scenario
+from tt1d_ctrl.sim.scenario_io import load_scenario
 from tt1d_ctrl.sim.simulation import simulate
 
 ROOT = Path(__file__).resolve().parents[1]

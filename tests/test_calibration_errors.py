@@ -23,7 +23,7 @@ from tt1d_ctrl.campaigns.campaign import (
 )
 from tt1d_ctrl.cli.main import main
 from tt1d_ctrl.sim.bearing_sensor import CentreError
-from tt1d_ctrl.sim.scenario import load_scenario
+from tt1d_ctrl.sim.scenario_io import load_scenario
 from tt1d_ctrl.sim.simulation import make_filter
 
 SIMS = Path(__file__).resolve().parent.parent / "sims"
@@ -142,7 +142,8 @@ def test_calibration_failure_reproduces_alone(tmp_path):
 
 
 def test_rendered_images_use_the_true_centre_and_bearings_the_known_one():
-    from tt1d_ctrl.sim.rendered_sensor import RenderedSensor, known_camera, make_camera
+    from tt1d_ctrl.sim.rendered_sensor import RenderedSensor
+    from tt1d_ctrl.vision.camera_params import known_camera, make_camera
 
     sc = load_scenario(SIMS / "paper_pb_rendered.toml")
     sc = sc.with_overrides(camera__center_error=(3.0, -2.0))

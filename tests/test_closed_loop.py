@@ -23,7 +23,8 @@ from tt1d_ctrl.control.sliding_mode import Phase
 from tt1d_ctrl.conventions import bearings, wrap_angle
 from tt1d_ctrl.geometry.tensor import sign_condition
 from tt1d_ctrl.sim.meter import TensorMeter
-from tt1d_ctrl.sim.scenario import Scenario, load_scenario
+from tt1d_ctrl.sim.scenario import Scenario
+from tt1d_ctrl.sim.scenario_io import load_scenario
 from tt1d_ctrl.sim.simulation import SimulationResult, simulate
 
 SIMS = Path(__file__).resolve().parent.parent / "sims"

@@ -10,7 +10,7 @@ import pytest
 from tt1d_ctrl.filters.ekf import FilterParams, TensorEKF
 from tt1d_ctrl.filters.fused_ekf import FusedEKF
 from tt1d_ctrl.geometry.tensor import tensor_from_poses
-from tt1d_ctrl.sim.scenario import load_scenario
+from tt1d_ctrl.sim.scenario_io import load_scenario
 from tt1d_ctrl.sim.simulation import simulate
 
 SIMS = Path(__file__).resolve().parent.parent / "sims"

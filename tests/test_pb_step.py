@@ -8,8 +8,10 @@ import numpy as np
 import pytest
 
 from tt1d_ctrl.campaigns.bench import _scenario
-from tt1d_ctrl.sim.scenario import load_scenario
-from tt1d_ctrl.sim.simulation import _Measure, _pb_step_applies, simulate
+from tt1d_ctrl.sim.measure import Measure
+from tt1d_ctrl.sim.scenario_io import load_scenario
+from tt1d_ctrl.sim.simulation import simulate
+from tt1d_ctrl.sim.steppers import _pb_step_applies
 
 SIMS = Path(__file__).resolve().parent.parent / "sims"
 PB = load_scenario(SIMS / "paper_pb.toml").with_overrides(pb__filter="ekf_fused")
@@ -58,6 +60,7 @@ def test_fused_step_equals_the_step_by_step_loop(name):
 def test_fused_step_applies_only_where_it_is_the_same_step(overrides):
     sc = PB.with_overrides(**overrides)
     rng = np.random.default_rng(0)
-    measure = _Measure(sc, np.array(sc.robot.x0), rng, sc.pb.Ts)
-    assert not _pb_step_applies(sc, measure)
-    assert _pb_step_applies(PB, _Measure(PB, np.array(PB.robot.x0), rng, PB.pb.Ts))
+    measure = Measure(sc, np.array(sc.robot.x0), rng, sc.pb.Ts)
+    assert not _pb_step_applies(sc.pb, sc.camera.center_error, measure)
+    measure = Measure(PB, np.array(PB.robot.x0), rng, PB.pb.Ts)
+    assert _pb_step_applies(PB.pb, PB.camera.center_error, measure)

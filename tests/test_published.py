@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from tt1d_ctrl.sim.scenario import load_scenario
+from tt1d_ctrl.sim.scenario_io import load_scenario
 from tt1d_ctrl.sim.simulation import simulate
 
 ROOT = Path(__file__).resolve().parent.parent

@@ -11,14 +11,11 @@ import pytest
 
 from tt1d_ctrl.cli.main import main
 from tt1d_ctrl.conventions import bearings, wrap_angle
-from tt1d_ctrl.sim.rendered_sensor import RenderedSensor, make_camera
-from tt1d_ctrl.sim.scenario import (
-    CameraParams,
-    SensorParams,
-    load_scenario,
-    parse_scenario,
-)
+from tt1d_ctrl.sim.rendered_sensor import RenderedSensor
+from tt1d_ctrl.sim.scenario import CameraParams, SensorParams
+from tt1d_ctrl.sim.scenario_io import load_scenario, parse_scenario
 from tt1d_ctrl.sim.simulation import simulate
+from tt1d_ctrl.vision.camera_params import make_camera
 
 SIMS = Path(__file__).resolve().parent.parent / "sims"
 

@@ -18,7 +18,7 @@ from tt1d_ctrl.cli.main import main
 from tt1d_ctrl.report.build import DERIVATIONS, build_report
 from tt1d_ctrl.report.content import ERRATA, FIGURES
 from tt1d_ctrl.sim.run_record import RunRecord
-from tt1d_ctrl.sim.scenario import load_scenario
+from tt1d_ctrl.sim.scenario_io import load_scenario
 from tt1d_ctrl.sim.simulation import simulate
 
 ROOT = Path(__file__).resolve().parents[1]

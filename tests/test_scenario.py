@@ -12,7 +12,8 @@ from pathlib import Path
 
 import pytest
 
-from tt1d_ctrl.sim.scenario import Scenario, load_scenario, parse_scenario
+from tt1d_ctrl.sim.scenario import Scenario
+from tt1d_ctrl.sim.scenario_io import load_scenario, parse_scenario
 
 SIMS = Path(__file__).resolve().parent.parent / "sims"
 FILES = {"ib": SIMS / "paper_ib.toml", "pb": SIMS / "paper_pb.toml"}

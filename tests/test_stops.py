@@ -9,7 +9,7 @@ import numpy as np
 
 from tt1d_ctrl.cli.main import main
 from tt1d_ctrl.geometry.tensor import tensor_from_poses
-from tt1d_ctrl.sim.scenario import load_scenario
+from tt1d_ctrl.sim.scenario_io import load_scenario
 from tt1d_ctrl.sim.simulation import simulate
 
 SIMS = Path(__file__).resolve().parent.parent / "sims"

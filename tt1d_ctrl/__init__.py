@@ -41,7 +41,7 @@ def __getattr__(name: str):
     lazy = {
         "simulate": ("tt1d_ctrl.sim.simulation", "simulate"),
         "SimulationResult": ("tt1d_ctrl.sim.simulation", "SimulationResult"),
-        "load_scenario": ("tt1d_ctrl.sim.scenario", "load_scenario"),
+        "load_scenario": ("tt1d_ctrl.sim.scenario_io", "load_scenario"),
         "Scenario": ("tt1d_ctrl.sim.scenario", "Scenario"),
         "SlidingModeController": (
             "tt1d_ctrl.control.sliding_mode",

@@ -8,6 +8,45 @@ edit the derivation and run ``tt1d derive`` (``tt1d derive --check`` verifies).
 import casadi as ca
 
 
+def build_tensor_rates():
+    """Element rates T' under eq. (1) from the elements themselves (SPEC §4).
+
+    Inputs:
+        T: elements (8,) in units of the normaliser
+        u: command (v, omega) in m/s, rad/s
+        phi1: camera 1 heading, rad
+        ell: camera offset ahead of the axle, m
+        scale: normaliser (1 for metric), m
+    Outputs:
+        Tdot: rates (8,) with the normaliser held constant, 1/s
+    """
+    T = ca.SX.sym("T", 8)
+    N111 = T[0]
+    N112 = T[1]
+    N121 = T[2]
+    N122 = T[3]
+    N211 = T[4]
+    N212 = T[5]
+    N221 = T[6]
+    N222 = T[7]
+    u = ca.SX.sym("u", 2)
+    v = u[0]
+    omega = u[1]
+    phi1 = ca.SX.sym("phi1")
+    ell = ca.SX.sym("ell")
+    scale = ca.SX.sym("scale")
+    w0 = ca.sin(phi1)
+    w1 = 1/scale
+    w2 = v*w1
+    w3 = w0*w2
+    w4 = ca.cos(phi1)
+    w5 = w2*w4
+    w6 = -ell*omega*w0*w1
+    w7 = ell*omega*w1*w4
+    Tdot = ca.densify(ca.vertcat(N121*omega + w3, N122*omega - w5, -N111*omega - w6, -N112*omega - w7, N221*omega + w5, N222*omega + w3, -N211*omega + w7, -N212*omega - w6))
+    return ca.Function("tensor_rates", [T, u, phi1, ell, scale], [Tdot], ["T", "u", "phi1", "ell", "scale"], ["Tdot"])
+
+
 def build_ib_terms():
     """Outputs xi (eq. (5)) and the decoupling matrices of the IB scheme.
 
@@ -117,4 +156,4 @@ def build_decoupling_from_poses():
     return ca.Function("decoupling_from_poses", [c1, c2, T_N, ell], [D_A, D_B, det_A, det_B], ["c1", "c2", "T_N", "ell"], ["D_A", "D_B", "det_A", "det_B"])
 
 
-BUILDERS = {"ib_terms": build_ib_terms, "decoupling_from_poses": build_decoupling_from_poses}
+BUILDERS = {"tensor_rates": build_tensor_rates, "ib_terms": build_ib_terms, "decoupling_from_poses": build_decoupling_from_poses}

@@ -61,7 +61,7 @@ def _triplets(rng: np.random.Generator, n: int, outliers: float = 0.0):
 
 
 def _scenario(scheme: str, steps: int):
-    from tt1d_ctrl.sim.scenario import load_scenario
+    from tt1d_ctrl.sim.scenario_io import load_scenario
 
     name = "paper_ib.toml" if scheme == "ib" else "paper_pb.toml"
     path = _SIMS / name

@@ -38,8 +38,9 @@ from typing import Any
 
 import numpy as np
 
-from tt1d_ctrl.sim.scenario import Scenario, load_scenario
-from tt1d_ctrl.sim.scenario_io import _number
+from tt1d_ctrl.params import number
+from tt1d_ctrl.sim.scenario import Scenario
+from tt1d_ctrl.sim.scenario_io import load_scenario
 
 __all__ = [
     "SweepSpec",
@@ -132,7 +133,7 @@ def load_sweep(path: str | Path) -> tuple[Scenario, SweepSpec]:
             raise ValueError(f"unknown key 'sweep.{key}'; expected one of {expected}")
         if not isinstance(value, list) or len(value) != 2:
             raise ValueError(f"sweep.{key} = {value!r}: expected [low, high]")
-        lo, hi = (_number(v, f"sweep.{key}", {}) for v in value)
+        lo, hi = (number(v, f"sweep.{key}", {}) for v in value)
         if lo > hi:
             raise ValueError(f"sweep.{key} = {value}: low must not exceed high")
         ranges[key] = (lo, hi)

@@ -124,7 +124,7 @@ def _simulate(args: argparse.Namespace, scenario: Path, out: Path):
     """Run a scenario, keep its run folder in ``out/run``; return (record, stopped)."""
     from tt1d_ctrl.sim.outputs import write_run
     from tt1d_ctrl.sim.run_record import RunRecord
-    from tt1d_ctrl.sim.scenario import load_scenario
+    from tt1d_ctrl.sim.scenario_io import load_scenario
     from tt1d_ctrl.sim.simulation import simulate
 
     sc = load_scenario(scenario)

@@ -134,7 +134,7 @@ def _warn_outside_design(sc) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Simulate, write the outputs, print a summary; return the exit code."""
-    from tt1d_ctrl.sim.scenario import load_scenario
+    from tt1d_ctrl.sim.scenario_io import load_scenario
 
     sc = load_scenario(args.scenario, parse_settings(args.set))
     changes = _overrides(args)

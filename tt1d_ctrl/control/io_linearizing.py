@@ -14,6 +14,7 @@ so that it ends near 0 (see :func:`tt1d_ctrl.control.references.path_reference`)
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
 from functools import cache
 
 import casadi as ca
@@ -22,9 +23,65 @@ from numpy.typing import NDArray
 
 from tt1d_ctrl.control.references import path_point
 from tt1d_ctrl.functions import Evaluator, casadi_function
-from tt1d_ctrl.sim.scenario import PBParams
+from tt1d_ctrl.params import DEG, key, pose_key
 
-__all__ = ["IOLinearizingController", "io_law"]
+__all__ = ["IOLinearizingController", "PBParams", "io_law"]
+
+
+@dataclass(frozen=True, slots=True)
+class PBParams:
+    """Position-based scheme: EKF on tensor elements + IO linearisation (paper §IV).
+
+    ``Ts`` sampling period (s); ``tau`` time at which the references reach the target
+    (s); ``k`` gains of law (13) (1/s; 0 < k Ts < 2 required, SPEC E11);
+    ``path_exponent`` p of the reference path ``x = x0 (y / y0)^p`` (2: the paper's
+    parabola; 3: zero curvature at the target, no heading lag); ``feedforward``:
+    "increment" ``(x_d(t + Ts) - x_d(t)) / Ts``, which makes ``xi_{k+1} = (1 - k Ts)
+    xi_k`` exact for eq. (2), or "derivative" ``x_d'(t)`` as printed in the paper
+    (leaves an O(Ts^2 x_d'') tracking error); ``filter``
+    "ekf" (filterpy), "ukf" (filterpy) or "ekf_fused" (the same EKF as one fused
+    CasADi function per step, several times faster); ``prior_pose`` the stated prior
+    of the start pose (m, m, rad), or None for "the robot is told its nominal start
+    ``robot.x0``" (the paper measured
+    it); ``prior_sigma`` its standard deviations (m, m, rad); ``process_sigma`` per-step
+    process noise std (m, m, rad); ``measurement_noise``: "fixed" (R =
+    measurement_sigma^2 I) or "estimated" (R = first-order covariance of the tensor
+    estimate from its residuals, plus measurement_sigma^2 I as a floor);
+    ``measurement_sigma`` std of each normalised
+    measured element.
+    """
+
+    Ts: float = field(default=0.5, metadata=key("Ts_s", "s", gt=0))
+    tau: float = field(default=40.0, metadata=key("tau_s", "s", gt=0))
+    k: tuple[float, float] = field(
+        default=(0.4, 0.4), metadata=key("k", "1/s", length=2, gt=0)
+    )
+    path_exponent: float = field(default=2.0, metadata=key("path_exponent", None, ge=2))
+    feedforward: str = field(
+        default="increment",
+        metadata=key("feedforward", None, choices=("increment", "derivative")),
+    )
+    filter: str = field(
+        default="ekf",
+        metadata=key("filter", None, choices=("ekf", "ukf", "ekf_fused")),
+    )
+    prior_pose: tuple[float, float, float] | None = field(
+        default=None, metadata=pose_key("prior_pose")
+    )
+    prior_sigma: tuple[float, float, float] = field(
+        default=(0.05, 0.05, 2 * DEG), metadata=pose_key("prior_sigma", gt=0)
+    )
+    process_sigma: tuple[float, float, float] = field(
+        default=(0.005, 0.005, 0.2 * DEG),
+        metadata=pose_key("process_sigma", gt=0),
+    )
+    measurement_noise: str = field(
+        default="fixed",
+        metadata=key("measurement_noise", None, choices=("fixed", "estimated")),
+    )
+    measurement_sigma: float = field(
+        default=0.01, metadata=key("measurement_sigma", None, gt=0)
+    )
 
 
 class IOLinearizingController:

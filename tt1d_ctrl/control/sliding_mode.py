@@ -16,7 +16,7 @@ All derived quantities come from the generated ``ib_terms`` function.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
@@ -26,9 +26,58 @@ from tt1d_ctrl.control.switching import Switching
 from tt1d_ctrl.conventions import I112, I122, I211, I222
 from tt1d_ctrl.errors import DegenerateGeometryError
 from tt1d_ctrl.functions import Evaluator
-from tt1d_ctrl.sim.scenario import IBParams
+from tt1d_ctrl.params import DEG, key
 
-__all__ = ["Phase", "SlidingModeController", "SlidingModeState"]
+__all__ = ["IBParams", "Phase", "SlidingModeController", "SlidingModeState"]
+
+
+@dataclass(frozen=True, slots=True)
+class IBParams:
+    """Image-based two-step sliding-mode scheme (paper §III, SPEC §4, §12).
+
+    ``rate`` controller rate (Hz); ``tau`` duration of the first step (s); ``kappa``,
+    ``lam`` gains of law (7); ``T_N`` positive stand-in for the metric normaliser (m);
+    ``phi1`` heading of camera 1 used by the controller (rad; the paper sets 0);
+    ``decoupling``: "A" (constant normaliser), "B" (current T121), "paper" (eq. (6) as
+    printed, wrong D21); ``switch_det``: commute to law (8) when |det D| < switch_det /
+    T_N; ``k_v`` (m/s), ``k_omega`` (rad/s) gains of (8); ``lambda_omega`` (1/s) of
+    (9); ``switching``: "sign" (the paper), "saturation" (boundary layer of width
+    ``boundary_layer``) or "super_twisting"; ``bootstrap_v`` (m/s) forward speed while
+    the tensor is not yet determined (camera 2 at camera 1); ``align`` (an extension
+    of the paper, :mod:`tt1d_ctrl.control.alignment`): turn in place towards the target,
+    at ``align_gain`` (1/s) on its bearing, before law (7) starts.
+    """
+
+    rate: float = field(default=10.0, metadata=key("control_rate_hz", "Hz", gt=0))
+    tau: float = field(default=9.4, metadata=key("tau_s", "s", gt=0))
+    kappa: tuple[float, float] = field(
+        default=(0.1, 0.1), metadata=key("kappa", None, length=2, ge=0)
+    )
+    lam: tuple[float, float] = field(
+        default=(2.0, 2.0), metadata=key("lambda", "1/s", length=2, gt=0)
+    )
+    T_N: float = field(default=1.0, metadata=key("T_N_m", "m", gt=0))
+    phi1: float = field(default=0.0, metadata=key("phi1_deg", "deg", scale=DEG))
+    decoupling: str = field(
+        default="A", metadata=key("decoupling", None, choices=("A", "B", "paper"))
+    )
+    switch_det: float = field(default=0.02, metadata=key("switch_det", None, ge=0))
+    k_v: float = field(default=0.1, metadata=key("k_v_mps", "m/s", gt=0))
+    k_omega: float = field(default=0.3, metadata=key("k_omega_radps", "rad/s", gt=0))
+    lambda_omega: float = field(default=1.0, metadata=key("lambda_omega", "1/s", gt=0))
+    switching: str = field(
+        default="sign",
+        metadata=key(
+            "switching", None, choices=("sign", "saturation", "super_twisting")
+        ),
+    )
+    boundary_layer: float = field(
+        default=0.05, metadata=key("boundary_layer", None, gt=0)
+    )
+    bootstrap_v: float = field(default=0.1, metadata=key("bootstrap_v_mps", "m/s"))
+    align: bool = field(default=False, metadata=key("align_first", None, boolean=True))
+    align_gain: float = field(default=4.0, metadata=key("align_gain", "1/s", gt=0))
+
 
 _D_INDEX = {"A": 1, "B": 2, "paper": 3}
 

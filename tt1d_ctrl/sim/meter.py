@@ -39,7 +39,7 @@ from tt1d_ctrl.geometry.estimation import (
     transfer_errors,
 )
 from tt1d_ctrl.geometry.fixed_views import FixedViewsEstimator
-from tt1d_ctrl.sim.scenario import SensorParams
+from tt1d_ctrl.sim.bearing_sensor import SensorParams
 
 __all__ = [
     "AGREEMENT",

@@ -20,7 +20,6 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
-from dataclasses import replace
 from pathlib import Path
 from typing import Any, Final
 
@@ -29,76 +28,17 @@ import numpy as np
 from numpy.typing import NDArray
 
 from tt1d_ctrl.conventions import bearings, wrap_angle
-from tt1d_ctrl.sim.scenario import CameraParams, SensorParams
-from tt1d_ctrl.vision.camera_base import Camera
-from tt1d_ctrl.vision.omni_camera import OmniCamera, load_omnidir_calibration
-from tt1d_ctrl.vision.perspective_camera import PerspectiveCamera
+from tt1d_ctrl.sim.bearing_sensor import SensorParams
+from tt1d_ctrl.vision.camera_params import CameraParams, known_camera, make_camera
 from tt1d_ctrl.vision.render import Renderer, RenderParams
 from tt1d_ctrl.vision.tracking import FeatureTracker, TrackerParams
 
-__all__ = ["FrameSink", "FrameWriter", "RenderedSensor", "known_camera", "make_camera"]
+__all__ = ["FrameSink", "FrameWriter", "RenderedSensor"]
 
 #: Receives ``(step, annotated BGR image)`` for every measured frame.
 FrameSink = Callable[[int, NDArray[np.uint8]], None]
 
 _TARGET = np.zeros(3)
-
-
-def make_camera(p: CameraParams) -> Camera:
-    """The camera model a ``[camera]`` table describes.
-
-    Parameters
-    ----------
-    p : CameraParams
-        Model, intrinsics (or a ``cv2.omnidir`` calibration file) and mounting.
-
-    Returns
-    -------
-    OmniCamera or PerspectiveCamera
-    """
-    size = (round(p.image_size[0]), round(p.image_size[1]))
-    if p.model == "perspective":
-        f = p.focal if p.focal is not None else (400.0, 400.0)
-        K = np.array([[f[0], 0.0, p.center[0]], [0.0, f[1], p.center[1]], [0, 0, 1]])
-        return PerspectiveCamera(K=K, image_size=size, height=p.height)
-    mount: dict[str, Any] = {
-        "height": p.height,
-        "mirrored": p.mirrored,
-        "forward": p.forward,
-        "rim_radius": p.rim_radius,
-        "blind_radius": p.blind_radius,
-    }
-    if p.calibration:
-        return load_omnidir_calibration(p.calibration, **mount)
-    f = p.focal if p.focal is not None else (130.0, 130.0)
-    K = np.array([[f[0], 0.0, p.center[0]], [0.0, f[1], p.center[1]], [0, 0, 1]])
-    return OmniCamera(K=K, xi=p.xi, D=np.array(p.distortion), image_size=size, **mount)
-
-
-def known_camera(p: CameraParams) -> Camera:
-    """The camera model the robot knows: :func:`make_camera` with ``center_error``.
-
-    Its projection centre is ``center + center_error`` (px); images are made with the
-    true model of :func:`make_camera`, bearings computed with this one.
-
-    Parameters
-    ----------
-    p : CameraParams
-        The ``[camera]`` table.
-
-    Returns
-    -------
-    OmniCamera or PerspectiveCamera
-        The same model as :func:`make_camera` (that very model when the error is 0).
-    """
-    true = make_camera(p)
-    if not any(p.center_error):
-        return true
-    assert isinstance(true, OmniCamera | PerspectiveCamera)
-    K = true.K.copy()
-    K[0, 2] += p.center_error[0]
-    K[1, 2] += p.center_error[1]
-    return replace(true, K=K)
 
 
 class RenderedSensor:

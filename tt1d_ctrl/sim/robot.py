@@ -11,15 +11,49 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
 
 from tt1d_ctrl.conventions import wrap_angle
 from tt1d_ctrl.functions import Evaluator
-from tt1d_ctrl.sim.scenario import RobotParams
+from tt1d_ctrl.params import key, pose_key
 
-__all__ = ["Robot"]
+__all__ = ["Robot", "RobotParams"]
+
+
+@dataclass(frozen=True, slots=True)
+class RobotParams:
+    """The camera-robot (eq. (1)) and its actuators.
+
+    Attributes: ``x0`` true start pose of the camera (m, m, rad); ``ell`` camera offset
+    ahead of the axle (m); ``ell_error`` (m) error of the offset the controllers and
+    the filter assume (they use :attr:`ell_model` ``= ell + ell_error``, the robot
+    moves with ``ell``); ``v_max`` (m/s), ``omega_max`` (rad/s) velocity limits;
+    ``actuation_rate`` (Hz) highest rate at which the robot accepts a new command;
+    ``noise_v`` (m/s), ``noise_omega`` (rad/s) standard deviations of actuator noise.
+    """
+
+    x0: tuple[float, float, float] = field(metadata=pose_key("x0"))
+    ell: float = field(default=0.0, metadata=key("ell_m", "m"))
+    ell_error: float = field(default=0.0, metadata=key("ell_error_m", "m"))
+    v_max: float = field(default=0.5, metadata=key("v_max_mps", "m/s", gt=0))
+    omega_max: float = field(
+        default=1.0, metadata=key("omega_max_radps", "rad/s", gt=0)
+    )
+    actuation_rate: float = field(
+        default=10.0, metadata=key("actuation_rate_hz", "Hz", gt=0)
+    )
+    noise_v: float = field(default=0.0, metadata=key("noise_v_mps", "m/s", ge=0))
+    noise_omega: float = field(
+        default=0.0, metadata=key("noise_omega_radps", "rad/s", ge=0)
+    )
+
+    @property
+    def ell_model(self) -> float:
+        """The offset (m) the controllers and the filter use: ``ell + ell_error``."""
+        return self.ell + self.ell_error
 
 
 class Robot:

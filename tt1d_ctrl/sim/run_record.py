@@ -23,7 +23,8 @@ from numpy.typing import NDArray
 
 from tt1d_ctrl.conventions import I121
 from tt1d_ctrl.functions import Evaluator
-from tt1d_ctrl.sim.scenario import Scenario, scenario_from_dict
+from tt1d_ctrl.sim.scenario import Scenario
+from tt1d_ctrl.sim.scenario_io import scenario_from_dict
 
 __all__ = ["RunRecord", "Verdict", "json_safe"]
 

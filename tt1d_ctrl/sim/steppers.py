@@ -4,8 +4,9 @@ One concept: the step of the closed loop of :func:`tt1d_ctrl.sim.simulation.simu
 Each stepper returns ``step(k, t, pose)``, which takes the current view through the
 simulation's sensor wrapper, maps the measurement to a command (IB: the sliding-mode
 law (9), with its bootstrap and alignment; PB: the filter and law (13)) and logs the
-step into the result record. :func:`make_filter` builds the PB scheme's filter; it
-is re-exported by :mod:`tt1d_ctrl.sim.simulation`, where users import it from.
+step into the result record. Each is given its own parameters (the law's table,
+the offset ``ell`` the model assumes, the PB filter built by
+:func:`tt1d_ctrl.sim.simulation.make_filter`), never the scenario.
 
 With ``pb.filter = "ekf_fused"`` and the ideal sensor seeing every landmark, the PB
 step after the tensor's SVD is one CasADi function (:mod:`tt1d_ctrl.sim.pb_step`, the
@@ -27,24 +28,22 @@ not survive.
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
 
 from tt1d_ctrl.control.alignment import target_bearing_after_straight_motion
-from tt1d_ctrl.control.sliding_mode import Phase, SlidingModeController
+from tt1d_ctrl.control.io_linearizing import IOLinearizingController, PBParams
+from tt1d_ctrl.control.sliding_mode import IBParams, Phase, SlidingModeController
 from tt1d_ctrl.conventions import MEASURED_ELEMENTS
 from tt1d_ctrl.errors import DegenerateGeometryError
 from tt1d_ctrl.sim.bearing_sensor import BearingSensor
+from tt1d_ctrl.sim.measure import Measure
 from tt1d_ctrl.sim.meter import T121_ZERO
+from tt1d_ctrl.sim.result import SimulationResult
 from tt1d_ctrl.sim.robot import Robot
-from tt1d_ctrl.sim.scenario import Scenario
 
-if TYPE_CHECKING:  # types only: tt1d_ctrl.sim.simulation imports this module
-    from tt1d_ctrl.sim.simulation import SimulationResult, _Measure
-
-__all__ = ["ALIGNED", "MEASURED", "make_filter"]
+__all__ = ["ALIGNED", "MEASURED"]
 
 #: The turn towards the target ends within this bearing (rad).
 ALIGNED = math.radians(1.0)
@@ -55,9 +54,15 @@ _MEASURED_BLOCK = np.ix_(MEASURED, MEASURED)
 
 
 def _ib_stepper(
-    sc: Scenario, res: SimulationResult, robot: Robot, period: float, measure: _Measure
+    ib: IBParams,
+    ell: float,
+    res: SimulationResult,
+    robot: Robot,
+    period: float,
+    measure: Measure,
 ):
-    ctrl = SlidingModeController(sc.ib, sc.robot.ell_model)
+    """The IB step: bootstrap, optional turn, then laws (7)-(9) with offset ``ell``."""
+    ctrl = SlidingModeController(ib, ell)
     res.events.update(loop_closed_s=None)
     remaining: list[float] = []  # the bearing still to turn, once measured
 
@@ -72,16 +77,16 @@ def _ib_stepper(
             )
         if ctrl.t0 is None:
             if not m.determined:
-                if t >= sc.ib.tau:  # the first step could no longer start
+                if t >= ib.tau:  # the first step could no longer start
                     raise DegenerateGeometryError(
                         f"the tensor is still undetermined at the end of the first "
-                        f"step (tau = {sc.ib.tau:g} s): camera 2 never left a "
+                        f"step (tau = {ib.tau:g} s): camera 2 never left a "
                         "degenerate configuration (SPEC §8: camera 2 at camera 1, "
                         "or camera 1 at the target)"
                     )
                 res.phase[k] = Phase.BOOTSTRAP
-                return np.array([sc.ib.bootstrap_v, 0.0])
-            if sc.ib.align:
+                return np.array([ib.bootstrap_v, 0.0])
+            if ib.align:
                 if not remaining:
                     remaining.append(target_bearing_after_straight_motion(m.N))
                     res.events["target_bearing_deg"] = math.degrees(remaining[0])
@@ -89,7 +94,7 @@ def _ib_stepper(
                     remaining[0] += robot.u_nominal[1] * period
                 if abs(remaining[0]) > ALIGNED:
                     res.phase[k] = Phase.ALIGN
-                    return np.array([0.0, -sc.ib.align_gain * remaining[0]])
+                    return np.array([0.0, -ib.align_gain * remaining[0]])
             ctrl.start(t, m.N)
             res.events["loop_closed_s"] = t
         u, st = ctrl(t, m.N)
@@ -102,52 +107,9 @@ def _ib_stepper(
     return step
 
 
-def make_filter(sc: Scenario, camera1: NDArray[np.float64]):
-    """The PB scheme's filter (``pb.filter``) and its stated prior of the start pose.
-
-    Camera 1 as the filter knows it: the stated prior when camera 1 is the start
-    view (``scene.camera1 = "initial"``), else the stated auxiliary pose ``camera1``.
-
-    Parameters
-    ----------
-    sc : Scenario
-        The scenario: its ``pb`` table (filter kind, period, noise and prior
-        standard deviations), ``robot.ell_model`` (m, the offset the filter assumes)
-        and ``scene.camera1``.
-    camera1 : ndarray, shape (3,)
-        The pose of camera 1 (m, m, rad), used when it is not the start view.
-
-    Returns
-    -------
-    filter : TensorEKF or FusedEKF
-        Initialised at the prior, with ``R = measurement_sigma^2 I`` by default.
-    prior : ndarray, shape (3,)
-        ``pb.prior_pose``, or the nominal start ``robot.x0`` (m, m, rad).
-    """
-    from tt1d_ctrl.filters.ekf import FilterParams, TensorEKF
-    from tt1d_ctrl.filters.fused_ekf import FusedEKF
-
-    p = sc.pb
-    prior = np.array(p.prior_pose if p.prior_pose is not None else sc.robot.x0)
-    c1_hat = prior.copy() if sc.scene.camera1 == "initial" else camera1
-    params = FilterParams(
-        Ts=p.Ts,
-        ell=sc.robot.ell_model,
-        c1=c1_hat,
-        Q=np.diag(np.square(p.process_sigma)),
-        R=np.eye(3) * p.measurement_sigma**2,
-        kind="ukf" if p.filter == "ukf" else "ekf",
-    )
-    filter_class = FusedEKF if p.filter == "ekf_fused" else TensorEKF
-    return filter_class(params, prior, np.diag(np.square(p.prior_sigma))), prior
-
-
-def _pb_parts(sc: Scenario, camera1: NDArray[np.float64], robot: Robot):
-    """The PB scheme's filter, its law (13) started at the prior, the belief logger."""
-    from tt1d_ctrl.control.io_linearizing import IOLinearizingController
-
-    ekf, prior = make_filter(sc, camera1)
-    ctrl = IOLinearizingController(sc.pb, sc.robot.ell_model)
+def _pb_parts(pb: PBParams, ell: float, ekf, prior: NDArray[np.float64], robot: Robot):
+    """The PB law (13) started at the filter's prior, and the belief logger."""
+    ctrl = IOLinearizingController(pb, ell)
     ctrl.start(0.0, prior)
 
     def belief(final: bool):
@@ -156,18 +118,21 @@ def _pb_parts(sc: Scenario, camera1: NDArray[np.float64], robot: Robot):
             ekf.advance(robot.u_nominal, None)
         return ekf.mean, ekf.covariance
 
-    return ekf, ctrl, belief
+    return ctrl, belief
 
 
 def _pb_stepper(
-    sc: Scenario,
+    pb: PBParams,
+    ell: float,
+    ekf,
+    prior: NDArray[np.float64],
     res: SimulationResult,
-    camera1: NDArray[np.float64],
     robot: Robot,
-    measure: _Measure,
+    measure: Measure,
 ):
-    ekf, ctrl, belief = _pb_parts(sc, camera1, robot)
-    floor = np.eye(3) * sc.pb.measurement_sigma**2
+    """The PB step: filter update on the measured elements, then law (13)."""
+    ctrl, belief = _pb_parts(pb, ell, ekf, prior, robot)
+    floor = np.eye(3) * pb.measurement_sigma**2
 
     def step(k: int, t: float, pose: NDArray[np.float64]) -> NDArray[np.float64]:
         m = measure(pose)
@@ -191,23 +156,28 @@ def _pb_stepper(
     return step, belief
 
 
-def _pb_step_applies(sc: Scenario, measure: _Measure) -> bool:
-    """The fused step (:mod:`tt1d_ctrl.sim.pb_step`) covers this PB scenario."""
+def _pb_step_applies(
+    pb: PBParams, center_error: tuple[float, float], measure: Measure
+) -> bool:
+    """The fused step (:mod:`tt1d_ctrl.sim.pb_step`) covers this PB run."""
     return (
-        sc.pb.filter == "ekf_fused"
+        pb.filter == "ekf_fused"
         and measure.fixed
         and not measure.analytic
-        and not any(sc.camera.center_error)  # not a CasADi function (the model's)
-        and sc.pb.measurement_noise in ("estimated", "fixed")
+        and not any(center_error)  # not a CasADi function (the model's)
+        and pb.measurement_noise in ("estimated", "fixed")
     )
 
 
 def _pb_fused_stepper(
-    sc: Scenario,
+    pb: PBParams,
+    ell: float,
+    min_gap: float,
+    ekf,
+    prior: NDArray[np.float64],
     res: SimulationResult,
-    camera1: NDArray[np.float64],
     robot: Robot,
-    measure: _Measure,
+    measure: Measure,
 ):
     """:func:`_pb_stepper` with everything after the SVD in one CasADi call."""
     from tt1d_ctrl.filters.fused_ekf import FusedEKF
@@ -215,8 +185,8 @@ def _pb_fused_stepper(
     from tt1d_ctrl.geometry._linear_fit import _null_vectors
     from tt1d_ctrl.sim.pb_step import INPUTS, pb_step_function, rows_from_pose_function
 
-    p = sc.pb
-    ekf, ctrl, belief = _pb_parts(sc, camera1, robot)
+    p = pb
+    ctrl, belief = _pb_parts(pb, ell, ekf, prior, robot)
     assert isinstance(ekf, FusedEKF)
     fixed = measure.meter.fixed_views
     assert isinstance(measure.sensor, BearingSensor) and fixed is not None
@@ -234,7 +204,7 @@ def _pb_fused_stepper(
     constants = {
         "n": fixed.n, "Q": fp.Q, "Ts": fp.Ts, "ell": fp.ell, "R": fp.R,
         "use_cov": p.measurement_noise == "estimated",
-        "floor": np.eye(3) * p.measurement_sigma**2, "min_gap": sc.sensor.min_gap,
+        "floor": np.eye(3) * p.measurement_sigma**2, "min_gap": min_gap,
         "gate": math.inf if fp.gate_nis is None else fp.gate_nis, "c1": fp.c1,
         "k": p.k,
     }  # fmt: skip
