@@ -1,4 +1,4 @@
-"""Tensor element dynamics, decoupling matrices and the orientation step (SPEC §4).
+"""Tensor element dynamics, decoupling matrices and the orientation step (theory §4).
 
 The element dynamics are derived twice and checked against each other:
 
@@ -126,7 +126,7 @@ def _pose_subs(scale: sp.Expr) -> dict[sp.Symbol, sp.Expr]:
 
 
 def verify() -> dict[str, str]:
-    """Check every claim of SPEC §4 symbolically; return what was proven."""
+    """Check every claim of theory §4 symbolically; return what was proven."""
     T = tensor_from_poses()
     check(tensor_rates(T) - pose_rates(), "tensor-space law = chain rule, all 8 rates")
     P, e, _ = tensor_space_law()
@@ -162,7 +162,7 @@ def verify() -> dict[str, str]:
             [s1 / T_N, xi[0] / T_N + ell * c1 / T_N],
         ]
     )
-    check(d["D_A"].subs(_pose_subs(T_N)) - spec_a, "D_A in the xi form of SPEC §4")
+    check(d["D_A"].subs(_pose_subs(T_N)) - spec_a, "D_A in the xi form of theory §4")
     rates = pose_rates()
     check(rates[3] + (T[1] + ell * c1) * omega, "T122' = -(T112 + ell c1) omega")
     n122dot = normalized_rates_current()[3].subs(subs_b)
@@ -195,7 +195,7 @@ def functions() -> list:
     return [
         Spec(
             "tensor_rates",
-            "Element rates T' under eq. (1) from the elements themselves (SPEC §4).",
+            "Element rates T' under eq. (1) from the elements themselves (theory §4).",
             (
                 ("T", N, "elements (8,) in units of the normaliser"),
                 ("u", U, "command (v, omega) in m/s, rad/s"),

@@ -1,4 +1,4 @@
-"""Discrete model, EKF measurement, observability and the IO-linearising law (§5-§7).
+"""Discrete model, EKF measurement, observability and the IO-linearising law (theory §5-§7).
 
 * The discrete model (2) is derived as the forward-Euler step of eq. (1); its
   Jacobians ``F = df/dx`` and ``G = df/du`` follow by differentiation.
@@ -62,7 +62,7 @@ def exact_flow() -> sp.Matrix:
 
 @cache
 def measurement() -> dict[str, sp.Matrix]:
-    """Metric and normalised measurement and Jacobian of the EKF (SPEC §6)."""
+    """Metric and normalised measurement and Jacobian of the EKF (theory §6)."""
     T = tensor_from_poses()
     h_m = sp.Matrix([T[i] for i in MEASURED])
     h_n = h_m / T[2]
@@ -88,7 +88,7 @@ def io_linearization() -> tuple[sp.Matrix, sp.Matrix]:
 
 
 def verify() -> dict[str, str]:
-    """Check every claim of SPEC §5-§7 symbolically; return what was proven."""
+    """Check every claim of theory §5-§7 symbolically; return what was proven."""
     f, F, G = discrete_model()
     x, y, phi = C2
     v, w = U
@@ -113,11 +113,11 @@ def verify() -> dict[str, str]:
                 [0, 0, 1],
             ]
         ),
-        "F of SPEC §5",
+        "F of theory §5",
     )
     check(
         G - sp.Matrix([[-Ts * s, -Ts * ell * c], [Ts * c, -Ts * ell * s], [0, Ts]]),
-        "G of SPEC §5",
+        "G of theory §5",
     )
     flow = exact_flow()
     flow_rate = flow.replace(sp.sinc, lambda z: sp.sin(z) / z).diff(dt)
@@ -146,7 +146,7 @@ def verify() -> dict[str, str]:
     check(M.det() - ell, "det M = ell")
     check(Minv - sp.Matrix([[-s, c], [-c / ell, -s / ell]]), "M^-1 is eq. (13)")
     return {
-        "eq2": "eq. (2) = forward Euler of eq. (1); F, G as SPEC §5",
+        "eq2": "eq. (2) = forward Euler of eq. (1); F, G as theory §5",
         "flow": "exact zero-order-hold flow solves eq. (1)",
         "eq11": "eq. (11) = metric Jacobian, det = -y1 cos phi1 cos phi2",
         "H_n": "det H_n = -ty1 y1 cos phi1 / T121^4",
@@ -181,7 +181,7 @@ def functions() -> list:
         ),
         Spec(
             "discrete_model",
-            "Eq. (2) and its Jacobians F = df/dx, G = df/du (SPEC §5).",
+            "Eq. (2) and its Jacobians F = df/dx, G = df/du (theory §5).",
             (x_in, u_in, ts_in, ell_in),
             (("x_next", f, "(3,)"), ("F", F, "(3, 3)"), ("G", G, "(3, 2)")),
         ),

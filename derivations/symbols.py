@@ -1,4 +1,4 @@
-"""The symbols shared by every derivation, with the conventions of SPEC §1."""
+"""The symbols shared by every derivation, with the conventions of theory §1."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The 1D trifocal tensor from the poses of cameras 1 and 2 (SPEC §2).
+"""The 1D trifocal tensor from the poses of cameras 1 and 2 (theory §2).
 
 Derived from first principles: the 2x3 projection matrices ``M_i = [R_i^T | t_i]``,
 ``M_3 = [I | 0]``, and the vanishing of the 6x6 determinant
@@ -47,7 +47,7 @@ def tensor_from_poses() -> sp.Matrix:
 
 
 def paper_eq4() -> sp.Matrix:
-    """Eq. (4) as printed, to check the derivation against (SPEC: it is correct)."""
+    """Eq. (4) as printed, to check the derivation against (theory §2: it is correct)."""
     tx1, ty1 = translation(C1)
     tx2, ty2 = translation(C2)
     s1, c1 = sp.sin(C1[2]), sp.cos(C1[2])
@@ -76,7 +76,7 @@ K = sp.Matrix(
 
 
 def pose_recovery_vectors(T: sp.Matrix) -> tuple[sp.Matrix, sp.Matrix, sp.Matrix]:
-    """The 2-vectors g, h, m of SPEC §9 from any tensor ``T`` (8x1)."""
+    """The 2-vectors g, h, m of theory §9 from any tensor ``T`` (8x1)."""
     t111, t112, t121, t122, t211, t212, t221, t222 = T
     g = sp.Rational(1, 2) * sp.Matrix(
         [t111 - t122 + t212 + t221, t112 + t121 + t222 - t211]
@@ -91,7 +91,7 @@ def pose_recovery_vectors(T: sp.Matrix) -> tuple[sp.Matrix, sp.Matrix, sp.Matrix
 
 
 def verify() -> dict[str, str]:
-    """Check every claim of SPEC §2-§3 symbolically; return what was proven."""
+    """Check every claim of theory §2-§3 symbolically; return what was proven."""
     T = tensor_from_poses()
     check(T - paper_eq4(), "the determinant construction reproduces eq. (4)")
     check(K * T, "both calibration constraints hold for every pose")
@@ -113,7 +113,7 @@ def verify() -> dict[str, str]:
     tx1 = t1[0]
     check(
         at_target - sp.Matrix([0, -ty1, ty1, 0, 0, tx1, -tx1, 0]),
-        "value of T at the target (SPEC §3)",
+        "value of T at the target (theory §3)",
     )
     return {
         "eq4": "determinant construction = eq. (4) as printed",

@@ -13,7 +13,7 @@ def rng() -> np.random.Generator:
 
 
 def tensor_oracle(c1, c2) -> np.ndarray:
-    """Eq. (4) of the paper typed in by hand (SPEC §2): an oracle independent of the
+    """Eq. (4) of the paper typed in by hand (theory §2): an oracle independent of the
     sympy derivation and of the generated code."""
     x1, y1, p1 = c1
     x2, y2, p2 = c2
@@ -35,5 +35,7 @@ def tensor_oracle(c1, c2) -> np.ndarray:
     )
 
 
-#: The five scene points of SPEC §10.
-SPEC_POINTS = np.array([[2.0, 3.0], [-1.5, 4.0], [3.0, -2.0], [-4.0, -1.0], [0.5, 5.0]])
+#: The five scene points of theory §10.
+THEORY_POINTS = np.array(
+    [[2.0, 3.0], [-1.5, 4.0], [3.0, -2.0], [-4.0, -1.0], [0.5, 5.0]]
+)

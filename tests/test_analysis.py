@@ -154,7 +154,7 @@ def test_printed_d21_with_true_phi1_fails():
     assert not a.passed
     failed = {v.key for v in a.verdicts if not v.passed}
     assert {"run.regulation", "ib.reaching", "ib.lyapunov"} <= failed
-    # SPEC E2: the printed sign ends 0.19-0.82 m from the target.
+    # theory E2: the printed sign ends 0.19-0.82 m from the target.
     assert 15 < a.verdict("run.regulation").numbers["position_error_cm"] < 85
     assert a.verdict("ib.lyapunov").numbers["net_change_in_V_band_units"] > 10
 
@@ -222,7 +222,7 @@ def test_observability_drops_where_spec_says():
 
 
 def test_observability_drop_at_random_states(rng):
-    """SPEC §6 as a property: stationary, y1 = 0 or cos phi1 = 0 gives rank 2, and
+    """theory §6 as a property: stationary, y1 = 0 or cos phi1 = 0 gives rank 2, and
     moving camera 1 off that set restores rank 3."""
     for _ in range(20):
         x = np.array([*rng.uniform(-1.5, -0.2, 2), rng.uniform(-1, 1)])

@@ -19,8 +19,8 @@ from tt1d_ctrl.campaigns.campaign import (
     load_sweep,
     plan_runs,
     run_campaign,
-    summarize_campaign,
 )
+from tt1d_ctrl.campaigns.summary import summarize_campaign
 from tt1d_ctrl.cli.main import main
 from tt1d_ctrl.sim.bearing_sensor import CentreError
 from tt1d_ctrl.sim.scenario_io import load_scenario

@@ -1,4 +1,4 @@
-"""Camera models against cv2.omnidir, a ray-traced mirror and the SPEC §1 bearings."""
+"""Camera models against cv2.omnidir, a ray-traced mirror and the theory §1 bearings."""
 
 from __future__ import annotations
 
@@ -106,7 +106,7 @@ def test_default_mount_reproduces_a_ray_traced_mirror(rng):
 
 
 def test_mirror_sign_is_handled_not_assumed(rng):
-    # Bearings from the mirrored image agree with SPEC §1 only with mirrored=True;
+    # Bearings from the mirrored image agree with theory §1 only with mirrored=True;
     # reading the same pixels as a direct image flips their sign.
     cam = OmniCamera()
     P = np.column_stack((rng.uniform(-4, 4, (100, 2)), rng.uniform(0.5, 1.5, 100)))
@@ -202,7 +202,7 @@ def test_perspective_bearings_and_field_of_view(rng):
     np.testing.assert_array_equal(vis, in_fov)
     assert 0 < vis.sum() < len(P)  # some landmarks leave the field of view
     np.testing.assert_allclose(cam.bearing(uv[vis]), theta[vis], rtol=0, atol=1e-12)
-    # p = (u_n, 1) is proportional to (q_x, q_y), SPEC §1
+    # p = (u_n, 1) is proportional to (q_x, q_y), theory §1
     p = cam.points_1d(uv[vis])
     np.testing.assert_allclose(p[:, 0], np.tan(theta[vis]), rtol=1e-12, atol=1e-12)
     assert cam.horizontal_fov == pytest.approx(2 * np.arctan(400 / 400), abs=0.01)

@@ -14,8 +14,8 @@ from tt1d_ctrl.campaigns.campaign import (
     load_sweep,
     plan_runs,
     run_campaign,
-    summarize_campaign,
 )
+from tt1d_ctrl.campaigns.summary import summarize_campaign
 from tt1d_ctrl.cli.main import main
 from tt1d_ctrl.sim.simulation import simulate
 

@@ -93,7 +93,7 @@ def test_paper_scenario_converges_with_bearing_noise(scheme):
     laws (8) and (9) cannot remove (sign(s2 xi1) flips with xi1 on the cycle). Measured
     on the same seeds: with 0.1 deg noise 1 run ends 2.27 cm away, with 0.01 deg the
     worst ends 1.82 cm; exact reference views (no noise in cameras 1 and 3) or a fit
-    with camera 1's part of the tensor known (no near-target degeneracy, SPEC E12)
+    with camera 1's part of the tensor known (no near-target degeneracy, theory E12)
     leave 1-4 runs above 2 cm. Of the gains (k_v, k_omega, kappa, lambda,
     lambda_omega, T_N, switch_det) tried one at a time, only k_omega = 0.8 leaves no
     run above 2 cm, and it loses 81 of the 1000 starts of sims/sweep_ib.toml; the
@@ -149,8 +149,8 @@ def test_paper_scenario_converges_with_outliers(scheme, outliers, share):
 GRID = list(itertools.product([-0.8, -0.3, 0.3, 0.8], [-2.0, -1.2], [-30, 0, 30]))
 
 # Noise-free IB failures, measured (final distance, heading error). They come in mirror
-# pairs (x, phi) -> (-x, -phi). Every one satisfies the sign condition of SPEC §4 at the
-# start; they fail because the heading sweeps through +-90 deg on the way, where
+# pairs (x, phi) -> (-x, -phi). Every one satisfies the sign condition of theory §4 at
+# the start; they fail because the heading sweeps through +-90 deg on the way, where
 # T121 = ty1 cos(phi2) + tx2 sin(phi1) changes sign and the normalised outputs flip
 # (T121 < 0 from 6-8 s on, where the run now stops with that message; for
 # (-+0.8, -2, 0) min T121 = 0.11 at phi2 = -+87 deg and the commutation never
@@ -185,7 +185,10 @@ def _grid_params(failures: dict[tuple[float, float, int], str]) -> list:
 
 
 def _in_front(x: float, y: float, phi: float) -> bool:
-    """SPEC §4 sign condition at the start (camera 1 = start view): ty1 cos phi2 > 0."""
+    """The sign condition of theory §4 at the start (camera 1 = start view).
+
+    ``ty1 cos phi2 > 0``.
+    """
     return sign_condition((x, y, phi), (x, y, phi)) > 0
 
 
@@ -312,7 +315,7 @@ PB_DECAY = PB.with_overrides(
 
 
 def test_pb_tracking_error_decays_at_designed_rate():
-    # SPEC §7: law (13) applied to the Euler model (2) gives
+    # theory §7: law (13) applied to the Euler model (2) gives
     # xi_{k+1} = (1 - k Ts) xi_k + d_k exactly, d_k = x_d,k + Ts x_d'(t_k) - x_d,k+1
     # being the reference's own Euler defect (|d_k| <= 0.62 mm here). The filter
     # predicts with (2) and its updates correct the exact-flow plant's departure from
@@ -399,7 +402,7 @@ def test_pb_filter_is_consistent_while_tracking():
     # tensor determined) measured: grand mean 3.1, 95 % of the steps inside the band.
     # Not asserted: steps 0-4 have NEES 0 (the prior is the true start, as the paper
     # measured it) and from step 71 on the robot stands at the target, the tensor is
-    # undetermined there (SPEC §8), the filter only predicts and grows conservative.
+    # undetermined there (theory §8), the filter only predicts and grows conservative.
     nees = np.array([run(PB.with_overrides(seed=s)).nees for s in NEES_SEEDS])
     tracking = nees[:, 5:71]
     assert np.isfinite(tracking).all()

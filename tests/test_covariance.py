@@ -29,7 +29,7 @@ def test_predicted_std_matches_monte_carlo(rng, c2, high):
     # 400 trials: the Monte Carlo std of each element is known to about 3.5 %
     # (1/sqrt(2 * 400)); first-order theory plus the residual-based noise estimate
     # agree within 25 % at well-conditioned poses (measured worst 20 %): factor 1.35.
-    # 3.6 cm from the target the system is nearly degenerate (SPEC §8) and the
+    # 3.6 cm from the target the system is nearly degenerate (theory §8) and the
     # prediction is conservative for N211, N212, N221 (measured 1.24-1.39x): allow
     # 1.55 above, never more than 1.35 below.
     pts = rng.uniform(-4.0, 4.0, (60, 2))

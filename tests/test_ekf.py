@@ -1,10 +1,10 @@
-"""Tests of tt1d_ctrl.filters.ekf: the camera-2 pose EKF/UKF (SPEC §5, §6, §9)."""
+"""Tests of tt1d_ctrl.filters.ekf: the camera-2 pose EKF/UKF (theory §5, §6, §9)."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import SPEC_POINTS, tensor_oracle
+from conftest import THEORY_POINTS, tensor_oracle
 from filterpy.kalman import KalmanFilter
 from scipy.stats import chi2
 
@@ -17,7 +17,7 @@ from tt1d_ctrl.geometry.tensor import tensor_from_poses
 C1 = np.array([-0.6, -1.8, 0.0])
 TS, ELL = 0.5, 0.1
 Q = np.diag([0.005**2, 0.005**2, np.deg2rad(0.5) ** 2])
-R = 0.01**2 * np.eye(3)  # SPEC §7: noise 0.01 on N
+R = 0.01**2 * np.eye(3)  # theory §7: noise 0.01 on N
 P0 = np.diag([0.05**2, 0.05**2, np.deg2rad(3.0) ** 2])
 X0 = np.array([1.0, -2.2, 0.35])
 
@@ -27,7 +27,7 @@ def params(**kw) -> FilterParams:
     return FilterParams(**(base | kw))
 
 
-# Independent numpy model, typed in from SPEC §1, §5 and §6 (eq. (11)).
+# Independent numpy model, typed in from theory §1, §5 and §6 (eq. (11)).
 def f_ref(x, u):
     s, c = np.sin(x[2]), np.cos(x[2])
     v, w = u
@@ -274,7 +274,7 @@ def test_initial_belief_from_tensor():
         flipped.x, [*c2[:2], c2[2] - np.pi], rtol=1e-9, atol=1e-9
     )
     # Bearings settle it by cheirality instead (scale from |C1| of the prior).
-    theta = tuple(bearings(c, SPEC_POINTS) for c in (c1, c2, np.zeros(3)))
+    theta = tuple(bearings(c, THEORY_POINTS) for c in (c1, c2, np.zeros(3)))
     b = initial_belief_from_tensor(3.0 * T, c1, R, theta=theta)
     np.testing.assert_allclose(b.x, c2, rtol=1e-9, atol=1e-9)
     with pytest.raises(ValueError, match="modulo pi"):

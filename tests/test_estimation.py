@@ -1,4 +1,4 @@
-"""Tests of tt1d_ctrl.geometry.estimation: SPEC §8 and the §10 test vectors."""
+"""Tests of tt1d_ctrl.geometry.estimation: theory §8 and the §10 test vectors."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ import json
 
 import numpy as np
 import pytest
-from conftest import SPEC_POINTS, tensor_oracle
+from conftest import THEORY_POINTS, tensor_oracle
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
@@ -23,7 +23,7 @@ from tt1d_ctrl.geometry.estimation import (
 ORIGIN = (0.0, 0.0, 0.0)
 DEG = np.pi / 180.0
 
-# SPEC §10, angles in rad. Bearings of SPEC_POINTS in cameras 1, 2 and 3.
+# theory §10, angles in rad. Bearings of THEORY_POINTS in cameras 1, 2 and 3.
 THETA3 = [0.588003, -0.358771, 2.158799, -1.815775, 0.099669]
 VECTORS = {
     "A": dict(
@@ -83,7 +83,7 @@ VECTORS = {
 def scene(rng, n, sigma=0.0, box=3.0, heading=np.pi, points=6.0, good=False):
     """Random cameras 1, 2 (positions in a box, headings uniform) and n points.
 
-    ``good`` rejects configurations near a degeneracy (SPEC §8) or with a small
+    ``good`` rejects configurations near a degeneracy (theory §8) or with a small
     normaliser, for tests of statistics that are not about those cases.
     """
     while True:
@@ -104,7 +104,7 @@ def scene(rng, n, sigma=0.0, box=3.0, heading=np.pi, points=6.0, good=False):
 @pytest.mark.parametrize("name", sorted(VECTORS))
 def test_spec_vectors_bearings_and_tensor(name):
     v = VECTORS[name]
-    th = [bearings(c, SPEC_POINTS) for c in (v["c1"], v["c2"], ORIGIN)]
+    th = [bearings(c, THEORY_POINTS) for c in (v["c1"], v["c2"], ORIGIN)]
     # The listed values have 6 decimals: rounding error <= 5e-7.
     for got, listed in zip(th, (v["theta1"], v["theta2"], THETA3), strict=True):
         np.testing.assert_allclose(got, listed, rtol=0, atol=1e-6)
@@ -117,11 +117,11 @@ def test_spec_vectors_bearings_and_tensor(name):
 @pytest.mark.parametrize("name", ["A", "C"])
 def test_spec_vectors_estimate_recovers_N(name):
     v = VECTORS[name]
-    th = [bearings(c, SPEC_POINTS) for c in (v["c1"], v["c2"], ORIGIN)]
+    th = [bearings(c, THEORY_POINTS) for c in (v["c1"], v["c2"], ORIGIN)]
     est = estimate_tensor(*th)
     T = tensor_oracle(v["c1"], v["c2"])
     assert est.null_space_dim == 1 and est.degeneracy is None
-    # Noise-free 5-point minimal solve: observed error 2e-13 (SPEC §8: <= 3e-11).
+    # Noise-free 5-point minimal solve: observed error 2e-13 (theory §8: <= 3e-11).
     np.testing.assert_allclose(est.normalized, T / T[2], rtol=1e-10, atol=1e-10)
     if v["N"] is not None:  # listed to 6 decimals
         np.testing.assert_allclose(est.normalized, v["N"], rtol=0, atol=1e-6)
@@ -129,11 +129,11 @@ def test_spec_vectors_estimate_recovers_N(name):
 
 def test_spec_vector_B_target_is_degenerate_but_ib_quantities_survive():
     v = VECTORS["B"]
-    th = [bearings(c, SPEC_POINTS) for c in (v["c1"], v["c2"], ORIGIN)]
+    th = [bearings(c, THEORY_POINTS) for c in (v["c1"], v["c2"], ORIGIN)]
     est = estimate_tensor(*th)
     assert est.null_space_dim == 2 and est.degeneracy == "camera2_at_target"
     N = est.normalized
-    # xi1 = N112 + 1, xi2 = N212 + N221 and N122 = tan(phi2) = 0 are exact (SPEC §8);
+    # xi1 = N112 + 1, xi2 = N212 + N221 and N122 = tan(phi2) = 0 are exact (theory §8);
     # exact algebra on an SVD null vector: 1e-12.
     np.testing.assert_allclose([N[1] + 1, N[5] + N[6], N[3]], 0, rtol=0, atol=1e-12)
     with pytest.raises(DegenerateGeometryError, match="dimension 2"):
@@ -147,7 +147,7 @@ def test_exact_recovery_noise_free(rng, calibrated, n):
         est = estimate_tensor(*th, calibrated=calibrated)
         T = tensor_oracle(c1, c2)
         assert est.null_space_dim == 1 and est.degeneracy is None
-        # Minimal noise-free solves: observed <= 3e-12 (SPEC §8: 3e-11); 1e-9 leaves
+        # Minimal noise-free solves: observed <= 3e-12 (theory §8: 3e-11); 1e-9 leaves
         # room for the worst-conditioned random draws (|T121|/|T| >= 0.05).
         np.testing.assert_allclose(est.normalized, T / T[2], rtol=1e-9, atol=1e-9)
         # Residuals of exact data are round-off.
@@ -196,7 +196,7 @@ def test_trifocal_constraint_residual_vanishes(c1, c2, pts):
         np.c_[np.sin(t), np.cos(t)] for t in (bearings(c, P) for c in (c1, c2, ORIGIN))
     ]
     rows = trifocal_rows(*p)
-    # Unit points: the residual is round-off on |T| (SPEC §1: 2.8e-16 on unit T);
+    # Unit points: the residual is round-off on |T| (theory §1: 2.8e-16 on unit T);
     # the desired value is 0, so rtol plays no part.
     np.testing.assert_allclose(
         rows @ T, 0, rtol=0, atol=1e-13 * (1 + np.linalg.norm(T))
@@ -291,8 +291,8 @@ def test_sampson_error_is_half_normal_under_bearing_noise(rng):
     np.testing.assert_allclose(np.percentile(errs, 95), 1.960, rtol=0.1, atol=0)
 
 
-#: SPEC §8 table: (calibrated, n, sigma in deg) -> median of max|N_est - N_true|.
-SPEC_MEDIANS = {
+#: theory §8 table: (calibrated, n, sigma in deg) -> median of max|N_est - N_true|.
+THEORY_MEDIANS = {
     (True, 8, 0.5): 0.073,
     (True, 20, 0.5): 0.030,
     (True, 50, 1.0): 0.032,
@@ -304,7 +304,7 @@ SPEC_MEDIANS = {
 
 def test_noise_statistics_match_spec_table(rng):
     medians = {}
-    for (calibrated, n, sigma), spec in SPEC_MEDIANS.items():
+    for (calibrated, n, sigma), spec in THEORY_MEDIANS.items():
         errs = []
         for _ in range(300):
             c1, c2, th = scene(rng, n, sigma * DEG, heading=0.6, points=5.0)
@@ -312,12 +312,12 @@ def test_noise_statistics_match_spec_table(rng):
             est = estimate_tensor(*th, calibrated=calibrated)
             errs.append(np.abs(est.normalized - T / T[2]).max())
         medians[calibrated, n, sigma] = med = float(np.median(errs))
-        # SPEC does not state its random configurations; with ours (cameras in a 6 m
-        # box, headings within ±0.6 rad, points in a 10 m box) the medians come out
+        # theory §10 does not state its random configurations; with ours (cameras in a
+        # 6 m box, headings within ±0.6 rad, points in a 10 m box) the medians come out
         # at 1.1-1.4 times the table. A factor 2 either way is the bound.
         assert spec / 2 < med < 2 * spec, (calibrated, n, sigma, med, spec)
-    # The calibrated method is the better one at every row (SPEC §8).
-    for _, n, sigma in SPEC_MEDIANS:
+    # The calibrated method is the better one at every row (theory §8).
+    for _, n, sigma in THEORY_MEDIANS:
         assert medians[True, n, sigma] < medians[False, n, sigma]
 
 
@@ -389,7 +389,7 @@ def test_camera2_at_camera1_is_detected(rng, calibrated):
     th[1] = th[0]  # C2 = C1
     est = estimate_tensor(*th, calibrated=calibrated)
     assert est.null_space_dim == 2 and est.degeneracy == "camera2_at_camera1"
-    # xi1 = 1 is still determined (SPEC §8), exact algebra.
+    # xi1 = 1 is still determined (theory §8), exact algebra.
     np.testing.assert_allclose(est.normalized[1] + 1, 1, rtol=0, atol=1e-12)
     with pytest.raises(DegenerateGeometryError, match="camera2_at_camera1"):
         estimate_tensor(*th, calibrated=calibrated, strict=True)
@@ -420,7 +420,8 @@ def test_near_degenerate_noisy_data_is_not_flagged(rng):
 
 
 def test_normalized_raises_instead_of_nan_when_T121_vanishes(rng):
-    # phi1 = 0 and phi2 = pi/2 give T121 = ty1 cos(phi2) + tx2 sin(phi1) = 0 (SPEC §2).
+    # phi1 = 0 and phi2 = pi/2 give T121 = ty1 cos(phi2) + tx2 sin(phi1) = 0
+    # (theory §2).
     c1, c2 = (0.7, -2.0, 0.0), (0.5, -1.0, np.pi / 2)
     P = rng.uniform(-6, 6, (20, 2))
     est = estimate_tensor(*[bearings(c, P) for c in (c1, c2, ORIGIN)])

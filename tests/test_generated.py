@@ -2,7 +2,7 @@
 
 * freshness: the committed files are what ``derivations.generate`` prints now;
 * every spec of every derivation module, lambdified from sympy, against ``evaluate``;
-* the SPEC §10 test vectors;
+* the theory §10 test vectors;
 * every Jacobian and rate against central finite differences along the exact flow;
 * the exact flow against a high-accuracy ODE solver;
 * the IO-linearising law, the observability rank conditions, the singular sets;
@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import sympy as sp
-from conftest import SPEC_POINTS
+from conftest import THEORY_POINTS
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
@@ -31,7 +31,7 @@ from tt1d_ctrl.geometry.tensor import tensor_from_poses, trifocal_residuals
 ROOT = Path(__file__).resolve().parents[1]
 DEG = np.pi / 180.0
 ORIGIN = np.zeros(3)
-#: Output selector xi = L T (before normalisation), SPEC §2.
+#: Output selector xi = L T (before normalisation), theory §2.
 L = np.array([[0, 1, 1, 0, 0, 0, 0, 0], [0, 0, 0, 0, 0, 1, 1, 0]], dtype=float)
 #: Central-difference step. Truncation error h^2 |f'''| / 6 ~ 2e-11 and round-off
 #: eps |f| / h ~ 2e-11 for the O(1..10) functions here: both five decades below the
@@ -44,7 +44,7 @@ H_FD = 1e-5
 
 
 def translation(c):
-    """t = -R(phi)^T (x, y), SPEC §1 (typed in, independent of the package)."""
+    """t = -R(phi)^T (x, y), theory §1 (typed in, independent of the package)."""
     return -rotation(c[2]).T @ np.asarray(c[:2], dtype=float)
 
 
@@ -204,7 +204,7 @@ def test_generated_matches_lambdified_sympy(specs, name, rng):
 
 
 # ----------------------------------------------------------------------------------
-# SPEC §10 test vectors (printed to 6 decimals: rounding <= 5e-7)
+# theory §10 test vectors (printed to 6 decimals: rounding <= 5e-7)
 
 VECTORS = {
     "A": dict(
@@ -273,7 +273,7 @@ def test_spec_vectors(name):
         np.testing.assert_allclose(translation(c2), v["t2"], **tol)
     (T,) = evaluate("tensor_from_poses", c1, c2)
     np.testing.assert_allclose(T, v["T"], **tol)
-    T_N = T[2]  # D of SPEC §10: corrected (6), ell = 0, T_N = metric T121
+    T_N = T[2]  # D of theory §10: corrected (6), ell = 0, T_N = metric T121
     N = T / T_N
     if "N" in v:
         np.testing.assert_allclose(N, v["N"], **tol)
@@ -291,8 +291,8 @@ def test_spec_vectors(name):
 
 
 def test_spec_vector_theta_hand_check():
-    # SPEC §10 quick check: camera 3 sees (2, 3) at atan2(2, 3), (3, -2) at 2.158799.
-    th = bearings(ORIGIN, SPEC_POINTS)
+    # theory §10 quick check: camera 3 sees (2, 3) at atan2(2, 3), (3, -2) at 2.158799.
+    th = bearings(ORIGIN, THEORY_POINTS)
     np.testing.assert_allclose(th[[0, 2]], [0.588003, 2.158799], rtol=0, atol=5e-7)
 
 
@@ -347,7 +347,7 @@ def test_D_A_is_the_rate_of_xi_for_a_constant_normaliser(rng):
         D_A_poses, _, det_A, _ = evaluate("decoupling_from_poses", c1, c2, T_N, ell)
         np.testing.assert_allclose(D_A @ u, fd, **FD)
         np.testing.assert_allclose(D_A_poses @ u, fd, **FD)
-        # det D_A = -(ell + ty2) / T_N^2 (SPEC §4): exact algebra.
+        # det D_A = -(ell + ty2) / T_N^2 (theory §4): exact algebra.
         ty2 = translation(c2)[1]
         for det in (np.linalg.det(D_A), det_A[0]):
             np.testing.assert_allclose(
@@ -366,7 +366,7 @@ def test_D_B_is_the_rate_of_xi_for_the_current_T121(rng):
         _, D_B_poses, _, det_B = evaluate("decoupling_from_poses", c1, c2, 1.0, ell)
         np.testing.assert_allclose(D_B @ u, fd, **FD)
         np.testing.assert_allclose(D_B_poses @ u, fd, **FD)
-        # det D_B = ty1 (y2 - ell cos phi2) / T121^3 (SPEC §4); |T121| >= 0.3 keeps
+        # det D_B = ty1 (y2 - ell cos phi2) / T121^3 (theory §4); |T121| >= 0.3 keeps
         # the values O(100) at most: exact algebra.
         want = translation(c1)[1] * (c2[1] - ell * np.cos(c2[2])) / T[2] ** 3
         for det in (np.linalg.det(D_B), det_B[0]):
@@ -418,7 +418,7 @@ def test_exact_flow_matches_ode_solution(rng, omega, dt):
 
 
 # ----------------------------------------------------------------------------------
-# IO linearisation (SPEC §7)
+# IO linearisation (theory §7)
 
 
 def test_io_linearization(rng):
@@ -446,7 +446,7 @@ def test_io_linearization(rng):
 
 
 # ----------------------------------------------------------------------------------
-# observability (SPEC §6)
+# observability (theory §6)
 
 #: Numerical rank: singular values above 1e-10 times the largest. Rank-deficient
 #: cases give ~1e-16 (round-off); full-rank random states gave >= 7e-4 (500 states,
@@ -502,7 +502,7 @@ def test_observability_rank_drops_when_stationary():
 
 
 def test_metric_observability_at_cos_phi2_zero():
-    # SPEC §6: phi1 = 0, phi2 = pi/2; normalised H is undefined there (T121 = 0).
+    # theory §6: phi1 = 0, phi2 = pi/2; normalised H is undefined there (T121 = 0).
     c1 = np.array([0.5, -2.0, 0.0])
     x = np.array([0.3, -1.0, np.pi / 2])
     assert observability(x, [0.0, 0.0], c1)[1] == 2
@@ -510,7 +510,7 @@ def test_metric_observability_at_cos_phi2_zero():
 
 
 # ----------------------------------------------------------------------------------
-# singular sets and erratum E2 (SPEC §4)
+# singular sets and erratum E2 (theory §4)
 
 
 def test_det_D_A_vanishes_on_the_line_ty2_minus_ell(rng):
@@ -534,13 +534,13 @@ def test_printed_D21_sign_erratum_E2(rng):
         T_N = rng.uniform(0.5, 2)
         N = tensor_from_poses(c1, c2) / T_N
         _, D_A, _, D_paper = evaluate("ib_terms", N, c1[2], T_N, 0.0)
-        # SPEC §4: D_A - D_(6) = [[0, 0], [2 s1 / T_N, 0]] at ell = 0. Exact algebra.
+        # theory §4: D_A - D_(6) = [[0, 0], [2 s1 / T_N, 0]] at ell = 0. Exact algebra.
         want = np.array([[0.0, 0.0], [2 * np.sin(c1[2]) / T_N, 0.0]])
         np.testing.assert_allclose(D_A - D_paper, want, rtol=1e-12, atol=1e-12)
 
 
 def test_D_A_and_D_B_coincide_at_xi_zero(rng):
-    # SPEC §4: at x2 = y2 = 0 (xi = 0) with T_N = T121, for any phi2 and ell.
+    # theory §4: at x2 = y2 = 0 (xi = 0) with T_N = T121, for any phi2 and ell.
     c1 = np.array([0.5, -2.0, 0.3])
     for _ in range(10):
         c2 = np.array([0.0, 0.0, rng.uniform(-1.2, 1.2)])
@@ -579,7 +579,7 @@ def test_trifocal_constraint_in_any_global_frame(c1, c2, c3, pts):
     assume(all(_far(c, P) for c in (c1, c2, c3)))
     T = tensor_from_poses(_relative(c3, c1), _relative(c3, c2))
     res = trifocal_residuals(T, *(bearings(c, P) for c in (c1, c2, c3)))
-    # Unit 1D points: the residual is round-off on |T| (SPEC §1: 2.8e-16 on unit T).
+    # Unit 1D points: the residual is round-off on |T| (theory §1: 2.8e-16 on unit T).
     np.testing.assert_allclose(res, 0, rtol=0, atol=1e-12 * np.linalg.norm(T))
 
 
@@ -613,7 +613,7 @@ def test_normalised_tensor_is_invariant_to_the_scene_scale(c1, c2, s):
 @PROPERTY
 @given(c1=pose, c2=pose)
 def test_xi_is_camera2_position_rotated(c1, c2):
-    # SPEC §2: (xi2, xi1) = R(phi1) t2 = -R(phi1 - phi2) C2 (metric), so |xi| is the
+    # theory §2: (xi2, xi1) = R(phi1) t2 = -R(phi1 - phi2) C2 (metric), so |xi| is the
     # distance of camera 2 to the target for any headings.
     c1, c2 = np.array(c1), np.array(c2)
     xi = L @ tensor_from_poses(c1, c2)
@@ -625,7 +625,7 @@ def test_xi_is_camera2_position_rotated(c1, c2):
 @PROPERTY
 @given(c1=pose, phi2=st.floats(-1.5, 1.5))
 def test_tensor_at_the_target_position_any_heading(c1, phi2):
-    # SPEC §3: at x2 = y2 = 0, T = ty1 (s2, -c2, c2, s2, 0...) + tx1 (0..., -s2, c2,
+    # theory §3: at x2 = y2 = 0, T = ty1 (s2, -c2, c2, s2, 0...) + tx1 (0..., -s2, c2,
     # -c2, -s2); xi = 0, N112 = -1 and N122 = N111 = tan phi2.
     c1 = np.array(c1)
     tx1, ty1 = translation(c1)

@@ -1,10 +1,10 @@
-"""Tests of tt1d_ctrl.geometry.recovery: poses from a calibrated tensor (SPEC §9)."""
+"""Tests of tt1d_ctrl.geometry.recovery: poses from a calibrated tensor (theory §9)."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import SPEC_POINTS, tensor_oracle
+from conftest import THEORY_POINTS, tensor_oracle
 
 from tt1d_ctrl.conventions import bearings, wrap_angle
 from tt1d_ctrl.errors import DegenerateGeometryError
@@ -52,7 +52,7 @@ def test_all_16_candidates_reproduce_plus_minus_T(rng):
             Tc = tensor_oracle((*c.c1, c.phi1), (*c.c2, c.phi2))
             Tc = Tc / np.linalg.norm(Tc)
             sign = np.sign(Tc @ u)
-            # Exact algebra (SPEC §9: all 16 reproduce ±T to 1.8e-15).
+            # Exact algebra (theory §9: all 16 reproduce ±T to 1.8e-15).
             np.testing.assert_allclose(sign * Tc, u, rtol=1e-12, atol=1e-12)
             # |C1| = |h| = 1 by construction of the unit: round-off.
             np.testing.assert_allclose(np.hypot(*c.c1), 1.0, rtol=1e-12, atol=1e-12)
@@ -72,10 +72,10 @@ def test_cheirality_keeps_the_truth_and_a_prior_picks_it(rng):
             assert {c.root for c in rec.candidates} == {1, -1}
         else:  # unique survivor: the truth
             assert len(rec.candidates) == 1 and is_pose(rec, c1, c2)
-        # A known camera 1 (SPEC §6) in metres resolves the genuine ambiguity.
+        # A known camera 1 (theory §6) in metres resolves the genuine ambiguity.
         with_prior = recover_poses(T, *th, prior=PosePrior(c1=c1))
         assert with_prior.selected_by == "prior" and is_pose(with_prior, c1, c2)
-    # SPEC §9: the ± root survives in 46 of 2000 configurations (2.3%).
+    # theory §9: the ± root survives in 46 of 2000 configurations (2.3%).
     assert 0 < ambiguous < 0.08 * trials
 
 
@@ -95,7 +95,7 @@ def test_prior_without_bearings_picks_the_truth(rng):
     ids=["A", "C"],
 )
 def test_spec_vectors_recover_their_poses(c1, c2):
-    th = [bearings(c, SPEC_POINTS) for c in (c1, c2, ORIGIN)]
+    th = [bearings(c, THEORY_POINTS) for c in (c1, c2, ORIGIN)]
     rec = recover_poses(estimate_tensor(*th), *th)
     metric = rec.scaled(c1_distance=float(np.hypot(*c1[:2])))
     # Noise-free 5-point estimate (error ~1e-13) then closed-form recovery.
@@ -135,12 +135,12 @@ def test_scaled_applies_one_metric_length(rng):
             rec.scaled(**bad)
 
 
-#: SPEC §9 table: sigma (deg) -> (median, 95th percentile) of heading error and of
+#: theory §9 table: sigma (deg) -> (median, 95th percentile) of heading error and of
 #: the direction error of C1, C2, in degrees (upper ends of the stated ranges).
-SPEC_PIPELINE = {0.5: ((0.18, 1.3), (0.40, 1.54)), 1.0: ((0.35, 2.4), (0.75, 3.1))}
+THEORY_PIPELINE = {0.5: ((0.18, 1.3), (0.40, 1.54)), 1.0: ((0.35, 2.4), (0.75, 3.1))}
 
 
-@pytest.mark.parametrize("sigma", sorted(SPEC_PIPELINE))
+@pytest.mark.parametrize("sigma", sorted(THEORY_PIPELINE))
 def test_noisy_pipeline_matches_spec_table(rng, sigma):
     heading_err, direction_err = [], []
     for _ in range(300):
@@ -153,10 +153,10 @@ def test_noisy_pipeline_matches_spec_table(rng, sigma):
                 wrap_angle(np.arctan2(*got[::-1]) - np.arctan2(*true[1::-1]))
             )
     for errs, (median, p95) in zip(
-        (heading_err, direction_err), SPEC_PIPELINE[sigma], strict=True
+        (heading_err, direction_err), THEORY_PIPELINE[sigma], strict=True
     ):
         errs = np.abs(np.rad2deg(errs))
-        # SPEC does not state its random configurations; ours are the SPEC §8 ones of
+        # theory §10 does not state its random configurations; ours are the §8 ones of
         # test_estimation. Medians within a factor 2 of the table, 95th percentiles
         # (tail of near-degenerate draws) within a factor 3.
         assert median / 2 < np.median(errs) < 2 * median
@@ -179,7 +179,7 @@ def test_degenerate_tensors_raise_instead_of_nan(rng):
 
 def test_arbitrary_tensors_give_finite_candidates(rng):
     # Random 8-vectors violate (K1), (K2) and often give circles that do not meet:
-    # beta is clipped to 0 and the two roots merge (SPEC §9). No NaN, no warning.
+    # beta is clipped to 0 and the two roots merge (theory §9). No NaN, no warning.
     merged = 0
     for _ in range(200):
         rec = recover_poses(

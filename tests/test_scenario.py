@@ -92,7 +92,8 @@ def test_units_converted_to_si_and_radians(scheme):
 
 
 def test_paper_ib_start_is_the_papers_start():
-    # The paper's image-based experiment starts at (-0.55, -1.35, -35 deg): SPEC §10 A.
+    # The paper's image-based experiment starts at (-0.55, -1.35, -35 deg):
+    # theory §10 A.
     sc = load_scenario(FILES["ib"])
     assert sc.robot.x0 == pytest.approx((-0.55, -1.35, math.radians(-35.0)), rel=1e-15)
     assert sc.robot.x0[2] == pytest.approx(-0.6108652381980153, rel=1e-15)

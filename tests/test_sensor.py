@@ -100,7 +100,7 @@ def test_meter_determines_and_gates_along_a_path():
 
 def test_near_degenerate_families():
     # The true tensor at camera 1 is antisymmetric in (i, j) and at the target has
-    # xi = 0 (SPEC §3, §8): both flagged; both measures grow like 0.5-0.6 x the
+    # xi = 0 (theory §3, §8): both flagged; both measures grow like 0.5-0.6 x the
     # distance in metres here, so 10 cm away neither is.
     target = np.array([0.0, 0.0, 0.3])
     heading = np.array([-math.sin(C1[2]), math.cos(C1[2]), 0.0])

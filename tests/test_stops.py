@@ -57,7 +57,7 @@ def test_cli_reports_the_stop(tmp_path, capsys):
 
 def test_ib_stops_when_the_tensor_is_never_determined():
     # Starting at the target with camera 1 = the start view, cameras 1 and 3 coincide:
-    # every estimate stays undetermined (SPEC §8), so the references can never start.
+    # every estimate stays undetermined (theory §8), so the references can never start.
     # The run drives straight ahead at bootstrap_v until tau and stops there.
     sc = load_scenario(SIMS / "paper_ib.toml").with_overrides(robot__x0=(0.0, 0.0, 0.0))
     res = simulate(sc)
@@ -71,7 +71,7 @@ def test_ib_stops_when_the_tensor_is_never_determined():
 
 def test_cli_warns_when_the_target_is_behind_camera_1(tmp_path, capsys):
     # From (5 m, 5 m, 0): the target lies behind camera 1 (ty1 = -5 m), where the
-    # bounded law (8) drives the wrong way (SPEC §4). The run still happens (and
+    # bounded law (8) drives the wrong way (theory §4). The run still happens (and
     # ends metres away); the user is told why first, in one line.
     args = ["simulate", str(SIMS / "paper_ib.toml"), "--x0", "5", "5", "0"]
     assert main([*args, "--out", str(tmp_path / "run"), "--quiet"]) == 0

@@ -147,7 +147,7 @@ def test_tracked_bearings_and_tensor_match_the_truth_within_noise(views, rng):
 
 
 def test_ransac_rejects_the_wrong_matches_once_the_robot_moves(views):
-    # At camera 1 (k = 0) nothing can be verified (SPEC §8); after the robot has
+    # At camera 1 (k = 0) nothing can be verified (theory §8); after the robot has
     # moved, the 1D-TT RANSAC rejects the wrong matches and no correct one.
     r, f1, f3 = views
     tr = FeatureTracker(

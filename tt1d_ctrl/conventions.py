@@ -2,7 +2,7 @@
 
 Every other module of the package takes these conventions from here; the symbolic
 derivations under ``derivations/`` state the same ones in sympy and the tests check
-that the two agree (SPEC §1-§2).
+that the two agree (theory §1-§2).
 
 Frames
 ------
@@ -73,11 +73,11 @@ TENSOR_LABELS: Final = (
 #: Index of each element in the tensor vector, e.g. ``I121 == 2``.
 I111, I112, I121, I122, I211, I212, I221, I222 = range(8)
 
-#: The elements the position-based EKF measures, normalised by T121 (SPEC §6):
+#: The elements the position-based EKF measures, normalised by T121 (theory §6):
 #: ``z = (T122, T211, T111) / T121``.
 MEASURED_ELEMENTS: Final = (I122, I211, I111)
 
-#: Rows ``K`` of the two calibration constraints ``K @ T = 0`` (SPEC §2, erratum E1):
+#: Rows ``K`` of the two calibration constraints ``K @ T = 0`` (theory §2, erratum E1):
 #: ``-T111 + T122 + T212 + T221 = 0`` and ``T112 + T121 + T211 - T222 = 0``.
 CALIBRATION_CONSTRAINTS: Final = np.array(
     [
@@ -238,7 +238,7 @@ def point_to_bearing(p: ArrayLike) -> NDArray[np.float64]:
 
 
 def trifocal_rows(u: ArrayLike, v: ArrayLike, w: ArrayLike) -> NDArray[np.float64]:
-    """Rows ``u_n ⊗ v_n ⊗ w_n`` of the linear system ``A T = 0`` (SPEC §8).
+    """Rows ``u_n ⊗ v_n ⊗ w_n`` of the linear system ``A T = 0`` (theory §8).
 
     Parameters
     ----------

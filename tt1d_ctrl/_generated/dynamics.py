@@ -9,7 +9,7 @@ import casadi as ca
 
 
 def build_tensor_rates():
-    """Element rates T' under eq. (1) from the elements themselves (SPEC §4).
+    """Element rates T' under eq. (1) from the elements themselves (theory §4).
 
     Inputs:
         T: elements (8,) in units of the normaliser

@@ -69,7 +69,7 @@ def build_exact_flow():
 
 
 def build_discrete_model():
-    """Eq. (2) and its Jacobians F = df/dx, G = df/du (SPEC §5).
+    """Eq. (2) and its Jacobians F = df/dx, G = df/du (theory §5).
 
     Inputs:
         x: camera pose (x, y, phi) in m, m, rad

@@ -7,7 +7,7 @@ observability matrix ``O = [H; H F; H F^2]`` (9 x 3) comes from the generated
 against python-control's ``obsv(F, H)`` built from the generated ``discrete_model``
 and ``measurement`` Jacobians.
 
-SPEC §6: ``det H_n = -ty1 y1 cos phi1 / T121^4`` and ``det H = -y1 cos phi1 cos phi2``
+theory §6: ``det H_n = -ty1 y1 cos phi1 / T121^4`` and ``det H = -y1 cos phi1 cos phi2``
 (metric), and ``F = I + n e3^T``. So for a stationary robot the rank drops to 2 at
 ``y1 = 0``, ``cos phi1 = 0`` or ``ty1 = 0`` (normalised), and at ``cos phi2 = 0``
 (metric only); while moving, the ``F`` terms can restore rank 3.
@@ -139,7 +139,7 @@ def trajectory_verdict(rec: RunRecord, obs: dict[str, Array]) -> Verdict:
     k = int(np.argmin(obs["sigma_min"]))
     x = rec.get("x")[k]
     c1 = rec.camera1
-    # ty1 is T121 with camera 2 at the target (SPEC §3).
+    # ty1 is T121 with camera 2 at the target (theory §3).
     ty1 = float(evaluate("tensor_from_poses", c1, np.zeros(3))[0][I121])
     ok = bool(np.all(obs["rank"] == 3)) and float(obs["obsv_max_diff"]) < 1e-9
     return Verdict(
@@ -173,7 +173,7 @@ def trajectory_verdict(rec: RunRecord, obs: dict[str, Array]) -> Verdict:
 
 @dataclass(frozen=True, slots=True)
 class SingularCase:
-    """A configuration of SPEC §6 with the rank it must have.
+    """A configuration of theory §6 with the rank it must have.
 
     ``c1`` camera 1 and ``x`` camera 2 poses (m, m, rad), ``u`` command (m/s,
     rad/s); ``expected`` and ``expected_metric`` ranks (None: normalisation undefined,
@@ -189,9 +189,9 @@ class SingularCase:
     why: str
 
 
-_X2 = (-0.30, -0.90, math.radians(-20.0))  # SPEC §10 A, camera 2
+_X2 = (-0.30, -0.90, math.radians(-20.0))  # theory §10 A, camera 2
 
-#: SPEC §6's rank conditions, as concrete configurations (Ts = 0.5 s, ell = 0.1 m).
+#: theory §6's rank conditions, as concrete configurations (Ts = 0.5 s, ell = 0.1 m).
 SINGULAR_CASES = (
     SingularCase(
         "generic, stationary",
@@ -200,7 +200,7 @@ SINGULAR_CASES = (
         (0.0, 0.0),
         3,
         3,
-        "SPEC §10 A: det H ≠ 0",
+        "theory §10 A: det H ≠ 0",
     ),
     SingularCase(
         "y1 = 0, stationary",
@@ -295,7 +295,7 @@ def singular_cases(Ts: float = 0.5, ell: float = 0.1) -> list[dict[str, Any]]:
 
 
 def singular_cases_verdict(rows: list[dict[str, Any]]) -> Verdict:
-    """``obs.singular_cases``: the rank drops exactly where SPEC §6 says.
+    """``obs.singular_cases``: the rank drops exactly where theory §6 says.
 
     Parameters
     ----------
@@ -311,9 +311,9 @@ def singular_cases_verdict(rows: list[dict[str, Any]]) -> Verdict:
     bad = [r["name"] for r in rows if not r["ok"]]
     return Verdict(
         "obs.singular_cases",
-        "Observability drops where SPEC §6 says it must",
+        "Observability drops where theory §6 says it must",
         not bad,
-        "each configuration of SPEC §6 has the expected rank of the normalised and "
+        "each configuration of theory §6 has the expected rank of the normalised and "
         "metric observability matrices (generated Jacobians)",
         {"cases": len(rows), "mismatches": bad},
         "Stationary: rank 2 at y1 = 0, cos φ1 = 0, ty1 = 0 (normalised) and "

@@ -1,4 +1,4 @@
-"""Stability verdicts of the image-based two-step law (paper §III, SPEC §4).
+"""Stability verdicts of the image-based two-step law (paper §III, theory §4).
 
 From a finished run:
 
@@ -256,7 +256,7 @@ def _commutation(rec: RunRecord) -> Verdict:
         bool(ok),
         criterion,
         numbers,
-        "D is singular on the whole target position (column 2 vanishes, SPEC E4); "
+        "D is singular on the whole target position (column 2 vanishes, theory E4); "
         "the commutation keeps ω bounded there.",
     )
 
@@ -326,6 +326,6 @@ def _orientation_decay(
     }
     detail = (
         "At the target position N122 = tan φ2 and law (9) gives φ2' = -λ_ω tan φ2 "
-        "(SPEC §4), so T122 decays at λ_ω."
+        "(theory §4), so T122 decays at λ_ω."
     )
     return Verdict("ib.orientation_decay", title, bool(ok), crit, numbers, detail), fit

@@ -1,4 +1,4 @@
-"""Stability verdicts of the position-based scheme (paper §IV-B, SPEC §7).
+"""Stability verdicts of the position-based scheme (paper §IV-B, theory §7).
 
 * **error dynamics** ``xi_{k+1} = (1 - k Ts) xi_k`` of law (13): discrete
   eigenvalues from python-control (``ct.ss``, ``poles``), against the decay measured
@@ -209,7 +209,7 @@ def pb_stability(
             "The heading follows the path tangent (eigenvalue 1 - Ts·V/ℓ for speed V; "
             "the lag is largest at the start, where the path leaves at an angle to "
             "the start heading) and is not driven once the reference stops "
-            "(eigenvalue 1): the path must arrive tangent to the y axis (SPEC §7).",
+            "(eigenvalue 1): the path must arrive tangent to the y axis (theory §7).",
         )
     )
     verdicts[0] = _with_measured(verdicts[0], step)
@@ -244,7 +244,7 @@ def error_dynamics_verdict(sc: Scenario, gains: ArrayLike) -> Verdict:
         "Closed-loop error dynamics ξ_{k+1} = (1 - k·Ts) ξ_k of law (13)",
         stable,
         "the discrete eigenvalues 1 - k_i·Ts (python-control poles) lie inside the "
-        "unit circle (0 < k_i·Ts < 2, SPEC E11), and the per-step ratio measured on "
+        "unit circle (0 < k_i·Ts < 2, theory E11), and the per-step ratio measured on "
         f"the true plant is within {STEP_RATIO_ATOL:g} of them",
         {
             "k_1": gains[0],

@@ -11,7 +11,7 @@
   zero dynamics;
 * **estimation** (PB): EKF errors within their ±3σ bounds, NEES against its χ² band;
 * **observability** (:mod:`tt1d_ctrl.analysis.observability`): rank and conditioning of
-  ``[H; HF; HF^2]`` along the run, and the configurations of SPEC §6 where it drops;
+  ``[H; HF; HF^2]`` along the run, and the configurations of theory §6 where it drops;
 * **chattering** (:mod:`tt1d_ctrl.analysis.chattering`, IB): the switching functions
   compared at 10 Hz and at a finer rate;
 * **counter-example**: a configuration the corrected theory says must fail, run to
@@ -36,17 +36,17 @@ from tt1d_ctrl.analysis.chattering import (
     high_frequency_share,
     ranking_verdict,
 )
+from tt1d_ctrl.analysis.counterexamples import run_counterexample
 from tt1d_ctrl.analysis.observability import (
     observability_along,
     singular_cases,
     singular_cases_verdict,
     trajectory_verdict,
 )
+from tt1d_ctrl.analysis.regulation import regulation_verdict
 from tt1d_ctrl.analysis.stability_ib import ib_stability
 from tt1d_ctrl.analysis.stability_pb import (
-    error_dynamics_verdict,
     pb_stability,
-    pb_step_experiment,
 )
 from tt1d_ctrl.campaigns.monte_carlo import (
     MonteCarloConfig,
@@ -66,9 +66,6 @@ __all__ = [
     "estimation_verdict",
     "regulation_verdict",
 ]
-
-#: Gain of the PB counter-example: k Ts = 2.1 at Ts = 0.5 s (SPEC §7: diverges).
-UNSTABLE_KTS = 2.1
 
 
 @dataclass(slots=True)
@@ -141,44 +138,6 @@ class Analysis:
                 **self.details,
             }
         )
-
-
-def regulation_verdict(rec: RunRecord) -> Verdict:
-    """``run.regulation``: the run finished with its true pose within tolerances.
-
-    Parameters
-    ----------
-    rec : RunRecord
-        The run; its last true pose ``x[-1]`` (m, m, rad), its summary's ``stopped``
-        and the scenario's ``tolerances`` (position in m, orientation in rad).
-
-    Returns
-    -------
-    Verdict
-        Passed when the run was not stopped and the final distance to the target and
-        the wrapped heading are within the tolerances; numbers in cm and degrees.
-    """
-    tol = rec.scenario.tolerances
-    x = rec.get("x")[-1]
-    pos = float(np.hypot(x[0], x[1]))
-    ang = abs(float(wrap_angle(x[2])))
-    stopped = rec.summary.get("stopped")
-    return Verdict(
-        "run.regulation",
-        "Pose regulation: final pose at the target",
-        stopped is None and pos <= tol.position and ang <= tol.orientation,
-        f"the run was not stopped, and its final |position| ≤ {100 * tol.position:g}"
-        f" cm and |φ| ≤ {math.degrees(tol.orientation):g} deg (scenario "
-        "tolerances, true pose)",
-        {
-            "position_error_cm": 100 * pos,
-            "orientation_error_deg": math.degrees(ang),
-            "final_pose": [float(x[0]), float(x[1]), math.degrees(float(x[2]))],
-            "duration_s": float(rec.get("t")[-1]),
-            "stopped": stopped,
-        },
-        f"The run stopped early: {stopped}." if stopped else "",
-    )
 
 
 def estimation_verdict(rec: RunRecord) -> tuple[Verdict, dict[str, Any]]:
@@ -273,85 +232,6 @@ def _chattering_section(
     return [ranking_verdict(rows)], section, traces
 
 
-def _counterexample(rec: RunRecord) -> tuple[Verdict, dict[str, Any], Any]:
-    # The errata are the laws': their counter-examples run with the ideal sensor
-    # (a rendered chain only adds its own errors, and minutes).
-    sc = rec.scenario.with_overrides(camera__mode="ideal")
-    if rec.scheme == "ib":
-        from tt1d_ctrl.sim.simulation import simulate
-
-        phi1 = float(rec.camera1[2])
-        decoupling = "A" if sc.ib.decoupling == "paper" else sc.ib.decoupling
-        runs = {
-            d: RunRecord.from_result(
-                simulate(sc.with_overrides(ib__decoupling=d, ib__phi1=phi1)),
-                name=f"{rec.name}, D21 {label}",
-            )
-            for d, label in ((decoupling, "corrected"), ("paper", "as printed"))
-        }
-        bad_rec, good_rec = runs["paper"], runs[decoupling]
-        verdicts, _, series = ib_stability(bad_rec)
-        verdicts = [regulation_verdict(bad_rec), *verdicts]
-        failed = [v.key for v in verdicts if not v.passed]
-        reg = verdicts[0].numbers
-        good = regulation_verdict(good_rec)
-        verdict = Verdict(
-            "counterexample.E2",
-            "Erratum E2 in closed loop: the printed D21 with φ̂1 = φ1 fails",
-            "run.regulation" in failed and "ib.reaching" in failed and good.passed,
-            "the same scenario (ideal sensor) with decoupling = 'paper' (D21 = "
-            "-sin φ1/T_N as printed) "
-            f"and φ̂1 = true φ1 = {math.degrees(phi1):.1f} deg fails the regulation "
-            f"and reaching verdicts, and with the corrected D21 ({decoupling!r}) and "
-            "the same φ̂1 it converges",
-            {
-                "position_error_cm": reg["position_error_cm"],
-                "orientation_error_deg": reg["orientation_error_deg"],
-                "failed_verdicts": failed,
-                "corrected_position_error_cm": good.numbers["position_error_cm"],
-                "corrected_orientation_error_deg": good.numbers[
-                    "orientation_error_deg"
-                ],
-            },
-            "SPEC §4: the printed D21 gives det D·T_N² = -(tx2 sin 2φ1 + ty2 cos 2φ1) "
-            "instead of -ty2; with φ̂1 = 0, as the paper recommends, the error "
-            "disappears.",
-        )
-        details = {
-            "config": {"decoupling": "paper", "phi1_deg": math.degrees(phi1)},
-            "verdicts": [v.to_dict() for v in verdicts],
-        }
-        return (
-            verdict,
-            details,
-            {
-                "record": bad_rec,
-                "corrected": good_rec,
-                "series": series,
-            },
-        )
-    k = np.full(2, UNSTABLE_KTS / sc.pb.Ts)
-    v = error_dynamics_verdict(sc, k)
-    step = pb_step_experiment(sc, k)
-    ratio = step["ratio"]
-    verdict = Verdict(
-        "counterexample.E11",
-        f"Erratum E11: k·Ts = {UNSTABLE_KTS:g} is unstable although k > 0",
-        (not v.passed) and bool(np.all(np.abs(ratio) > 1.0)),
-        f"with k = {k[0]:g} 1/s (k·Ts = {UNSTABLE_KTS:g}) the python-control "
-        "eigenvalues leave the unit circle and the step experiment grows",
-        {
-            "k_1": k[0],
-            "pole_1": v.numbers["pole_1"],
-            "measured_ratio_1": ratio[0],
-            "measured_ratio_2": ratio[1],
-        },
-        "The paper's condition k > 0 is for continuous time (SPEC §7).",
-    )
-    details = {"config": {"k": k, "kTs": UNSTABLE_KTS}, "verdicts": [v.to_dict()]}
-    return verdict, details, {"step": step}
-
-
 def analyze(
     rec: RunRecord,
     *,
@@ -418,7 +298,7 @@ def analyze(
     series["chattering"] = traces
 
     if counterexample:
-        ce, ce_d, ce_s = _counterexample(rec)
+        ce, ce_d, ce_s = run_counterexample(rec)
         verdicts.append(ce)
         details["counterexample"] = ce_d
         series["counterexample"] = ce_s

@@ -16,7 +16,8 @@ from typing import Any
 
 import numpy as np
 
-from tt1d_ctrl.campaigns.campaign import percentiles, run_campaign
+from tt1d_ctrl.campaigns.campaign import run_campaign
+from tt1d_ctrl.campaigns.summary import percentiles
 from tt1d_ctrl.sim.run_record import Verdict
 from tt1d_ctrl.sim.scenario import Scenario
 

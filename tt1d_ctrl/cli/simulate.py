@@ -127,7 +127,8 @@ def _warn_outside_design(sc) -> None:
         print(
             f"tt1d simulate: warning: ty1 cos(phi2) = {value:.3g} m <= 0 at the start "
             "(the target is not in front of camera 1): the bounded law (8) needs it "
-            "positive (SPEC §4), so the image-based scheme is not expected to converge",
+            "positive (theory §4), so the image-based scheme is not expected to "
+            "converge",
             file=sys.stderr,
         )
 

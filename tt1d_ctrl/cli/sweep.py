@@ -157,8 +157,8 @@ def run(args: argparse.Namespace) -> int:
         load_sweep,
         plan_runs,
         run_campaign,
-        summarize_campaign,
     )
+    from tt1d_ctrl.campaigns.summary import summarize_campaign
     from tt1d_ctrl.cli.simulate import prepare_out
 
     if args.scheduler is not None:

@@ -4,11 +4,11 @@ The references of law (7) shrink ``xi1`` and ``xi2`` in proportion, which keeps 
 target's bearing relative to the heading constant: the robot follows an equiangular
 spiral, and from a start whose bearing to the target is large (here above about 22°)
 the heading sweeps through ±90° relative to camera 1, where ``T121 = ty1 cos phi2 +
-tx2 sin phi1`` vanishes and the normalised outputs break down (SPEC §2). Turning in
+tx2 sin phi1`` vanishes and the normalised outputs break down (theory §2). Turning in
 place towards the target first makes that spiral a straight line.
 
 The bearing of the target comes from the first determined tensor by pose recovery
-(SPEC §9), with the ambiguities resolved by odometry alone: since the start, the
+(theory §9), with the ambiguities resolved by odometry alone: since the start, the
 robot has only driven straight ahead (the bootstrap), so camera 2 has camera 1's
 heading and lies ahead of it. No ground truth is used.
 """
@@ -26,7 +26,7 @@ __all__ = ["target_bearing_after_straight_motion"]
 
 
 def target_bearing_after_straight_motion(N: NDArray[np.float64]) -> float:
-    """Bearing (rad, SPEC §1) of the target seen from camera 2.
+    """Bearing (rad, theory §1) of the target seen from camera 2.
 
     Parameters
     ----------
@@ -43,7 +43,7 @@ def target_bearing_after_straight_motion(N: NDArray[np.float64]) -> float:
     Raises
     ------
     DegenerateGeometryError
-        If the tensor does not determine the poses (SPEC §8, §9).
+        If the tensor does not determine the poses (theory §8, §9).
     """
     rec = recover_poses(np.asarray(N, dtype=float))
 

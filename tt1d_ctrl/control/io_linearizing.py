@@ -1,4 +1,4 @@
-"""Input-output linearising control of the camera position (paper §IV-B, SPEC §7).
+"""Input-output linearising control of the camera position (paper §IV-B, theory §7).
 
 With ``M(phi) = [[-s, -ell c], [c, -ell s]]`` (``det M = ell``), eq. (12) reads
 ``xi_{k+1} = xi_k + Ts (M u - xd')`` for the position error ``xi = (x, y) - (x_d,
@@ -33,7 +33,7 @@ class PBParams:
     """Position-based scheme: EKF on tensor elements + IO linearisation (paper §IV).
 
     ``Ts`` sampling period (s); ``tau`` time at which the references reach the target
-    (s); ``k`` gains of law (13) (1/s; 0 < k Ts < 2 required, SPEC E11);
+    (s); ``k`` gains of law (13) (1/s; 0 < k Ts < 2 required, theory E11);
     ``path_exponent`` p of the reference path ``x = x0 (y / y0)^p`` (2: the paper's
     parabola; 3: zero curvature at the target, no heading lag); ``feedforward``:
     "increment" ``(x_d(t + Ts) - x_d(t)) / Ts``, which makes ``xi_{k+1} = (1 - k Ts)
@@ -110,7 +110,7 @@ class IOLinearizingController:
             if not 0 < k * params.Ts < 2:
                 raise ValueError(
                     f"k[{i}] = {k} with Ts = {params.Ts}: k Ts = {k * params.Ts:.3g} "
-                    "must lie in (0, 2) (SPEC E11)"
+                    "must lie in (0, 2) (theory E11)"
                 )
         self.params = params
         self._law = Evaluator(io_law())

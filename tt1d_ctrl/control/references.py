@@ -1,4 +1,4 @@
-"""Reference trajectories that reach the target at a fixed time (SPEC E15, §7)."""
+"""Reference trajectories that reach the target at a fixed time (theory E15, §7)."""
 
 from __future__ import annotations
 
@@ -66,7 +66,7 @@ def path_reference(
     """Path ``x = x0 (y / y0)^p`` to the origin, timed by a cosine law.
 
     ``y_d = y0 (1 + cos(pi t / tau)) / 2`` and ``x_d = x0 (y_d / y0)^p``. With ``p = 2``
-    this is the parabola of the paper (SPEC §7): it arrives tangent to the y axis, but
+    this is the parabola of the paper (theory §7): it arrives tangent to the y axis, but
     with curvature ``2 x0 / y0^2``, and the heading (the zero dynamics, which follow
     the tangent with a lag of about ``ell`` metres of travel) ends about ``ell``
     times that curvature short of 0. With ``p = 3`` the curvature vanishes at the

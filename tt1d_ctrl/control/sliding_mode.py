@@ -3,7 +3,7 @@
 First step (position), until ``t = tau`` (time since the run's start): the outputs
 ``xi = (N112 + N121, N212 + N221)`` track cosine references to zero with law (7),
 ``u = D^-1 (xi_d' - kappa sw(s) - lambda s)``, ``s = xi - xi_d``, where ``D`` is the
-decoupling matrix with the corrected sign of D21 (SPEC §4, erratum E2). When
+decoupling matrix with the corrected sign of D21 (theory §4, erratum E2). When
 ``|det D|`` falls below ``switch_det / T_N`` (near the singularity at the target
 position) the law commutes, for the rest of the step, to the bounded law (8),
 ``u = (k_v sw(s1), -k_omega sw(s2 (N222 - N211)))``.
@@ -33,7 +33,7 @@ __all__ = ["IBParams", "Phase", "SlidingModeController", "SlidingModeState"]
 
 @dataclass(frozen=True, slots=True)
 class IBParams:
-    """Image-based two-step sliding-mode scheme (paper §III, SPEC §4, §12).
+    """Image-based two-step sliding-mode scheme (paper §III, theory §4, §12).
 
     ``rate`` controller rate (Hz); ``tau`` duration of the first step (s); ``kappa``,
     ``lam`` gains of law (7); ``T_N`` positive stand-in for the metric normaliser (m);
@@ -224,7 +224,7 @@ class SlidingModeController:
                 self.step2_time = t
             if abs(N[I112]) < 1e-9:
                 raise DegenerateGeometryError(
-                    "law (9) is singular: N112 = 0 (cos phi2 = 0 or ty1 = 0, SPEC E7)"
+                    "law (9) is singular: N112 = 0 (cos phi2 = 0 or ty1 = 0, theory E7)"
                 )
             u[0] = p.k_v * self._switch.unit(s[:1])[0]
             u[1] = p.lambda_omega * N[I122] / N[I112]

@@ -1,11 +1,11 @@
-"""EKF and UKF of the camera-2 pose from the 1D trifocal tensor (SPEC §5, §6, §9).
+"""EKF and UKF of the camera-2 pose from the 1D trifocal tensor (theory §5, §6, §9).
 
 A typed wrapper over filterpy: immutable :class:`FilterParams`, a :class:`Belief`
 returned by every step (both defined in :mod:`tt1d_ctrl.filters.filter_params` and
 re-exported here); filterpy's column vectors and attribute configuration stay inside
 :class:`TensorEKF`. State ``x = (x2, y2, phi2)`` (m, m, rad), camera 1 known.
 
-* Predict: eq. (2) and F (SPEC §5), generated ``discrete_model``. filterpy's EKF
+* Predict: eq. (2) and F (theory §5), generated ``discrete_model``. filterpy's EKF
   predicts ``x = F x + B u``, which does not fit a nonlinear f, so ``predict_x`` (the
   hook its docstring names for that) is overridden: one evaluation at the prior x sets
   ``x = f(x, u)`` and ``F``, then filterpy forms ``P = F P F^T + Q``.
@@ -265,7 +265,7 @@ def initial_belief_from_tensor(
     theta: tuple[ArrayLike, ArrayLike, ArrayLike] | None = None,
     phi2_hint: float | None = None,
 ) -> Belief:
-    """Initial belief of the camera-2 pose from one tensor by pose recovery (SPEC §9).
+    """Initial belief of the camera-2 pose from one tensor by pose recovery (theory §9).
 
     The metric scale is ``|C1| = hypot(x1, y1)`` of ``c1_prior``, and the candidate
     whose camera 1 is closest to ``c1_prior`` resolves the two-fold root ambiguity.
@@ -296,7 +296,7 @@ def initial_belief_from_tensor(
     ValueError
         Bad shapes, non-finite values, or neither ``theta`` nor ``phi2_hint``.
     DegenerateGeometryError
-        Camera 2 at camera 1 (SPEC E13), a camera at the target position, or
+        Camera 2 at camera 1 (theory E13), a camera at the target position, or
         a singular measurement Jacobian (e.g. ``T121 = 0``).
     """
     N = _array("N", N, (8,))

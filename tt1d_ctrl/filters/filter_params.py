@@ -1,4 +1,4 @@
-"""Values the pose filters share: immutable parameters in, beliefs out (SPEC §5, §6).
+"""Values the pose filters share: immutable parameters in, beliefs out (theory §5, §6).
 
 :class:`FilterParams` configures :class:`~tt1d_ctrl.filters.ekf.TensorEKF` and
 :class:`~tt1d_ctrl.filters.fused_ekf.FusedEKF`, kept apart from their behaviour; each

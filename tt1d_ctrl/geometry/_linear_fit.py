@@ -1,4 +1,4 @@
-"""The linear least-squares fit of the 1D trifocal tensor (SPEC §8).
+"""The linear least-squares fit of the 1D trifocal tensor (theory §8).
 
 One concept: the null vector of the solved system ``M`` (``A Nk`` calibrated, ``A``
 otherwise) and what comes with it, from one SVD: the unit tensor, the singular
@@ -32,12 +32,12 @@ NULL_K.setflags(write=False)
 NORMALIZE_RTOL: Final = 1e-8
 
 # Orthonormal basis of the tensors antisymmetric in (i, j): T11k = T22k = 0,
-# T12k = -T21k. They fit every triplet when camera 2 sits at camera 1 (SPEC §8).
+# T12k = -T21k. They fit every triplet when camera 2 sits at camera 1 (theory §8).
 _ANTISYM: Final = np.array(
     [[0, 0, 1, 0, -1, 0, 0, 0], [0, 0, 0, 1, 0, -1, 0, 0]], dtype=float
 ).T / np.sqrt(2.0)
 # Linear forms xi1 = T112 + T121 and xi2 = T212 + T221; they vanish on every
-# null-space member when camera 2 is at the target position (SPEC §3, §8).
+# null-space member when camera 2 is at the target position (theory §3, §8).
 _XI_FORMS: Final = np.array([[0, 1, 1, 0, 0, 0, 0, 0], [0, 0, 0, 0, 0, 1, 1, 0]], float)
 
 

@@ -1,4 +1,4 @@
-"""RANSAC for the tensor estimate: MSAC over batched minimal samples (SPEC §8).
+"""RANSAC for the tensor estimate: MSAC over batched minimal samples (theory §8).
 
 One concept: the robust loop that chooses the inliers, with the options of an
 estimate it runs under (:class:`_Options`, the keywords of

@@ -135,7 +135,7 @@ def transfer_errors(
     T : array_like, shape (8,)
         Tensor, any scale and sign.
     theta1, theta2, theta3 : array_like, shape (n,)
-        Bearings (rad) of the same features in cameras 1, 2 and 3 (SPEC §1).
+        Bearings (rad) of the same features in cameras 1, 2 and 3 (theory §1).
     kind : {"transfer", "sampson"}
         Which error.
 

@@ -1,4 +1,4 @@
-"""Estimation of the 1D trifocal tensor from bearing triplets (SPEC §8).
+"""Estimation of the 1D trifocal tensor from bearing triplets (theory §8).
 
 Each feature seen in the three views gives one row ``u ⊗ v ⊗ w`` of ``A T = 0``
 (views and element order as in :mod:`tt1d_ctrl.conventions`). Two linear methods:
@@ -20,7 +20,7 @@ form (4) and the calibration constraints still apply.
 Degeneracy. The dimension of the solution space is the number of singular values
 ``<= rank_tol * s_max`` of the solved system, at least one. The default 1e-10 is
 five decades above the round-off of noise-free degenerate data (second-smallest
-singular value ~1e-16 relative, SPEC §8) and decades below what any real bearing
+singular value ~1e-16 relative, theory §8) and decades below what any real bearing
 noise gives (sigma = 1e-6 rad already gives ~1e-6), so noisy data near a degenerate
 pose (1 cm from the target: 3e-3) is never flagged. Noisy data *at* a degenerate pose
 is flagged only with a ``rank_tol`` of the order of the noise. Two near-null
@@ -105,7 +105,7 @@ class TensorEstimate:
 
     @property
     def normalized(self) -> NDArray[np.float64]:
-        """Normalised tensor ``N = T / T121``, shape (8,) (SPEC §2).
+        """Normalised tensor ``N = T / T121``, shape (8,) (theory §2).
 
         Raises
         ------
@@ -136,7 +136,7 @@ class TensorEstimate:
 
 
 def normalize_tensor(T: ArrayLike) -> NDArray[np.float64]:
-    """Normalise a tensor by its element T121, ``N = T / T121`` (SPEC §2).
+    """Normalise a tensor by its element T121, ``N = T / T121`` (theory §2).
 
     Parameters
     ----------
@@ -238,13 +238,13 @@ def estimate_tensor(
     covariance: bool = False,
     residuals: bool = True,
 ) -> TensorEstimate:
-    """Estimate the 1D trifocal tensor from bearing triplets (SPEC §8).
+    """Estimate the 1D trifocal tensor from bearing triplets (theory §8).
 
     Parameters
     ----------
     theta1, theta2, theta3 : array_like, shape (n,)
         Bearings (rad) of the same n features in camera 1 (auxiliary), camera 2
-        (current) and camera 3 (target), convention of SPEC §1. ``theta + pi``
+        (current) and camera 3 (target), convention of theory §1. ``theta + pi``
         is the same measurement.
     calibrated : bool
         True: 5-point method with (K1), (K2) imposed, ``n >= 5``. False: 7-point

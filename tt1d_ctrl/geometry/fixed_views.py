@@ -182,7 +182,7 @@ def rows_function(n: int, k: int) -> ca.Function:
 
     ``M = sin(theta2) * C1 + cos(theta2) * C2`` row by row (n, k), with ``C1``,
     ``C2`` (n, k) the contractions of views 1 and 3 (module docstring): the current
-    point is ``(sin theta2, cos theta2)`` (SPEC §1).
+    point is ``(sin theta2, cos theta2)`` (theory §1).
     """
     theta = ca.SX.sym("theta2", n)
     C1, C2 = ca.SX.sym("C1", n, k), ca.SX.sym("C2", n, k)

@@ -1,4 +1,4 @@
-"""Pose recovery from a calibrated 1D trifocal tensor (SPEC §9).
+"""Pose recovery from a calibrated 1D trifocal tensor (theory §9).
 
 Three 2-vectors are linear in the tensor (any scale and sign):
 
@@ -22,23 +22,23 @@ the target is degenerate). :meth:`PoseRecovery.scaled` applies a metric scale.
 
 from __future__ import annotations
 
-import itertools
 from dataclasses import dataclass, replace
-from typing import Any, Final
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from tt1d_ctrl.conventions import wrap_angle
 from tt1d_ctrl.errors import DegenerateGeometryError
+from tt1d_ctrl.geometry._pose_algebra import (
+    _ROOT_TOL,
+    DEGENERATE_RTOL,
+    _algebraic,
+    _cheirality,
+)
 from tt1d_ctrl.geometry.estimation import TensorEstimate
 
 __all__ = ["PoseCandidate", "PosePrior", "PoseRecovery", "recover_poses"]
-
-#: Norm of g, h or m, relative to |T|, below which the poses are not determined.
-DEGENERATE_RTOL: Final = 1e-9
-#: beta below this means the two roots coincide (a single candidate family).
-_ROOT_TOL: Final = 1e-9
 
 
 @dataclass(frozen=True, slots=True, eq=False)
@@ -127,7 +127,7 @@ class PosePrior:
 
 @dataclass(frozen=True, slots=True, eq=False)
 class PoseRecovery:
-    """Recovered poses of cameras 1 and 2 (camera 3 is the origin, SPEC §1).
+    """Recovered poses of cameras 1 and 2 (camera 3 is the origin, theory §1).
 
     Attributes
     ----------
@@ -228,81 +228,6 @@ class PoseRecovery:
         )
 
 
-def _rot(phi: NDArray) -> NDArray:
-    """Stack of rotation matrices R(phi), shape (..., 2, 2)."""
-    c, s = np.cos(phi), np.sin(phi)
-    return np.stack((np.stack((c, -s), -1), np.stack((s, c), -1)), -2)
-
-
-def _angle(v: NDArray) -> NDArray:
-    return np.arctan2(v[..., 1], v[..., 0])
-
-
-def _algebraic(T: NDArray) -> tuple[list, float]:
-    """All 16 candidates (phi1, phi2, c1, c2, root) and the relative beta."""
-    T111, T112, T121, T122, T211, T212, T221, T222 = T
-    g = 0.5 * np.array([T111 - T122 + T212 + T221, T112 + T121 + T222 - T211])
-    h = 0.5 * np.array([(T212 - T221) - (T111 + T122), (T121 - T112) - (T211 + T222)])
-    m = 0.5 * np.array([(T212 - T221) + (T111 + T122), (T121 - T112) + (T211 + T222)])
-    ng, nh, nm = (float(np.hypot(*x)) for x in (g, h, m))
-    for norm, what in (
-        (nm, "camera 2 at camera 1 (m = 0)"),
-        (nh, "camera 1 at the target position (h = 0): phi2 and C2 not separable"),
-        (ng, "camera 2 at the target position (g = 0): phi1 and C1 not separable"),
-    ):
-        if norm <= DEGENERATE_RTOL:
-            raise DegenerateGeometryError(f"poses not determined: {what}")
-    alpha = (nh**2 - ng**2 + nm**2) / (2.0 * nm**2)
-    beta = float(np.sqrt(max(nh**2 / nm**2 - alpha**2, 0.0)))  # clip: SPEC §9
-    jm = np.array([-m[1], m[0]])
-    out = []
-    for root, sign, f1, f2 in itertools.product((1, -1), (1.0, -1.0), (0, 1), (0, 1)):
-        if root == -1 and beta <= _ROOT_TOL:
-            continue  # the two roots coincide
-        a = alpha * m + root * beta * jm
-        phi2 = float(wrap_angle(0.5 * (_angle(h) - _angle(a)) + f2 * np.pi))
-        phi1 = float(wrap_angle(0.5 * (_angle(g) - _angle(a - m)) + f1 * np.pi))
-        r1, r2 = _rot(np.array(phi1)), _rot(np.array(phi2))
-        c1 = -r1 @ (r2.T @ (sign * h))
-        c2 = -r2 @ (r1.T @ (sign * g))
-        out.append((phi1, phi2, c1, c2, root))
-    return out, beta
-
-
-def _cheirality(cands: list, p: NDArray) -> tuple[NDArray, NDArray]:
-    """Cheirality score and mean squared angular triangulation residual per candidate.
-
-    Each point is triangulated from the three rays by least squares (perpendicular
-    distances); its depth ``d_i . (P - C_i)`` must be positive in every view.
-    """
-    phi = np.array([[c[0], c[1], 0.0] for c in cands])  # (K, 3)
-    centres = np.array([[c[2], c[3], np.zeros(2)] for c in cands])  # (K, 3, 2)
-    d = np.einsum("kvab,vnb->kvna", _rot(phi), p)  # global ray directions (K, 3, n, 2)
-    nrm = np.stack((-d[..., 1], d[..., 0]), -1)
-    M = np.einsum("kvna,kvnb->knab", nrm, nrm)
-    b = np.einsum("kvna,kvn->kna", nrm, np.einsum("kvna,kva->kvn", nrm, centres))
-    det = M[..., 0, 0] * M[..., 1, 1] - M[..., 0, 1] ** 2
-    trace = M[..., 0, 0] + M[..., 1, 1]
-    ok = det > 1e-10 * trace**2  # rays not all parallel: the point is informative
-    safe = np.where(ok, det, 1.0)
-    P = (
-        np.stack(
-            (
-                M[..., 1, 1] * b[..., 0] - M[..., 0, 1] * b[..., 1],
-                M[..., 0, 0] * b[..., 1] - M[..., 0, 1] * b[..., 0],
-            ),
-            -1,
-        )
-        / safe[..., None]
-    )
-    rel = P[:, None] - centres[:, :, None]  # (K, 3, n, 2)
-    depth = (d * rel).sum(-1)
-    front = (depth > 0).all(axis=1) & ok
-    n_ok = np.maximum(ok.sum(-1), 1)
-    sin2 = (nrm * rel).sum(-1) ** 2 / np.maximum((rel * rel).sum(-1), 1e-300)
-    return front.sum(-1) / n_ok, np.where(ok[:, None], sin2, 0.0).mean(axis=(1, 2))
-
-
 def recover_poses(
     T: ArrayLike | TensorEstimate,
     theta1: ArrayLike | None = None,
@@ -312,7 +237,7 @@ def recover_poses(
     prior: PosePrior | None = None,
     cheirality_tol: float = 0.0,
 ) -> PoseRecovery:
-    """Recover the poses of cameras 1 and 2 from a calibrated tensor (SPEC §9).
+    """Recover the poses of cameras 1 and 2 from a calibrated tensor (theory §9).
 
     Parameters
     ----------

@@ -1,4 +1,4 @@
-"""The 1D trifocal tensor of given poses and its constraint (SPEC §1-§3).
+"""The 1D trifocal tensor of given poses and its constraint (theory §1-§3).
 
 ``tensor_from_poses`` evaluates the generated function derived from the projection
 matrices (``derivations/tensor.py``); the conventions are those of
@@ -41,7 +41,7 @@ def tensor_from_poses(c1: ArrayLike, c2: ArrayLike) -> NDArray[np.float64]:
 
 
 def sign_condition(c1: ArrayLike, c2: ArrayLike) -> float:
-    """``ty1 cos(phi2)`` (m): the sign condition of the bounded law (8) (SPEC §4).
+    """``ty1 cos(phi2)`` (m): the sign condition of the bounded law (8) (theory §4).
 
     Law (8) decreases ``|s1|`` only where ``c1 / T_N > 0``, that is where this is
     positive: the target in front of camera 1 (``ty1 > 0``) with camera 2 facing the

@@ -99,7 +99,7 @@ def _document(a: Analysis, figs: dict[str, FigureSpec], source: str) -> list[Blo
         blocks += [Image(f.file, f.caption) for f in figs.values() if f.section == key]
     blocks += [
         Heading(2, "Derivations and errata"),
-        Text("Errata of the paper (SPEC §11) and where this report checks them."),
+        Text("Errata of the paper (theory §11) and where this report checks them."),
         Table(("#", "paper", "fact / resolution", "checked in"), ERRATA),
     ]
     if DERIVATIONS.is_file():

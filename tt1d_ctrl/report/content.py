@@ -207,7 +207,7 @@ def chattering_blocks(a: Analysis) -> list[Block]:
 
 
 def observability_blocks(a: Analysis) -> list[Block]:
-    """The table of SPEC §6 configurations and their computed ranks.
+    """The table of theory §6 configurations and their computed ranks.
 
     Parameters
     ----------
@@ -235,7 +235,7 @@ def observability_blocks(a: Analysis) -> list[Block]:
     )
     return [
         Text(
-            "Configurations of SPEC §6, evaluated with the generated Jacobians "
+            "Configurations of theory §6, evaluated with the generated Jacobians "
             "(Ts = 0.5 s, ℓ = 0.1 m); '–': T121 = 0, normalisation undefined."
         ),
         Table(

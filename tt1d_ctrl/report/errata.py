@@ -1,6 +1,6 @@
 """The errata of the paper: a table of pure data for the report.
 
-:data:`ERRATA` lists each erratum of SPEC §11 as ``(id, what the paper prints,
+:data:`ERRATA` lists each erratum of theory §11 as ``(id, what the paper prints,
 fact or resolution, where the report checks it)``; :mod:`tt1d_ctrl.report.build` prints
 it as the errata table.
 """
@@ -9,7 +9,7 @@ from __future__ import annotations
 
 __all__ = ["ERRATA"]
 
-#: Errata of the paper (SPEC §11), with where this report checks each one.
+#: Errata of the paper (theory §11), with where this report checks each one.
 ERRATA = (
     (
         "E1",
@@ -34,7 +34,7 @@ ERRATA = (
     (
         "E6",
         "T122' = -T112 ω",
-        "general ℓ: -(T112 + ℓ c1) ω; normalised form in SPEC §4",
+        "general ℓ: -(T112 + ℓ c1) ω; normalised form in theory §4",
         "ib.orientation_decay",
     ),
     (

@@ -75,7 +75,7 @@ FIGURES = (
         "tensor.png",
         fr.fig_tensor,
         "The eight normalised tensor elements: estimated each step (dots; × "
-        "where the estimate is undetermined, SPEC §8) and true (dashed) "
+        "where the estimate is undetermined, theory §8) and true (dashed) "
         "(Fig. 4(b)-(c), 6(b)).",
         ("ib", "pb"),
         "run",

@@ -1,6 +1,6 @@
 """The ideal bearing sensor: landmarks' bearings with noise, outliers and drops.
 
-:class:`BearingSensor` is an ideal central camera that returns bearings (SPEC §1) with
+:class:`BearingSensor` is an ideal central camera that returns bearings (theory §1) with
 Gaussian noise, wrong correspondences (outliers) and dropped points, and optionally
 the systematic error of a wrong projection centre (:class:`CentreError`). The images
 of camera 1 (auxiliary view) and camera 3 (target view) are taken once, with their
@@ -35,7 +35,7 @@ class SensorParams:
     correspondences per frame (RANSAC is used when > 0); ``dropout_fraction`` share of
     points missing per frame; ``ransac_threshold`` (rad); ``min_gap``: the estimate is
     used only when its two smallest singular values differ by this factor (a 1-D null
-    space, SPEC §8: not at camera 1).
+    space, theory §8: not at camera 1).
     """
 
     mode: str = field(
@@ -191,7 +191,7 @@ def view_function(n: int) -> ca.Function:
     ``theta = atan2(c dx + s dy, c dy - s dx) + offset + sigma z`` for landmarks at
     ``xy`` (n, 2) (m) seen from ``pose`` (m, m, rad), with ``(dx, dy) = xy - (x, y)``
     and ``(c, s)`` the cosine and sine of the heading: the convention of
-    :func:`tt1d_ctrl.conventions.bearings` (SPEC §1), not wrapped. ``offset`` (n,)
+    :func:`tt1d_ctrl.conventions.bearings` (theory §1), not wrapped. ``offset`` (n,)
     is a systematic error (:class:`CentreError`), ``z`` (n,) standard normal draws,
     ``sigma`` the noise std (rad).
     """

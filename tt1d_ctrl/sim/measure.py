@@ -91,7 +91,7 @@ class Measure:
         m = self.meter.estimate(th1, th2, th3)
         if m.determined and not getattr(self.sensor, "determined", True):
             # the rendered sensor also checks s[-2] against its noise floor: at
-            # camera 1 its current image copies the initial one (SPEC §8, E13)
+            # camera 1 its current image copies the initial one (theory §8, E13)
             m = replace(m, determined=False)
         if m.cov is not None and self.cov_scale != 1.0:
             m = replace(m, cov=m.cov * self.cov_scale)

@@ -6,7 +6,7 @@ triplets into the normalised tensor ``N = T / T121`` at every step (calibrated
 5-point method; RANSAC when outliers are configured) and says whether the estimate
 is *determined*: its null space must be one-dimensional, i.e. the two smallest
 singular values must differ by the factor ``min_gap``. It is not when camera 2 is at
-camera 1 (SPEC §8, E13), which is where the run starts when camera 1 is the initial
+camera 1 (theory §8, E13), which is where the run starts when camera 1 is the initial
 view. Nothing here sees the true pose (the analytic mode, for analysis only, aside).
 
 With outliers (``params.outlier_fraction > 0``) RANSAC alone is not enough where the
@@ -92,7 +92,7 @@ def near_degenerate(T: NDArray[np.float64]) -> bool:
 
     Where camera 2 is at camera 1 every tensor antisymmetric in (i, j) fits the true
     correspondences; where it is at the target every tensor with ``xi = 0`` does
-    (SPEC §8). RANSAC then picks the member that also fits a few wrong triplets, and
+    (theory §8). RANSAC then picks the member that also fits a few wrong triplets, and
     its singular values look determined.
 
     Parameters
@@ -122,7 +122,7 @@ class TensorMeasurement:
     one-dimensional null space (``gap >= min_gap``); ``gap``: ratio of the two smallest
     singular values; ``n_used``: triplets used (inliers for RANSAC);
     ``t121_crossed``: the normalising element has changed sign since the first
-    determined measurement, so ``N`` has jumped through infinity (SPEC §2: the
+    determined measurement, so ``N`` has jumped through infinity (theory §2: the
     normalisation breaks down where T121 = 0); ``cov`` (8, 8): first-order covariance
     of ``N`` from the fit's residuals, when the meter was asked for it.
     """

@@ -198,7 +198,7 @@ def validate(sc: Scenario) -> Scenario:
         if sc.scheme == "pb" and not 0 < k * sc.pb.Ts < 2:
             raise ValueError(
                 f"pb.k[{i}] = {k}: k * Ts = {k * sc.pb.Ts:.3g} must lie in (0, 2) for "
-                "the discrete closed loop to be stable (SPEC E11)"
+                "the discrete closed loop to be stable (theory E11)"
             )
     if sc.scheme == "pb" and sc.robot.ell == 0:
         raise ValueError(

@@ -13,12 +13,12 @@ step after the tensor's SVD is one CasADi function (:mod:`tt1d_ctrl.sim.pb_step`
 same functions composed; ``simulate(..., fused=False)`` runs them one by one).
 
 Start at camera 1 (``scene.camera1 = "initial"``, as in the paper): the tensor is not
-determined while camera 2 is at camera 1 (SPEC E13). The IB scheme then drives
+determined while camera 2 is at camera 1 (theory E13). The IB scheme then drives
 straight ahead at ``ib.bootstrap_v`` until the estimate is determined and starts its
 references from that first determined measurement; the PB filter only predicts
 (from its stated prior) until then. Both choices use no ground truth.
 
-Near the target (camera 2 at camera 3 in position, SPEC E12) the estimate is
+Near the target (camera 2 at camera 3 in position, theory E12) the estimate is
 undetermined again (paper IB run: every step from about 8.5 s on). The IB law keeps
 using it, because its outputs and law (9) survive there (every null-space member has
 the same xi and N122 / N112); the PB filter only predicts, because T211 / T121 does
@@ -72,7 +72,7 @@ def _ib_stepper(
         if m.t121_crossed:
             raise DegenerateGeometryError(
                 "the normalising element T121 changed sign (the robot crossed "
-                "T121 = 0, SPEC §2): the normalised outputs xi jumped through "
+                "T121 = 0, theory §2): the normalised outputs xi jumped through "
                 "infinity and the image-based law cannot continue"
             )
         if ctrl.t0 is None:
@@ -81,7 +81,7 @@ def _ib_stepper(
                     raise DegenerateGeometryError(
                         f"the tensor is still undetermined at the end of the first "
                         f"step (tau = {ib.tau:g} s): camera 2 never left a "
-                        "degenerate configuration (SPEC §8: camera 2 at camera 1, "
+                        "degenerate configuration (theory §8: camera 2 at camera 1, "
                         "or camera 1 at the target)"
                     )
                 res.phase[k] = Phase.BOOTSTRAP

@@ -18,7 +18,8 @@ from tt1d_ctrl.vision.camera_base import PAPER_CENTER as PAPER_CENTER
 from tt1d_ctrl.vision.camera_base import PAPER_SIZE as PAPER_SIZE
 from tt1d_ctrl.vision.camera_base import Camera, bearing_from_pixel
 from tt1d_ctrl.vision.camera_base import local_coordinates as local_coordinates
-from tt1d_ctrl.vision.omni_camera import OmniCamera, load_omnidir_calibration
+from tt1d_ctrl.vision.omni_calibration import load_omnidir_calibration
+from tt1d_ctrl.vision.omni_camera import OmniCamera
 from tt1d_ctrl.vision.perspective_camera import PerspectiveCamera
 
 __all__ = [

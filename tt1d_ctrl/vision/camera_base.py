@@ -3,8 +3,8 @@
 The camera models (:mod:`tt1d_ctrl.vision.omni_camera`,
 :mod:`tt1d_ctrl.vision.perspective_camera`, both re-exported by
 :mod:`tt1d_ctrl.vision.camera`) ride on the robot with their single effective viewpoint
-at the camera centre of SPEC §1, ``height`` metres above the ground. A world point ``P =
-(x, y, z)`` has *local* coordinates ``d = (q_x, q_y, z - height)``
+at the camera centre of theory §1, ``height`` metres above the ground. A world point ``P
+= (x, y, z)`` has *local* coordinates ``d = (q_x, q_y, z - height)``
 (:func:`local_coordinates`): to the right, ahead, and above the viewpoint (``q`` from
 :func:`tt1d_ctrl.conventions.camera_coordinates`). Each camera maps ``d`` to its own
 optical frame and then to pixels ``(u, v)`` (``u`` to the right of the image, ``v``
@@ -106,7 +106,7 @@ class Camera(Protocol):
         ...
 
     def bearing(self, uv: ArrayLike) -> NDArray[np.float64]:
-        """Bearings (rad, SPEC §1) of pixels (n, 2), from the weak calibration.
+        """Bearings (rad, theory §1) of pixels (n, 2), from the weak calibration.
 
         Parameters
         ----------
@@ -116,7 +116,7 @@ class Camera(Protocol):
         Returns
         -------
         ndarray, shape (n,)
-            Bearings (rad), positive to the robot's right (SPEC §1).
+            Bearings (rad), positive to the robot's right (theory §1).
         """
         ...
 
@@ -183,7 +183,7 @@ def bearing_from_pixel(
     Returns
     -------
     ndarray, shape (n,)
-        Bearings (rad) in (-pi, pi], positive to the robot's right (SPEC §1).
+        Bearings (rad) in (-pi, pi], positive to the robot's right (theory §1).
     """
     p = np.atleast_2d(np.asarray(uv, dtype=float))
     c = np.asarray(center, dtype=float)

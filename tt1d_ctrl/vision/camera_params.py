@@ -131,7 +131,8 @@ def make_camera(p: CameraParams) -> Camera:
     -------
     OmniCamera or PerspectiveCamera
     """
-    from tt1d_ctrl.vision.omni_camera import OmniCamera, load_omnidir_calibration
+    from tt1d_ctrl.vision.omni_calibration import load_omnidir_calibration
+    from tt1d_ctrl.vision.omni_camera import OmniCamera
     from tt1d_ctrl.vision.perspective_camera import PerspectiveCamera
 
     size = (round(p.image_size[0]), round(p.image_size[1]))

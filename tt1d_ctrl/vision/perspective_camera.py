@@ -3,7 +3,7 @@
 :class:`PerspectiveCamera` images the local coordinates of
 :mod:`tt1d_ctrl.vision.camera_base` through ``K``. Its bearings need more than the weak
 calibration of the omnidirectional camera: a pinhole camera needs ``cx`` and ``fx``: its
-1D projection ``p = (u_n, 1)`` with ``u_n = (u - cx) / fx`` (SPEC §1); with pixels
+1D projection ``p = (u_n, 1)`` with ``u_n = (u - cx) / fx`` (theory §1); with pixels
 instead of ``u_n`` the calibration constraints of the 5-point method do not hold.
 """
 
@@ -124,7 +124,7 @@ class PerspectiveCamera(_WorldProjection):
         return r / np.linalg.norm(r, axis=1, keepdims=True)
 
     def points_1d(self, uv: ArrayLike) -> NDArray[np.float64]:
-        """1D projective points ``(u_n, 1)`` (n, 2) of pixels (SPEC §1).
+        """1D projective points ``(u_n, 1)`` (n, 2) of pixels (theory §1).
 
         Parameters
         ----------
@@ -151,7 +151,7 @@ class PerspectiveCamera(_WorldProjection):
         Returns
         -------
         ndarray, shape (n,)
-            Bearings (rad) in (-pi/2, pi/2), positive to the robot's right (SPEC §1).
+            Bearings (rad) in (-pi/2, pi/2), positive to the robot's right (theory §1).
         """
         p = self.points_1d(uv)
         return np.arctan2(p[:, 0], p[:, 1])

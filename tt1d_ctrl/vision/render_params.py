@@ -30,7 +30,7 @@ class RenderParams:
     blur : float
         Standard deviation of a Gaussian blur (px); 0 for none.
     occluder_width, occluder_bearing : float
-        Width and centre of an opaque wedge fixed to the robot (rad, SPEC §1 bearing).
+        Width and centre of an opaque wedge fixed to the robot (rad, theory §1 bearing).
     occluder_start : float
         Time from which the wedge is there (s).
     occlusion_fraction : float

@@ -11,7 +11,7 @@
    ``tests/test_tracking.py``). Its cost (~80 ms an image) is paid only when matching
    and re-detecting, not per frame. ORB and AKAZE remain selectable.
 2. **Verification.** With camera 1 the initial view, camera 2 starts *at* camera 1,
-   where the 1D trifocal tensor has a two-dimensional solution space (SPEC §8) and
+   where the 1D trifocal tensor has a two-dimensional solution space (theory §8) and
    two 1D views have no constraint at all: a wrong match cannot be detected before
    the robot has moved. From then on every step runs RANSAC on the tensor
    (``estimate_tensor(..., ransac=True)``) over the live triplets; a track that is

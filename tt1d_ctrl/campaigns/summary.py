@@ -1,0 +1,118 @@
+"""What a campaign's runs add up to: percentiles, rerun commands, the summary.
+
+:func:`summarize_campaign` is the content of ``campaign.json`` besides the runs:
+counts of converged, failed and stopped runs, percentiles of the final errors, and a
+command that reruns each failure on its own.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from tt1d_ctrl.campaigns.campaign import _SETTINGS
+
+__all__ = ["percentiles", "rerun_command", "summarize_campaign"]
+
+
+def percentiles(values: list[float]) -> dict[str, float] | None:
+    """``{"p50", "p90", "p95", "max"}`` of ``values``; None when there are none.
+
+    Parameters
+    ----------
+    values : list of float
+        The figures (any unit).
+
+    Returns
+    -------
+    dict or None
+        The 50th, 90th and 95th percentiles and the maximum, in the unit of
+        ``values``.
+    """
+    if not values:
+        return None
+    q = np.percentile(values, [50, 90, 95, 100])
+    return {
+        "p50": float(q[0]),
+        "p90": float(q[1]),
+        "p95": float(q[2]),
+        "max": float(q[3]),
+    }
+
+
+def rerun_command(run: dict, scenario_path: str) -> str:
+    """The ``tt1d simulate`` command that repeats one run of a campaign alone.
+
+    Parameters
+    ----------
+    run : dict
+        A result of :func:`run_campaign` (its seed, start, noise and swept values).
+    scenario_path : str
+        The scenario file, as written in the command.
+
+    Returns
+    -------
+    str
+        The command line (``--set`` for the swept calibration errors).
+    """
+    x, y, phi = run["x0"]
+    cmd = (
+        f"tt1d simulate {scenario_path} --seed {run['seed']} "
+        f"--x0 {x:.17g} {y:.17g} {phi:.17g} --noise-deg {run['noise_deg']:.17g}"
+    )
+    for key, target in _SETTINGS.items():
+        if key in run:
+            cmd += f" --set {target}={run[key]:.17g}"
+    if "center_error" in run:
+        du, dv = run["center_error"]
+        cmd += f" --set camera.center_error_px=[{du:.17g},{dv:.17g}]"
+    if "camera" in run:
+        cmd += f" --camera {run['camera']}"
+    return cmd
+
+
+def summarize_campaign(results: list[dict], scenario_path: str) -> dict:
+    """The statistics of ``campaign.json``, with each failure's rerun command.
+
+    Parameters
+    ----------
+    results : list of dict
+        The results of :func:`run_campaign`.
+    scenario_path : str
+        The scenario file, as written in the rerun commands.
+
+    Returns
+    -------
+    dict
+        ``runs``, ``success_rate`` (fraction), ``success_by_camera`` (runs and
+        success rate per camera mode, when swept), counts of ``errors`` and ``stopped``
+        runs, percentiles (p50, p90, p95, max) of the final position error (m),
+        orientation error (deg), convergence time (s) and chattering figures, the
+        ``failures`` with a ``rerun`` command each, and all ``results``.
+    """
+    ok = [r for r in results if "error" not in r]
+    failures = []
+    for r in results:
+        if r["converged"]:
+            continue
+        failures.append({**r, "rerun": rerun_command(r, scenario_path)})
+    times = [r["convergence_time_s"] for r in ok if r["convergence_time_s"] is not None]
+    by_camera = {}
+    for mode in sorted({r["camera"] for r in results if "camera" in r}):
+        group = [r["converged"] for r in results if r.get("camera") == mode]
+        by_camera[mode] = {"runs": len(group), "success_rate": sum(group) / len(group)}
+    return {
+        "runs": len(results),
+        "success_rate": sum(r["converged"] for r in results) / max(1, len(results)),
+        "success_by_camera": by_camera,
+        "errors": sum("error" in r for r in results),
+        "stopped": sum(bool(r.get("stopped")) for r in results),
+        "position_error_m": percentiles([r["position_error_m"] for r in ok]),
+        "orientation_error_deg": percentiles([r["orientation_error_deg"] for r in ok]),
+        "convergence_time_s": percentiles(times),
+        "omega_sign_changes_per_s": percentiles(
+            [r["omega_sign_changes_per_s"] for r in ok]
+        ),
+        "omega_total_variation": percentiles([r["omega_total_variation"] for r in ok]),
+        "failures": failures,
+        "results": results,
+    }
