@@ -93,10 +93,14 @@ def test_paper_pb_passes_every_verdict(pb):
 
 def test_ib_second_step_decays_at_lambda_omega(ib):
     v = ib.verdict("ib.orientation_decay").numbers
-    lam, dt = 1.0, 0.1  # sims/paper_ib.toml: lambda_omega, 1 / control_rate_hz
-    assert v["design_rate_per_s"] == pytest.approx(-math.log(1 - lam * dt) / dt)
-    # The fit covers most of step 2 (9.4 s to 14 s) and is a clean exponential.
-    assert v["samples"] >= 20 and v["fit_r2"] > 0.98
+    lam, dt = 2.0, 0.1  # sims/paper_ib.toml: lambda_omega, 1 / control_rate_hz
+    # With the median of three measurements: the slowest root of z^2 - z + lam dt.
+    z = (1 + math.sqrt(1 - 4 * lam * dt)) / 2
+    assert v["design_rate_per_s"] == pytest.approx(-math.log(z) / dt)
+    # The fit covers the decay until |N122| reaches the noise floor (about 1.2 s at
+    # this rate). The recursion's second root (0.28 a step) shapes its first steps:
+    # measured r2 0.91, against 0.98 without the median.
+    assert v["samples"] >= 10 and v["fit_r2"] > 0.85
     assert v["measured_rate_per_s"] == pytest.approx(v["design_rate_per_s"], rel=0.25)
 
 
@@ -112,11 +116,12 @@ def test_ib_commutes_near_the_target(ib):
 def test_ib_surfaces_stay_near_the_band(ib):
     v = ib.verdict("ib.reaching").numbers
     # The noise of xi (0.2 deg bearings, 60 points) is a few 1e-3; the band is the
-    # sampled law's kappa*dt = 0.01 plus 3 sigma.
+    # sampled law's kappa*dt = 0.01 plus 3 sigma. With camera 1's heading recovered
+    # the surfaces hardly leave the band: their net change outside it is not positive.
     for i in (1, 2):
         assert 0 < v[f"sigma_xi_{i}"] < 0.01
         assert v[f"band_{i}"] == pytest.approx(0.01 + 3 * v[f"sigma_xi_{i}"])
-        assert v[f"net_change_in_band_units_{i}"] < 0
+        assert v[f"net_change_in_band_units_{i}"] <= 0
 
 
 def test_pb_zero_dynamics_stable_while_moving(pb):
@@ -315,42 +320,62 @@ def test_ib_stability_on_a_run_from_its_folder(tmp_path):
 
 @pytest.fixture(scope="module")
 def ib_draws():
-    """20 seeded runs of the paper IB scenario (seeds 0-19), through the campaign."""
-    sc = load_scenario(ROOT / "sims" / "paper_ib.toml")
+    """20 seeded runs of the paper's law as printed (seeds 0-19), through the campaign.
+
+    The printed law limit-cycles at the actuation limit, so some of its runs end
+    outside the tolerances over their last second: both verdicts can be shown.
+    """
+    sc = load_scenario(ROOT / "sims" / "paper_ib_sign.toml")
     return sc, noise_monte_carlo(sc, 20)
+
+
+def _oracle_envelopes(sc, seeds):
+    """Worst |position| (cm) and |phi| (deg) over each run's last window, by hand."""
+    out = []
+    for seed in seeds:
+        res = simulate(sc.with_overrides(seed=seed))
+        last = res.t >= res.t[-1] - sc.tolerances.window - 1e-9
+        x = res.x[last]
+        phi = np.abs((x[:, 2] + np.pi) % (2 * np.pi) - np.pi)
+        out.append((100 * np.hypot(x[:, 0], x[:, 1]).max(), np.degrees(phi.max())))
+    return np.array(out)
 
 
 def test_monte_carlo_verdict_against_independent_runs(ib_draws):
     sc, results = ib_draws
-    v = monte_carlo_verdict(results, sc, MonteCarloConfig(runs=20, share=0.9))
-    # Oracle: the same seeds simulated one by one here, final true poses against the
-    # scenario's tolerances. Runs are deterministic, so the figures agree to 1e-12.
-    errors = []
-    for seed in range(20):
-        x = simulate(sc.with_overrides(seed=seed)).x[-1]
-        errors.append((100 * math.hypot(x[0], x[1]), abs(math.degrees(x[2]))))
-    e = np.array(errors)
+    v = monte_carlo_verdict(results, sc, MonteCarloConfig(runs=20, share=0.4))
+    # Oracle: the same seeds simulated one by one here, the envelope of the true
+    # poses over the last window against the scenario's tolerances. Runs are
+    # deterministic, so the figures agree to 1e-12.
+    e = _oracle_envelopes(sc, range(20))
     tol = (100 * sc.tolerances.position, math.degrees(sc.tolerances.orientation))
     within = (e[:, 0] <= tol[0]) & (e[:, 1] <= tol[1])
     n = v.numbers
-    assert n["runs"] == 20 and n["seeds"] == [0, 19]
+    assert n["runs"] == 20 and n["seeds"] == [0, 19] and n["window_s"] == 1.0
     assert n["within"] == within.sum() and n["share"] == within.mean()
-    assert n["position_error_cm"]["max"] == pytest.approx(e[:, 0].max(), abs=1e-12)
-    assert n["position_error_cm"]["p50"] == pytest.approx(np.median(e[:, 0]))
-    assert [o["seed"] for o in n["outside"]] == np.flatnonzero(~within).tolist()
-    # Measured: 19 of 20 within; seed 2 ends 2.07 cm away.
-    assert v.passed is bool(within.mean() >= 0.9)
-    assert n["outside"][0]["position_error_cm"] == pytest.approx(e[2, 0])
+    assert n["envelope_position_cm"]["max"] == pytest.approx(e[:, 0].max(), abs=1e-9)
+    assert n["envelope_position_cm"]["p50"] == pytest.approx(np.median(e[:, 0]))
+    # The worst runs outside are listed, worst first (relative to the tolerances).
+    excess = np.maximum(e[:, 0] / tol[0], e[:, 1] / tol[1])
+    ranked = [int(k) for k in np.argsort(-excess) if not within[k]]
+    assert [o["seed"] for o in n["outside"]] == ranked[: len(n["outside"])]
+    assert len(n["outside"]) == min(5, len(ranked))
+    worst = ranked[0]
+    assert n["outside"][0]["envelope_position_cm"] == pytest.approx(e[worst, 0])
+    # Measured (the printed law): 9 of 20 keep 2 cm and 1 deg over the last second.
+    assert 0.4 <= within.mean() < 1.0
+    assert v.passed is bool(within.mean() >= 0.4)
 
 
 def test_monte_carlo_verdict_fails_below_the_required_share(ib_draws):
     sc, results = ib_draws
-    cfg = MonteCarloConfig(runs=20, share=1.0, scenario_path="sims/paper_ib.toml")
+    cfg = MonteCarloConfig(runs=20, share=0.95, scenario_path="sims/paper_ib_sign.toml")
     v = monte_carlo_verdict(results, sc, cfg)
-    assert not v.passed  # seed 2 ends outside (2.07 cm)
-    rerun = "tt1d simulate sims/paper_ib.toml --seed 2"
+    assert not v.passed  # the limit cycle of the printed law leaves runs outside
+    worst = v.numbers["outside"][0]["seed"]
+    rerun = f"tt1d simulate sims/paper_ib_sign.toml --seed {worst}"
     assert v.numbers["outside"][0]["rerun"] == rerun
-    assert "seed 2" in v.detail and rerun in v.detail
+    assert f"seed {worst}" in v.detail and rerun in v.detail
     # A failed run (an error) counts as outside and is listed first.
     broken = [*results[:3], {**results[3], "error": "RuntimeError: x", "converged": 0}]
     v = monte_carlo_verdict(broken, sc, MonteCarloConfig(runs=4, share=0.5))

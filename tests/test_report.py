@@ -209,15 +209,17 @@ def test_bad_sources(tmp_path, capsys, monkeypatch):
 
 def test_report_monte_carlo_section(reports):
     # The IB report's Monte Carlo: the default 100 seeds of the scenario (0-99);
-    # measured 98 of 100 (seeds 72 and 2 end 2.08 and 2.07 cm), see
+    # measured 100 of 100 within 2 cm / 1 deg over their last second, see
     # tests/test_closed_loop.py. This report was built from a run folder, which has
-    # no scenario file to name in a rerun command; the PB one from its file.
+    # no scenario file to name in a rerun command (the rerun commands of a report
+    # built from its file: tests/test_analysis.py).
     data = json.loads((reports["ib"] / "analysis.json").read_text())
     mc = next(v for v in data["verdicts"] if v["key"] == "run.monte_carlo")["numbers"]
     assert mc["runs"] == 100 and mc["seeds"] == [0, 99]
     assert mc["share"] == mc["within"] / 100 >= mc["required_share"] == 0.95
     assert len(mc["outside"]) == 100 - mc["within"]
-    assert mc["outside"] and all("rerun" not in w for w in mc["outside"])
+    assert all("rerun" not in w for w in mc["outside"])
+    assert mc["window_s"] == 1.0 and mc["envelope_position_cm"]["max"] <= 2.0
     assert len(data["monte_carlo"]) == 100
 
 

@@ -1,49 +1,56 @@
-"""``run.regulation``: whether the run ended with its true pose at the target."""
+"""``run.regulation``: whether the run settled with its true pose at the target."""
 
 from __future__ import annotations
 
 import math
 
-import numpy as np
-
-from tt1d_ctrl.conventions import wrap_angle
+from tt1d_ctrl.sim.metrics import envelope, pose_error
 from tt1d_ctrl.sim.run_record import RunRecord, Verdict
 
 __all__ = ["regulation_verdict"]
 
 
 def regulation_verdict(rec: RunRecord) -> Verdict:
-    """``run.regulation``: the run finished with its true pose within tolerances.
+    """``run.regulation``: the run kept its true pose at the target to the end.
+
+    Judged by the envelope: the worst distance and heading error over the last
+    ``tolerances.window`` seconds (:func:`tt1d_ctrl.sim.metrics.envelope`), so that a
+    limit cycle cannot pass on the parity of its last step.
 
     Parameters
     ----------
     rec : RunRecord
-        The run; its last true pose ``x[-1]`` (m, m, rad), its summary's ``stopped``
-        and the scenario's ``tolerances`` (position in m, orientation in rad).
+        The run: its true poses ``x`` (m, m, rad) at times ``t`` (s), its summary's
+        ``stopped`` and the scenario's ``tolerances`` (position in m, orientation in
+        rad, window in s).
 
     Returns
     -------
     Verdict
-        Passed when the run was not stopped and the final distance to the target and
-        the wrapped heading are within the tolerances; numbers in cm and degrees.
+        Passed when the run was not stopped and its envelope is within the
+        tolerances; numbers in cm and degrees (the envelope, and the last sample).
     """
     tol = rec.scenario.tolerances
-    x = rec.get("x")[-1]
-    pos = float(np.hypot(x[0], x[1]))
-    ang = abs(float(wrap_angle(x[2])))
+    t, xs = rec.get("t"), rec.get("x")
+    pos, ang = envelope(t, xs, tol.window)
+    final_pos, final_ang = pose_error(xs[-1])
+    x = xs[-1]
     stopped = rec.summary.get("stopped")
     return Verdict(
         "run.regulation",
-        "Pose regulation: final pose at the target",
+        "Pose regulation: the pose settles at the target",
         stopped is None and pos <= tol.position and ang <= tol.orientation,
-        f"the run was not stopped, and its final |position| ≤ {100 * tol.position:g}"
-        f" cm and |φ| ≤ {math.degrees(tol.orientation):g} deg (scenario "
-        "tolerances, true pose)",
+        f"the run was not stopped, and over its last {tol.window:g} s its worst "
+        f"|position| ≤ {100 * tol.position:g} cm and worst |φ| ≤ "
+        f"{math.degrees(tol.orientation):g} deg (scenario tolerances, true pose)",
         {
-            "position_error_cm": 100 * pos,
-            "orientation_error_deg": math.degrees(ang),
+            "envelope_position_cm": 100 * pos,
+            "envelope_orientation_deg": math.degrees(ang),
+            "window_s": tol.window,
+            "position_error_cm": 100 * final_pos,
+            "orientation_error_deg": math.degrees(final_ang),
             "final_pose": [float(x[0]), float(x[1]), math.degrees(float(x[2]))],
-            "duration_s": float(rec.get("t")[-1]),
+            "duration_s": float(t[-1]),
             "stopped": stopped,
         },
         f"The run stopped early: {stopped}." if stopped else "",

@@ -27,7 +27,13 @@ from tt1d_ctrl.conventions import I122
 from tt1d_ctrl.functions import Evaluator
 from tt1d_ctrl.sim.run_record import RunRecord, Verdict
 
-__all__ = ["DECAY_RATE_RTOL", "ib_outputs", "ib_stability", "robust_std"]
+__all__ = [
+    "DECAY_RATE_RTOL",
+    "ib_outputs",
+    "ib_stability",
+    "orientation_design_rate",
+    "robust_std",
+]
 
 Array = NDArray[np.float64]
 
@@ -261,6 +267,41 @@ def _commutation(rec: RunRecord) -> Verdict:
     )
 
 
+def orientation_design_rate(lam: float, dt: float, median: int = 1) -> float:
+    """Decay rate (1/s) of ``tan phi2`` under the sampled law (9).
+
+    Law (9), ``omega = lambda_omega N122 / N112``, gives ``r_{k+1} = r_k - lambda_omega
+    dt r_{k-d}`` for ``r = tan phi2`` at the target position (theory §4), where
+    ``d = (median - 1) / 2`` is the delay of a median of the last ``median``
+    measurements of a monotone decay (its middle sample). The rate is ``-ln|z| / dt``
+    of the slowest root of ``z^(d+1) - z^d + lambda_omega dt``; ``d = 0`` gives
+    ``-ln(1 - lambda_omega dt) / dt``.
+
+    Parameters
+    ----------
+    lam : float
+        ``lambda_omega`` (1/s).
+    dt : float
+        Control period (s).
+    median : int
+        Number of step-2 measurements whose median the law uses (odd, >= 1).
+
+    Returns
+    -------
+    float
+        The rate (1/s), or NaN when the sampled loop does not decay (``|z| >= 1``).
+    """
+    if median < 1 or median % 2 == 0:
+        raise ValueError(f"median must be an odd number >= 1, got {median}")
+    d = (median - 1) // 2
+    coeffs = np.zeros(d + 2)  # z^(d+1) - z^d + lam dt
+    coeffs[0] = 1.0
+    coeffs[1] -= 1.0
+    coeffs[-1] += lam * dt
+    z = float(np.abs(np.roots(coeffs)).max())
+    return -math.log(z) / dt if 0.0 < z < 1.0 else math.nan
+
+
 def _orientation_decay(
     rec: RunRecord, N: Array, N_true: Array, t: Array, dt: float
 ) -> tuple[Verdict, dict[str, Any]]:
@@ -269,11 +310,12 @@ def _orientation_decay(
     phase = rec.get("phase")
     idx = np.flatnonzero(phase == Phase.ORIENTATION)
     lam = p.lambda_omega
-    design = -math.log(1.0 - lam * dt) / dt if lam * dt < 1 else math.nan
+    design = orientation_design_rate(lam, dt, p.step2_median)
     crit = (
         f"the rate r of |N122| ∝ exp(-r t) fitted over step 2 is within "
         f"{100 * DECAY_RATE_RTOL:g}% of the rate of the sampled law (9), "
-        f"-ln(1 - λ_ω dt)/dt (λ_ω = {lam:g} 1/s), on at least 5 samples"
+        f"-ln|z|/dt of its slowest root z (λ_ω = {lam:g} 1/s, median of "
+        f"{p.step2_median} step(s)), on at least 5 samples"
     )
     title = "Second step: exponential decay of T122 at λ_ω"
     if idx.size < 5:

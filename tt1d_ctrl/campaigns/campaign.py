@@ -247,6 +247,8 @@ def _one_run(args: tuple[Scenario, dict]) -> dict:
         "final_pose": s["final_pose"],
         "position_error_m": s["position_error_m"],
         "orientation_error_deg": s["orientation_error_deg"],
+        "envelope_position_m": s["envelope_position_m"],
+        "envelope_orientation_deg": s["envelope_orientation_deg"],
         "convergence_time_s": float(res.t[k]) if k < res.t.shape[0] else None,
         "omega_sign_changes_per_s": s["chattering"]["omega_sign_changes_per_s"],
         "omega_total_variation": s["chattering"]["omega_total_variation"],

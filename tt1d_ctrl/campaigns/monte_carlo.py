@@ -136,22 +136,29 @@ def monte_carlo_verdict(
     Returns
     -------
     Verdict
-        Passed when at least ``cfg.share`` of the runs ended within the tolerances
-        (a stopped or failed run counts as outside). Numbers: the runs and seeds,
-        the share, percentiles of the final errors (cm, deg) and the worst runs.
+        Passed when at least ``cfg.share`` of the runs kept the tolerances over the
+        last ``tolerances.window`` seconds (their envelope; a stopped or failed run
+        counts as outside). Numbers: the runs and seeds, the share, percentiles of
+        the envelope and of the last sample (cm, deg) and the worst runs.
     """
     n = len(results)
     ok = [r for r in results if "error" not in r]
     within = sum(bool(r["converged"]) for r in results)
-    pos = [100.0 * r["position_error_m"] for r in ok]
-    ang = [r["orientation_error_deg"] for r in ok]
+    pos = [100.0 * r["envelope_position_m"] for r in ok]
+    ang = [r["envelope_orientation_deg"] for r in ok]
     tol = sc.tolerances
-    # Worst first: failed runs, then by position error relative to its tolerance.
+    tol_deg = float(np.degrees(tol.orientation))
+
+    def excess(r: dict) -> float:  # how far outside, relative to the tolerances
+        return max(
+            r["envelope_position_m"] / tol.position,
+            r["envelope_orientation_deg"] / tol_deg,
+        )
+
+    # Worst first: failed runs, then by the envelope relative to the tolerances.
     outside = sorted(
         (r for r in results if not r["converged"]),
-        key=lambda r: (
-            -np.inf if "error" in r else -r["position_error_m"] / tol.position
-        ),
+        key=lambda r: -np.inf if "error" in r else -excess(r),
     )
     listed: list[dict[str, Any]] = []
     for r in outside[:_LISTED]:
@@ -160,8 +167,9 @@ def monte_carlo_verdict(
             item["error"] = r["error"]
         else:
             item |= {
-                "position_error_cm": 100.0 * r["position_error_m"],
-                "orientation_error_deg": r["orientation_error_deg"],
+                "envelope_position_cm": 100.0 * r["envelope_position_m"],
+                "envelope_orientation_deg": r["envelope_orientation_deg"],
+                "final_position_cm": 100.0 * r["position_error_m"],
                 "stopped": r["stopped"],
             }
         if cfg.scenario_path is not None:
@@ -176,8 +184,11 @@ def monte_carlo_verdict(
         "share": share,
         "required_share": cfg.share,
         "errors": n - len(ok),
-        "position_error_cm": percentiles(pos),
-        "orientation_error_deg": percentiles(ang),
+        "window_s": tol.window,
+        "envelope_position_cm": percentiles(pos),
+        "envelope_orientation_deg": percentiles(ang),
+        "final_position_cm": percentiles([100.0 * r["position_error_m"] for r in ok]),
+        "final_orientation_deg": percentiles([r["orientation_error_deg"] for r in ok]),
         "outside": listed,
     }
     detail = ""
@@ -186,8 +197,8 @@ def monte_carlo_verdict(
         what = (
             worst["error"]
             if "error" in worst
-            else f"{worst['position_error_cm']:.3g} cm, "
-            f"{worst['orientation_error_deg']:.3g} deg"
+            else f"envelope {worst['envelope_position_cm']:.3g} cm, "
+            f"{worst['envelope_orientation_deg']:.3g} deg"
         )
         detail = f"{n - within} of {n} runs end outside; the worst is seed "
         detail += f"{worst['seed']} ({what})"
@@ -197,8 +208,9 @@ def monte_carlo_verdict(
         f"Pose regulation over {n} seeded noise draws",
         share >= cfg.share,
         f"at least {100 * cfg.share:g} % of {n} runs (seeds {numbers['seeds'][0]}-"
-        f"{numbers['seeds'][1]}: same start and scene, new noise draws) end within "
-        f"{100 * tol.position:g} cm and {np.degrees(tol.orientation):g} deg",
+        f"{numbers['seeds'][1]}: same start and scene, new noise draws) stay within "
+        f"{100 * tol.position:g} cm and {tol_deg:g} deg over their last "
+        f"{tol.window:g} s",
         numbers,
         detail,
     )

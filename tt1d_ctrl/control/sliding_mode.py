@@ -37,7 +37,9 @@ class IBParams:
 
     ``rate`` controller rate (Hz); ``tau`` duration of the first step (s); ``kappa``,
     ``lam`` gains of law (7); ``T_N`` positive stand-in for the metric normaliser (m);
-    ``phi1`` heading of camera 1 used by the controller (rad; the paper sets 0);
+    ``phi1_source``: "recovered" (camera 1's heading from the tensor by pose recovery,
+    :mod:`tt1d_ctrl.control.camera1_heading`, the default) or "given" (``phi1``, rad;
+    the paper sets 0);
     ``decoupling``: "A" (constant normaliser), "B" (current T121), "paper" (eq. (6) as
     printed, wrong D21); ``switch_det``: commute to law (8) when |det D| < switch_det /
     T_N; ``k_v`` (m/s), ``k_omega`` (rad/s) gains of (8); ``lambda_omega`` (1/s) of
@@ -46,6 +48,18 @@ class IBParams:
     the tensor is not yet determined (camera 2 at camera 1); ``align`` (an extension
     of the paper, :mod:`tt1d_ctrl.control.alignment`): turn in place towards the target,
     at ``align_gain`` (1/s) on its bearing, before law (7) starts.
+
+    Settling (the package's defaults; ``settle_layer = 0``, ``step2_distance =
+    "xi1"``, ``step2_median = 1`` and ``phi1_source = "given"`` with ``phi1 = 0`` are
+    the paper's law): ``v`` of laws (8) and (9) is ``k_v sat(q / settle_layer)``, a
+    boundary layer instead of ``sign(q)``, so that at the 10 Hz actuation limit the
+    robot does not limit-cycle by ``k_v Ts`` about the target; in step 2 ``q`` is the
+    target's forward distance ``-det D T_N`` (``step2_distance = "forward"``: with the
+    true ``phi1``, ``det D T_N^2 = -(ell + ty2)``, theory §4), which the motion along
+    the heading removes whatever the lateral offset, instead of ``s1`` (``"xi1"``),
+    whose zero moves with the lateral offset; and the step-2 measurements are the
+    median of the last ``step2_median`` steps, which removes a single wrong estimate
+    near the target (theory E12).
     """
 
     rate: float = field(default=10.0, metadata=key("control_rate_hz", "Hz", gt=0))
@@ -58,13 +72,17 @@ class IBParams:
     )
     T_N: float = field(default=1.0, metadata=key("T_N_m", "m", gt=0))
     phi1: float = field(default=0.0, metadata=key("phi1_deg", "deg", scale=DEG))
+    phi1_source: str = field(
+        default="recovered",
+        metadata=key("phi1_source", None, choices=("recovered", "given")),
+    )
     decoupling: str = field(
         default="A", metadata=key("decoupling", None, choices=("A", "B", "paper"))
     )
     switch_det: float = field(default=0.02, metadata=key("switch_det", None, ge=0))
     k_v: float = field(default=0.1, metadata=key("k_v_mps", "m/s", gt=0))
     k_omega: float = field(default=0.3, metadata=key("k_omega_radps", "rad/s", gt=0))
-    lambda_omega: float = field(default=1.0, metadata=key("lambda_omega", "1/s", gt=0))
+    lambda_omega: float = field(default=2.0, metadata=key("lambda_omega", "1/s", gt=0))
     switching: str = field(
         default="sign",
         metadata=key(
@@ -77,6 +95,14 @@ class IBParams:
     bootstrap_v: float = field(default=0.1, metadata=key("bootstrap_v_mps", "m/s"))
     align: bool = field(default=False, metadata=key("align_first", None, boolean=True))
     align_gain: float = field(default=4.0, metadata=key("align_gain", "1/s", gt=0))
+    settle_layer: float = field(default=0.05, metadata=key("settle_layer", None, ge=0))
+    step2_distance: str = field(
+        default="forward",
+        metadata=key("step2_distance", None, choices=("forward", "xi1")),
+    )
+    step2_median: int = field(
+        default=3, metadata=key("step2_median", None, integer=True, ge=1)
+    )
 
 
 _D_INDEX = {"A": 1, "B": 2, "paper": 3}
@@ -145,6 +171,7 @@ class SlidingModeController:
         self.xi0 = np.zeros(2)
         self.switch_time: float | None = None
         self.step2_time: float | None = None
+        self._recent: list[tuple[float, float]] = []  # step 2: (forward, N122/N112)
 
     def start(self, t: float, N: NDArray[np.float64]) -> None:
         """Start the references at time ``t`` (s) from the outputs of ``N`` (8,).
@@ -177,6 +204,7 @@ class SlidingModeController:
         self.switch_time = None
         self.step2_time = None
         self._switch.z[...] = 0.0
+        self._recent.clear()
 
     def __call__(
         self, t: float, N: NDArray[np.float64]
@@ -226,14 +254,17 @@ class SlidingModeController:
                 raise DegenerateGeometryError(
                     "law (9) is singular: N112 = 0 (cos phi2 = 0 or ty1 = 0, theory E7)"
                 )
-            u[0] = p.k_v * self._switch.unit(s[:1])[0]
-            u[1] = p.lambda_omega * N[I122] / N[I112]
+            forward = -det * p.T_N if p.step2_distance == "forward" else s[0]
+            self._recent.append((forward, N[I122] / N[I112]))
+            del self._recent[: -p.step2_median]
+            u[0] = p.k_v * self._v_unit(_median([f for f, _ in self._recent]))
+            u[1] = p.lambda_omega * _median([r for _, r in self._recent])
             phase = Phase.ORIENTATION
         elif self.switch_time is not None or abs(det) < self._det_min:
             if self.switch_time is None:
                 self.switch_time = t
             w = self._switch.unit(np.array([s[0], s[1] * d22]))
-            u[0] = p.k_v * w[0]
+            u[0] = p.k_v * self._v_unit(s[0])
             u[1] = -p.k_omega * w[1]
             phase = Phase.BOUNDED
         else:
@@ -242,3 +273,28 @@ class SlidingModeController:
             u[1] = (D[0, 0] * rhs[1] - D[1, 0] * rhs[0]) / det
             phase = Phase.REACHING
         return u, SlidingModeState(xi.copy(), ref, ref_rate, s, det, phase)
+
+    def set_phi1(self, phi1: float) -> None:
+        """Use ``phi1`` (rad) as camera 1's heading from now on (theory §4).
+
+        Parameters
+        ----------
+        phi1 : float
+            Heading of camera 1 in the target's frame (rad), e.g. from
+            :class:`~tt1d_ctrl.control.camera1_heading.Camera1Heading`.
+        """
+        self._terms.inputs[1][...] = phi1
+
+    def _v_unit(self, q: float) -> float:
+        """``sat(q / settle_layer)``, or the switching function's sign at width 0."""
+        layer = self.params.settle_layer
+        if layer > 0.0:
+            return min(1.0, max(-1.0, q / layer))
+        return float(self._switch.unit(np.array([q]))[0])
+
+
+def _median(values: list[float]) -> float:
+    """Median of a few numbers (pure Python: faster than NumPy for three)."""
+    ordered = sorted(values)
+    mid = len(ordered) // 2
+    return ordered[mid] if len(ordered) % 2 else 0.5 * (ordered[mid - 1] + ordered[mid])

@@ -32,8 +32,8 @@ def _angle(v: NDArray) -> NDArray:
     return np.arctan2(v[..., 1], v[..., 0])
 
 
-def _algebraic(T: NDArray) -> tuple[list, float]:
-    """All 16 candidates (phi1, phi2, c1, c2, root) and the relative beta."""
+def _roots(T: NDArray) -> tuple[NDArray, NDArray, NDArray, list[NDArray], float]:
+    """``g``, ``h``, ``m`` of the tensor, the one or two roots ``a``, relative beta."""
     T111, T112, T121, T122, T211, T212, T221, T222 = T
     g = 0.5 * np.array([T111 - T122 + T212 + T221, T112 + T121 + T222 - T211])
     h = 0.5 * np.array([(T212 - T221) - (T111 + T122), (T121 - T112) - (T211 + T222)])
@@ -49,13 +49,24 @@ def _algebraic(T: NDArray) -> tuple[list, float]:
     alpha = (nh**2 - ng**2 + nm**2) / (2.0 * nm**2)
     beta = float(np.sqrt(max(nh**2 / nm**2 - alpha**2, 0.0)))  # clip: theory §9
     jm = np.array([-m[1], m[0]])
+    roots = [alpha * m + r * beta * jm for r in ((1, -1) if beta > _ROOT_TOL else (1,))]
+    return g, h, m, roots, beta
+
+
+def _heading1(g: NDArray, m: NDArray, a: NDArray) -> float:
+    """Camera 1's heading (rad) of the root ``a``, modulo pi."""
+    return float(0.5 * (_angle(g) - _angle(a - m)))
+
+
+def _algebraic(T: NDArray) -> tuple[list, float]:
+    """All 16 candidates (phi1, phi2, c1, c2, root) and the relative beta."""
+    g, h, m, roots, beta = _roots(T)
     out = []
-    for root, sign, f1, f2 in itertools.product((1, -1), (1.0, -1.0), (0, 1), (0, 1)):
-        if root == -1 and beta <= _ROOT_TOL:
-            continue  # the two roots coincide
-        a = alpha * m + root * beta * jm
+    for (root, a), sign, f1, f2 in itertools.product(
+        zip((1, -1), roots, strict=False), (1.0, -1.0), (0, 1), (0, 1)
+    ):
         phi2 = float(wrap_angle(0.5 * (_angle(h) - _angle(a)) + f2 * np.pi))
-        phi1 = float(wrap_angle(0.5 * (_angle(g) - _angle(a - m)) + f1 * np.pi))
+        phi1 = float(wrap_angle(_heading1(g, m, a) + f1 * np.pi))
         r1, r2 = _rot(np.array(phi1)), _rot(np.array(phi2))
         c1 = -r1 @ (r2.T @ (sign * h))
         c2 = -r2 @ (r1.T @ (sign * g))

@@ -35,10 +35,18 @@ from tt1d_ctrl.geometry._pose_algebra import (
     DEGENERATE_RTOL,
     _algebraic,
     _cheirality,
+    _heading1,
+    _roots,
 )
 from tt1d_ctrl.geometry.estimation import TensorEstimate
 
-__all__ = ["PoseCandidate", "PosePrior", "PoseRecovery", "recover_poses"]
+__all__ = [
+    "PoseCandidate",
+    "PosePrior",
+    "PoseRecovery",
+    "heading1_candidates",
+    "recover_poses",
+]
 
 
 @dataclass(frozen=True, slots=True, eq=False)
@@ -332,3 +340,35 @@ def recover_poses(
         selected_by=by,
         scale_source="|C1| = 1",
     )
+
+
+def heading1_candidates(T: ArrayLike) -> NDArray[np.float64]:
+    """Camera 1's heading from a calibrated tensor, one candidate per root, modulo pi.
+
+    The headings of :func:`recover_poses` without the positions, the sign of ``T``
+    or cheirality (theory §9): cheap enough for every control step.
+
+    Parameters
+    ----------
+    T : array_like, shape (8,)
+        Tensor of any scale and sign.
+
+    Returns
+    -------
+    ndarray, shape (1,) or (2,)
+        ``phi1`` (rad) of each distinct root, in ``[-pi/2, pi/2)``.
+
+    Raises
+    ------
+    DegenerateGeometryError
+        Camera 2 at camera 1, or camera 1 or 2 at the target position.
+    """
+    t = np.asarray(T, dtype=float)
+    if t.shape != (8,) or not np.isfinite(t).all():
+        raise ValueError(f"T must be 8 finite numbers, got shape {t.shape}")
+    norm = float(np.linalg.norm(t))
+    if norm == 0.0:
+        raise DegenerateGeometryError("poses not determined: T = 0")
+    g, _, m, roots, _ = _roots(t / norm)
+    phi = np.array([_heading1(g, m, a) for a in roots])
+    return (phi + np.pi / 2) % np.pi - np.pi / 2

@@ -1,4 +1,12 @@
-"""Figures of merit of a closed-loop run: final errors and chattering."""
+"""Figures of merit of a closed-loop run: final errors, their envelope, chattering.
+
+A run's precision is judged by its *envelope*: the worst distance to the target and
+the worst heading error over the last ``window`` seconds (:func:`envelope`), not by
+one sample. In the second step of the image-based scheme the paper's law drives
+``v = k_v sign(s1)`` at the actuation limit, so the distance alternates from step to
+step (noise-free paper run: 0.77 / 1.22 cm); the last sample alone would make the
+verdict depend on the parity of the last step.
+"""
 
 from __future__ import annotations
 
@@ -7,7 +15,7 @@ from numpy.typing import NDArray
 
 from tt1d_ctrl.conventions import wrap_angle
 
-__all__ = ["chattering", "pose_error", "sign_changes"]
+__all__ = ["chattering", "envelope", "pose_error", "sign_changes"]
 
 
 def sign_changes(u: NDArray[np.float64], tol: float = 1e-9) -> int:
@@ -81,3 +89,41 @@ def pose_error(x: NDArray[np.float64]) -> tuple[float, float]:
         ``|wrap(phi)|`` (rad), in [0, π].
     """
     return float(np.hypot(x[0], x[1])), float(abs(wrap_angle(x[2])))
+
+
+def envelope(
+    t: NDArray[np.float64], x: NDArray[np.float64], window: float
+) -> tuple[float, float]:
+    """Worst distance (m) and heading error (rad) over the last ``window`` seconds.
+
+    Parameters
+    ----------
+    t : ndarray, shape (n,)
+        Sample times (s), increasing.
+    x : ndarray, shape (n, 3)
+        True poses ``(x, y, phi)`` (m, m, rad) at those times, time-major.
+    window : float
+        Length (s) of the final interval judged, > 0: the samples with
+        ``t >= t[-1] - window`` (at least the last one).
+
+    Returns
+    -------
+    distance : float
+        ``max hypot(x, y)`` over the window (m).
+    heading_error : float
+        ``max |wrap(phi)|`` over the window (rad).
+
+    Raises
+    ------
+    ValueError
+        If ``window`` is not positive or ``t`` and ``x`` do not match.
+    """
+    if not window > 0:
+        raise ValueError(f"window must be positive, got {window}")
+    if t.ndim != 1 or x.shape != (t.shape[0], 3) or t.shape[0] == 0:
+        raise ValueError(f"t (n,) and x (n, 3) expected, got {t.shape}, {x.shape}")
+    last = x[t >= t[-1] - window - 1e-9]
+    return (
+        float(np.hypot(last[:, 0], last[:, 1]).max()),
+        float(np.abs(wrap_angle(last[:, 2])).max()),
+    )

@@ -33,9 +33,9 @@ class SceneParams:
     points: tuple[tuple[float, float, float], ...] = field(
         default=(), metadata=key("points", "[m, m, m]", points=True)
     )
-    count: int = field(default=24, metadata=key("count", None, integer=True, ge=5))
-    radius_min: float = field(default=2.5, metadata=key("radius_min_m", "m", gt=0))
-    radius_max: float = field(default=5.0, metadata=key("radius_max_m", "m", gt=0))
+    count: int = field(default=60, metadata=key("count", None, integer=True, ge=5))
+    radius_min: float = field(default=1.5, metadata=key("radius_min_m", "m", gt=0))
+    radius_max: float = field(default=4.0, metadata=key("radius_max_m", "m", gt=0))
     height: tuple[float, float] = field(
         default=(0.5, 2.5), metadata=key("height_m", "[m, m]", length=2)
     )

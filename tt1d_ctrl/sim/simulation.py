@@ -31,7 +31,7 @@ from tt1d_ctrl.filters.fused_ekf import FusedEKF
 
 # The "x as x" imports re-export names that lived here before the split.
 from tt1d_ctrl.sim.measure import Measure
-from tt1d_ctrl.sim.metrics import chattering, pose_error
+from tt1d_ctrl.sim.metrics import chattering, envelope, pose_error
 from tt1d_ctrl.sim.result import SimulationResult, allocate
 from tt1d_ctrl.sim.robot import Robot
 from tt1d_ctrl.sim.scenario import Scenario
@@ -177,6 +177,8 @@ def summarize(res: SimulationResult, period: float) -> dict:
     sc = res.scenario
     final = res.x[-1]
     pos_err, ang_err = pose_error(final)
+    tol = sc.tolerances
+    env_pos, env_ang = envelope(res.t, res.x, tol.window)
     dur = float(res.t[-1])
     out = {
         "scheme": sc.scheme,
@@ -184,10 +186,13 @@ def summarize(res: SimulationResult, period: float) -> dict:
         "final_pose": [float(final[0]), float(final[1]), math.degrees(final[2])],
         "position_error_m": pos_err,
         "orientation_error_deg": math.degrees(ang_err),
+        "envelope_position_m": env_pos,
+        "envelope_orientation_deg": math.degrees(env_ang),
+        "envelope_window_s": tol.window,
         "converged": bool(
             res.stopped is None
-            and pos_err <= sc.tolerances.position
-            and ang_err <= sc.tolerances.orientation
+            and env_pos <= tol.position
+            and env_ang <= tol.orientation
         ),
         "stopped": res.stopped,
         "duration_s": dur,
@@ -205,6 +210,7 @@ def summarize(res: SimulationResult, period: float) -> dict:
         out["switch_time_s"] = res.events.get("switch_time_s")
         out["step2_start_s"] = res.events.get("step2_start_s")
         out["loop_closed_s"] = res.events.get("loop_closed_s")
+        out["phi1_deg"] = res.events.get("phi1_deg", math.degrees(sc.ib.phi1))
     else:
         assert res.x_hat is not None
         e = res.x[-1] - res.x_hat[-1]

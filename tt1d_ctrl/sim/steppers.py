@@ -33,6 +33,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from tt1d_ctrl.control.alignment import target_bearing_after_straight_motion
+from tt1d_ctrl.control.camera1_heading import Camera1Heading
 from tt1d_ctrl.control.io_linearizing import IOLinearizingController, PBParams
 from tt1d_ctrl.control.sliding_mode import IBParams, Phase, SlidingModeController
 from tt1d_ctrl.conventions import MEASURED_ELEMENTS
@@ -63,6 +64,7 @@ def _ib_stepper(
 ):
     """The IB step: bootstrap, optional turn, then laws (7)-(9) with offset ``ell``."""
     ctrl = SlidingModeController(ib, ell)
+    heading = Camera1Heading() if ib.phi1_source == "recovered" else None
     res.events.update(loop_closed_s=None)
     remaining: list[float] = []  # the bearing still to turn, once measured
 
@@ -97,6 +99,11 @@ def _ib_stepper(
                     return np.array([0.0, -ib.align_gain * remaining[0]])
             ctrl.start(t, m.N)
             res.events["loop_closed_s"] = t
+        if heading is not None and m.determined and not heading.complete:
+            phi1 = heading.add(m.N)  # camera 1's heading, from the tensor alone
+            if phi1 is not None:
+                ctrl.set_phi1(phi1)
+                res.events["phi1_deg"] = math.degrees(phi1)
         u, st = ctrl(t, m.N)
         res.outputs[k], res.refs[k], res.s[k] = st.xi, st.ref, st.s
         res.det[k], res.phase[k] = st.det, st.phase
