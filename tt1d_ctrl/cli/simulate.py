@@ -173,9 +173,11 @@ def run(args: argparse.Namespace) -> int:
         s = res.summary
         verdict = "converged" if s["converged"] else "did NOT converge"
         print(
-            f"{sc.scheme.upper()} {verdict}: final error "
+            f"{sc.scheme.upper()} {verdict}: worst error over the last "
+            f"{s['envelope_window_s']:g} s {100 * s['envelope_position_m']:.2f} cm, "
+            f"{s['envelope_orientation_deg']:.2f} deg (final "
             f"{100 * s['position_error_m']:.2f} cm, "
-            f"{s['orientation_error_deg']:.2f} deg after {s['duration_s']:.1f} s "
+            f"{s['orientation_error_deg']:.2f} deg) after {s['duration_s']:.1f} s "
             f"({s['steps']} steps at {s['control_rate_hz']:g} Hz); wrote {args.out}/"
         )
         print(json.dumps({k: s[k] for k in ("final_pose", "chattering")}, indent=None))
