@@ -69,8 +69,6 @@ def test_paper_ib_passes_every_verdict(ib):
         "ib.lyapunov",
         "ib.commutation",
         "ib.orientation_decay",
-        "obs.trajectory",
-        "obs.singular_cases",
         "chattering.ranking",
         "counterexample.E2",
     }
@@ -154,7 +152,12 @@ def test_pb_estimation_is_not_overconfident(pb):
 
 
 def test_printed_d21_with_true_phi1_fails():
-    rec = run("paper_ib", ib__decoupling="paper", ib__phi1=math.radians(-35.0))
+    rec = run(
+        "paper_ib",
+        ib__decoupling="paper",
+        ib__phi1=math.radians(-35.0),
+        ib__phi1_source="given",
+    )
     a = analyze(rec, compare_variants=False, counterexample=False)
     assert not a.passed
     failed = {v.key for v in a.verdicts if not v.passed}
@@ -249,12 +252,15 @@ def test_observability_drop_at_random_states(rng):
             assert observability_rank(O_m)[0] == 3
 
 
-def test_paper_trajectories_are_observable(ib, pb):
-    for a in (ib, pb):
-        v = a.verdict("obs.trajectory").numbers
-        assert v["min_rank"] == 3 and v["min_rank_metric"] == 3
-        assert v["min_sigma_min"] > 0.1 and v["max_cond"] < 100
-        assert v["obsv_max_diff"] < 1e-12
+def test_paper_trajectory_is_observable(ib, pb):
+    # The PB filter's model along the paper run; the IB scheme has no filter.
+    v = pb.verdict("obs.trajectory").numbers
+    assert v["min_rank"] == 3 and v["min_rank_metric"] == 3
+    assert v["min_sigma_min"] > 0.1 and v["max_cond"] < 100
+    # Generated O against central differences (1e-6 steps) of the model's values:
+    # measured 2e-10 relative.
+    assert v["obsv_max_diff"] < 1e-8
+    assert "obs.trajectory" not in {w.key for w in ib.verdicts}
 
 
 # ----------------------------------------------------------------------------------

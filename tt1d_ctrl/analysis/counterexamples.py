@@ -14,7 +14,7 @@ import numpy as np
 
 from tt1d_ctrl.analysis.regulation import regulation_verdict
 from tt1d_ctrl.analysis.stability_ib import ib_stability
-from tt1d_ctrl.analysis.stability_pb import error_dynamics_verdict, pb_step_experiment
+from tt1d_ctrl.analysis.stability_pb import pb_step_experiment
 from tt1d_ctrl.sim.run_record import RunRecord, Verdict
 
 __all__ = ["UNSTABLE_KTS", "run_counterexample"]
@@ -51,7 +51,11 @@ def run_counterexample(rec: RunRecord) -> tuple[Verdict, dict[str, Any], Any]:
         decoupling = "A" if sc.ib.decoupling == "paper" else sc.ib.decoupling
         runs = {
             d: RunRecord.from_result(
-                simulate(sc.with_overrides(ib__decoupling=d, ib__phi1=phi1)),
+                simulate(
+                    sc.with_overrides(
+                        ib__decoupling=d, ib__phi1=phi1, ib__phi1_source="given"
+                    )
+                ),
                 name=f"{rec.name}, D21 {label}",
             )
             for d, label in ((decoupling, "corrected"), ("paper", "as printed"))
@@ -98,22 +102,29 @@ def run_counterexample(rec: RunRecord) -> tuple[Verdict, dict[str, Any], Any]:
             },
         )
     k = np.full(2, UNSTABLE_KTS / sc.pb.Ts)
-    v = error_dynamics_verdict(sc, k)
-    step = pb_step_experiment(sc, k)
-    ratio = step["ratio"]
+    step = pb_step_experiment(sc, k)  # the run's plant, the gains beyond the bound
+    design = pb_step_experiment(sc)  # the same plant, the scenario's gains
+    ratio, ratio_design = step["ratio"], design["ratio"]
+    grows = bool(np.all(np.abs(ratio) > 1.0))
+    contracts = bool(np.all(np.abs(ratio_design) < 1.0))
     verdict = Verdict(
         "counterexample.E11",
         f"Erratum E11: k·Ts = {UNSTABLE_KTS:g} is unstable although k > 0",
-        (not v.passed) and bool(np.all(np.abs(ratio) > 1.0)),
-        f"with k = {k[0]:g} 1/s (k·Ts = {UNSTABLE_KTS:g}) the python-control "
-        "eigenvalues leave the unit circle and the step experiment grows",
+        grows and contracts,
+        f"on the run's plant, law (13) with k = {k[0]:g} 1/s (k·Ts = "
+        f"{UNSTABLE_KTS:g}) makes the position error grow (|ratio| > 1 per step in "
+        "both axes), while the scenario's gains make it contract",
         {
             "k_1": k[0],
-            "pole_1": v.numbers["pole_1"],
+            "kTs": UNSTABLE_KTS,
+            "pole_1": 1.0 - UNSTABLE_KTS,
             "measured_ratio_1": ratio[0],
             "measured_ratio_2": ratio[1],
+            "design_measured_ratio_1": ratio_design[0],
+            "design_measured_ratio_2": ratio_design[1],
         },
-        "The paper's condition k > 0 is for continuous time (theory §7).",
+        "The paper's condition k > 0 is for continuous time (theory §7); sampled at "
+        "Ts the eigenvalue 1 - k·Ts leaves the unit circle at k·Ts = 2.",
     )
-    details = {"config": {"k": k, "kTs": UNSTABLE_KTS}, "verdicts": [v.to_dict()]}
+    details = {"config": {"k": k, "kTs": UNSTABLE_KTS}}
     return verdict, details, {"step": step}

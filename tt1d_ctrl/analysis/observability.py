@@ -3,9 +3,10 @@
 The EKF of the position-based scheme estimates ``x = (x2, y2, phi2)`` from
 ``h = (T122, T211, T111) / T121`` under the discrete model (2). Its local
 observability matrix ``O = [H; H F; H F^2]`` (9 x 3) comes from the generated
-``observability`` function (normalised and metric ``H``); it is cross-checked
-against python-control's ``obsv(F, H)`` built from the generated ``discrete_model``
-and ``measurement`` Jacobians.
+``observability`` function (normalised and metric ``H``); along a run it is
+cross-checked against python-control's ``obsv(F, H)`` built from central finite
+differences of the generated model and measurement *values* (not of their
+generated Jacobians), an independent check of the symbolic differentiation.
 
 theory §6: ``det H_n = -ty1 y1 cos phi1 / T121^4`` and ``det H = -y1 cos phi1 cos phi2``
 (metric), and ``F = I + n e3^T``. So for a stationary robot the rank drops to 2 at
@@ -40,6 +41,13 @@ Array = NDArray[np.float64]
 
 #: Singular values below this fraction of the largest count as zero.
 RANK_RTOL = 1e-9
+#: Largest relative difference of the generated O from finite differences (central
+#: differences with a 1e-6 step are exact to about 1e-9 here; 1e-6 leaves margin).
+FD_RTOL = 1e-6
+#: Largest condition number of the normalised O along a run: beyond it the weakest
+#: direction is effectively unobserved (with measurement noise 1e-3 in normalised
+#: units, a unit of information there costs 1e3 of the strongest). Paper run: 4.1.
+COND_MAX = 1e3
 
 
 def observability_rank(matrix: ArrayLike) -> tuple[int, float, float]:
@@ -71,11 +79,36 @@ def observability_rank(matrix: ArrayLike) -> tuple[int, float, float]:
     return rank, float(sv[-1]), cond
 
 
+def _finite_difference_obsv(
+    model: Evaluator,
+    meas: Evaluator,
+    x: Array,
+    u: Array,
+    c1: Array,
+    Ts: float,
+    ell: float,
+) -> Array:
+    """``obsv(F, H)`` with ``F`` and ``H`` from central differences of the values."""
+    h = 1e-6
+    F = np.zeros((3, 3))
+    H = np.zeros((3, 3))
+    for i in range(3):
+        dx = np.zeros(3)
+        dx[i] = h
+        # (an Evaluator returns views of its output buffers: copy the first call)
+        f_plus = model(x + dx, u, Ts, ell)[0].copy()
+        F[:, i] = (f_plus - model(x - dx, u, Ts, ell)[0]) / (2 * h)
+        h_plus = meas(x + dx, c1)[0].copy()
+        H[:, i] = (h_plus - meas(x - dx, c1)[0]) / (2 * h)
+    return np.asarray(ct.obsv(F, H))
+
+
 def observability_along(rec: RunRecord) -> dict[str, Array]:
     """Rank and conditioning of ``[H; HF; HF^2]`` at every step of a run.
 
     Evaluated at the true pose and the executed command, with the true camera 1,
-    ``Ts`` the control period and the scenario's ``ell``.
+    ``Ts`` the control period and the offset the filter's model assumes
+    (``robot.ell_model``).
 
     Parameters
     ----------
@@ -89,12 +122,13 @@ def observability_along(rec: RunRecord) -> dict[str, Array]:
         ``t`` (n,) s; ``rank``, ``sigma_min``, ``cond`` (n,) of the normalised
         ``O``; ``rank_metric``, ``sigma_min_metric``, ``cond_metric`` (n,) of the
         metric one; ``T121`` (n,) metric normaliser (m); ``obsv_max_diff``, the
-        largest difference between the generated ``O`` and ``control.obsv(F, H)``.
+        largest difference, relative to ``|O|``, between the generated ``O`` and
+        ``control.obsv(F, H)`` of finite-difference Jacobians.
     """
     x = rec.get("x")
     u = rec.get("u")
     c1 = rec.camera1
-    Ts, ell = rec.period, rec.scenario.robot.ell
+    Ts, ell = rec.period, rec.scenario.robot.ell_model
     obs = Evaluator("observability")
     model = Evaluator("discrete_model")
     meas = Evaluator("measurement")
@@ -105,9 +139,9 @@ def observability_along(rec: RunRecord) -> dict[str, Array]:
     diff = 0.0
     for k in range(rec.n):
         o_norm, o_metric = obs(x[k], u[k], c1, Ts, ell)
-        _, F, _ = model(x[k], u[k], Ts, ell)
-        _, H = meas(x[k], c1)
-        diff = max(diff, float(np.abs(ct.obsv(F, H) - o_norm).max()))
+        o_fd = _finite_difference_obsv(model, meas, x[k], u[k], c1, Ts, ell)
+        scale = max(float(np.abs(o_norm).max()), 1e-300)
+        diff = max(diff, float(np.abs(o_fd - o_norm).max()) / scale)
         for suffix, M in (("", o_norm), ("_metric", o_metric)):
             r, smin, cond = observability_rank(M)
             out[f"rank{suffix}"][k] = r
@@ -132,23 +166,32 @@ def trajectory_verdict(rec: RunRecord, obs: dict[str, Array]) -> Verdict:
     Returns
     -------
     Verdict
-        Passed when the normalised matrix has rank 3 at every step and the generated
-        matrix equals ``control.obsv(F, H)`` to 1e-9; numbers include the weakest
-        step's time (s) and pose (m, m, deg), ``T121`` and ``ty1`` (m).
+        Passed when the normalised matrix has rank 3 and a condition number at most
+        :data:`COND_MAX` at every step, and the generated
+        matrix equals ``control.obsv(F, H)`` of finite-difference Jacobians to
+        :data:`FD_RTOL` (relative); numbers include the weakest step's time (s) and
+        pose (m, m, deg), ``T121`` and ``ty1`` (m). It fails where camera 1 lies on
+        a singular set of theory §6 (``y1 = 0``, ``cos phi1 = 0``, ``ty1 = 0``).
     """
     k = int(np.argmin(obs["sigma_min"]))
     x = rec.get("x")[k]
     c1 = rec.camera1
     # ty1 is T121 with camera 2 at the target (theory §3).
     ty1 = float(evaluate("tensor_from_poses", c1, np.zeros(3))[0][I121])
-    ok = bool(np.all(obs["rank"] == 3)) and float(obs["obsv_max_diff"]) < 1e-9
+    ok = (
+        bool(np.all(obs["rank"] == 3))
+        and float(np.max(obs["cond"])) <= COND_MAX
+        and float(obs["obsv_max_diff"]) < FD_RTOL
+    )
     return Verdict(
         "obs.trajectory",
         "Local observability [H; HF; HF²] along the trajectory",
         ok,
         "the normalised observability matrix has rank 3 (singular values above "
-        f"{RANK_RTOL:g} of the largest) at every step, and the generated matrix "
-        "equals control.obsv(F, H) to 1e-9",
+        f"{RANK_RTOL:g} of the largest) and a condition number at most "
+        f"{COND_MAX:g} at every step, and the generated matrix "
+        "equals control.obsv(F, H) of finite-difference Jacobians to "
+        f"{FD_RTOL:g} (relative)",
         {
             "min_rank": int(obs["rank"].min()),
             "min_rank_metric": int(obs["rank_metric"].min()),
@@ -164,10 +207,11 @@ def trajectory_verdict(rec: RunRecord, obs: dict[str, Array]) -> Verdict:
             "obsv_max_diff": float(obs["obsv_max_diff"]),
         },
         f"Evaluated along the true path with Ts = {rec.period:g} s, ℓ = "
-        f"{rec.scenario.robot.ell:g} m. det H_n = -ty1·y1·cos φ1 / T121⁴ depends on "
-        "the robot only through T121: with camera 1 fixed off the singular sets "
-        "(ty1, y1, cos φ1 ≠ 0) the rank cannot drop along the path; the "
-        "conditioning changes with T121 and with the motion terms of F.",
+        f"{rec.scenario.robot.ell_model:g} m (the filter's). "
+        "det H_n = -ty1·y1·cos φ1 / T121⁴ depends on the robot only through T121: "
+        "with camera 1 off the singular sets (ty1, y1, cos φ1 ≠ 0) the rank cannot "
+        "drop along the path; the conditioning changes with T121 and with the motion "
+        "terms of F.",
     )
 
 
@@ -294,19 +338,29 @@ def singular_cases(Ts: float = 0.5, ell: float = 0.1) -> list[dict[str, Any]]:
     return rows
 
 
-def singular_cases_verdict(rows: list[dict[str, Any]]) -> Verdict:
-    """``obs.singular_cases``: the rank drops exactly where theory §6 says.
+def singular_cases_verdict(
+    rows: list[dict[str, Any]], Ts: float = 0.5, ell: float = 0.1
+) -> Verdict:
+    """``obs.singular_cases``: the rank drops exactly where theory §6 says (a fact).
+
+    The ranks follow from ``det H`` and ``F`` (theory §6) whatever the run: a
+    derived fact, evaluated with the run's period and model offset. A mismatch
+    would mean a wrong derivation or generated function.
 
     Parameters
     ----------
     rows : list of dict
-        The output of :func:`singular_cases`.
+        The output of :func:`singular_cases` for ``Ts`` and ``ell``.
+    Ts : float
+        The sampling period the rows were evaluated with (s).
+    ell : float
+        The camera offset the rows were evaluated with (m).
 
     Returns
     -------
     Verdict
-        Passed when every case has its expected ranks; the numbers list the
-        mismatching cases by name.
+        Of kind ``"fact"``; it holds when every case has its expected ranks; the
+        numbers list the mismatching cases by name.
     """
     bad = [r["name"] for r in rows if not r["ok"]]
     return Verdict(
@@ -314,9 +368,11 @@ def singular_cases_verdict(rows: list[dict[str, Any]]) -> Verdict:
         "Observability drops where theory §6 says it must",
         not bad,
         "each configuration of theory §6 has the expected rank of the normalised and "
-        "metric observability matrices (generated Jacobians)",
-        {"cases": len(rows), "mismatches": bad},
+        "metric observability matrices (generated Jacobians), with the run's Ts "
+        "and the filter's ℓ",
+        {"cases": len(rows), "mismatches": bad, "Ts_s": Ts, "ell_m": ell},
         "Stationary: rank 2 at y1 = 0, cos φ1 = 0, ty1 = 0 (normalised) and "
         "cos φ2 = 0 (metric only); moving, F restores rank 3. The paper's "
         "'full rank due to the cosines' (E10) holds only away from these sets.",
+        kind="fact",
     )

@@ -215,47 +215,68 @@ def ib_stability(
 
 
 def _commutation(rec: RunRecord) -> Verdict:
-    p = rec.scenario.ib
+    """``ib.commutation``, judged on the true decoupling matrix along the run."""
+    sc = rec.scenario
+    p = sc.ib
     phase = rec.get("phase")
-    det = rec.get("det")
     u = rec.get("u")
+    x = rec.get("x")[: rec.n]
     law7 = phase == Phase.REACHING
+    first = (phase == Phase.REACHING) | (phase == Phase.BOUNDED)
     threshold = p.switch_det / p.T_N
+    dec = Evaluator("decoupling_from_poses")
+    c1 = rec.camera1
+    true_det = np.array([float(dec(c1, xk, p.T_N, sc.robot.ell)[2][0]) for xk in x])
+    near = first & (np.abs(true_det) < threshold)  # the singular neighbourhood
+    inside = law7 & (np.abs(true_det) < 0.5 * threshold)  # law (7) deep inside it
+    saturated = law7 & near & (np.abs(u[:, 1]) >= sc.robot.omega_max - 1e-9)
     switched = np.flatnonzero(phase == Phase.BOUNDED)
     title = "Commutation to the bounded law (8) near the singularity of D"
     criterion = (
-        f"law (7) commutes to (8) before τ = {p.tau:g} s, at |det D| < "
-        f"switch_det/T_N = {threshold:.3g}, and |ω| ≤ k_ω = {p.k_omega:g} rad/s "
-        "after"
+        f"law (7) commutes to (8) before τ = {p.tau:g} s; it never runs where the "
+        f"true |det D| is below half the threshold switch_det/T_N = {threshold:.3g} "
+        "(the commutation comes before the singularity, whatever the noise of the "
+        "measured det D), and it never saturates ω in the singular neighbourhood "
+        "(true |det D| below the threshold)"
     )
     numbers: dict[str, Any] = {
         "threshold": threshold,
-        "min_abs_det_law7": float(np.abs(det[law7]).min()) if law7.any() else None,
+        "law7_steps_deep_in_singularity": int(inside.sum()),
+        "law7_saturated_steps_near_singularity": int(saturated.sum()),
+        "min_true_abs_det_law7": float(np.abs(true_det[law7]).min())
+        if law7.any()
+        else None,
         "max_abs_omega_law7_radps": float(np.abs(u[law7, 1]).max())
         if law7.any()
         else None,
     }
     if switched.size == 0:
+        why = (
+            "the commutation is disabled (switch_det = 0)"
+            if p.switch_det == 0
+            else "|det D| never fell below the threshold"
+        )
         return Verdict(
             "ib.commutation",
             title,
             False,
             criterion,
             numbers,
-            "|det D| never fell below the threshold: the robot did not reach the "
-            "neighbourhood of the target position before τ.",
+            f"The law never commuted ({why}): law (7) ran on towards the singularity "
+            "of D at the target position (theory E4), down to a true |det D| of "
+            f"{numbers['min_true_abs_det_law7']:.3g}.",
         )
     k = int(switched[0])
     t_sw = float(rec.get("t")[k])
-    w_max = float(np.abs(u[switched, 1]).max())
     numbers |= {
         "switch_time_s": t_sw,
-        "abs_det_at_switch": float(abs(det[k])),
-        "distance_to_target_at_switch_m": float(np.hypot(*rec.get("x")[k, :2])),
+        "abs_det_at_switch": float(abs(rec.get("det")[k])),
+        "true_abs_det_at_switch": float(abs(true_det[k])),
+        "distance_to_target_at_switch_m": float(np.hypot(*x[k, :2])),
         "bounded_steps": int(switched.size),
-        "max_abs_omega_bounded_radps": w_max,
+        "max_abs_omega_bounded_radps": float(np.abs(u[switched, 1]).max()),
     }
-    ok = t_sw < p.tau and abs(det[k]) < threshold and w_max <= p.k_omega + 1e-9
+    ok = t_sw < p.tau and not inside.any() and not saturated.any()
     return Verdict(
         "ib.commutation",
         title,
@@ -263,7 +284,10 @@ def _commutation(rec: RunRecord) -> Verdict:
         criterion,
         numbers,
         "D is singular on the whole target position (column 2 vanishes, theory E4); "
-        "the commutation keeps ω bounded there.",
+        "the commutation keeps ω bounded there."
+        if ok
+        else "Law (7) ran too close to the singularity of D before commuting "
+        "(theory E4): its ω grows as 1/det D there.",
     )
 
 

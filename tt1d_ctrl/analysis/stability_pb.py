@@ -21,6 +21,7 @@ from numpy.typing import ArrayLike, NDArray
 from tt1d_ctrl.control.references import path_reference
 from tt1d_ctrl.conventions import wrap_angle
 from tt1d_ctrl.functions import Evaluator
+from tt1d_ctrl.sim.metrics import envelope
 from tt1d_ctrl.sim.robot import Robot
 from tt1d_ctrl.sim.run_record import RunRecord, Verdict
 from tt1d_ctrl.sim.scenario import Scenario
@@ -68,9 +69,11 @@ def pb_step_experiment(
 ) -> dict[str, Array]:
     """Decay of a position offset under law (13) on the true plant.
 
-    The robot of the scenario (exact flow, actuators; actuator noise off) starts at
-    ``robot.x0`` with a constant reference displaced by ``offset`` (m), fed back with
-    its true pose: the controller and plant of the run, without the filter. The
+    The robot of the scenario (exact flow with its true ``robot.ell``, actuators;
+    actuator noise off) starts at ``robot.x0`` with a constant reference displaced by
+    ``offset`` (m), fed back with its true pose through the law as the run's
+    controller has it (its assumed offset ``robot.ell_model``): the controller and
+    plant of the run, mismatches included, without the filter. The
     offset is small (1 mm) so that the heading turns little in a step: the exact flow
     departs from eq. (2) by about ``omega Ts / 2`` of the step, ``omega ~ k e / ell``.
 
@@ -103,7 +106,7 @@ def pb_step_experiment(
     e = np.zeros((steps + 1, 2))
     for j in range(steps):
         e[j] = robot.x[:2] - ref
-        _, m_inv = io(robot.x[2], sc.robot.ell)
+        _, m_inv = io(robot.x[2], sc.robot.ell_model)  # the law's own offset
         robot.command(m_inv @ (-gains * e[j]))
         robot.advance(p.Ts)
     e[steps] = robot.x[:2] - ref
@@ -174,22 +177,25 @@ def pb_stability(
     sc = rec.scenario
     gains = np.asarray(sc.pb.k if k is None else k, dtype=float)
     Ts = sc.pb.Ts
-    verdicts = [error_dynamics_verdict(sc, gains)]
     step = pb_step_experiment(sc, gains)
+    verdicts = [error_dynamics_verdict(sc, gains, step)]
     zd = pb_zero_dynamics(rec)
     mv: NDArray[np.bool_] = np.asarray(zd["moving"], dtype=bool)
     final_phi = float(wrap_angle(rec.get("x")[-1, 2]))
+    _, worst_phi = envelope(rec.get("t"), rec.get("x"), sc.tolerances.window)
     tol = sc.tolerances.orientation
     eig_mv = zd["eigenvalue"][mv]
-    ok = bool(mv.any() and np.all(np.abs(eig_mv) < 1.0) and abs(final_phi) <= tol)
+    ok = bool(mv.any() and np.all(np.abs(eig_mv) < 1.0) and worst_phi <= tol)
     verdicts.append(
         Verdict(
             "pb.zero_dynamics",
             "Zero dynamics (orientation) of the IO-linearised loop",
             ok,
             "the linearised heading dynamics along the reference, 1 + Ts·∂ω/∂φ, lie "
-            "inside the unit circle while the reference moves, and the final heading "
-            f"is within the tolerance ({math.degrees(tol):g} deg)",
+            "inside the unit circle while the reference moves (0 < Ts·V/ℓ < 2 for "
+            "speed V; a camera behind the axle, ℓ < 0, or a reference too fast for "
+            f"Ts break it), and the heading keeps the tolerance "
+            f"({math.degrees(tol):g} deg) over the last {sc.tolerances.window:g} s",
             {
                 "eigenvalue_min": float(eig_mv.min()) if mv.any() else None,
                 "eigenvalue_max": float(eig_mv.max()) if mv.any() else None,
@@ -205,6 +211,7 @@ def pb_stability(
                 if mv.any()
                 else None,
                 "final_heading_deg": math.degrees(final_phi),
+                "envelope_heading_deg": math.degrees(worst_phi),
             },
             "The heading follows the path tangent (eigenvalue 1 - Ts·V/ℓ for speed V; "
             "the lag is largest at the start, where the path leaves at an angle to "
@@ -212,75 +219,89 @@ def pb_stability(
             "(eigenvalue 1): the path must arrive tangent to the y axis (theory §7).",
         )
     )
-    verdicts[0] = _with_measured(verdicts[0], step)
     details = {"gains": gains, "Ts": Ts, "step_ratio": step["ratio"]}
     return verdicts, details, {"step": step, "zero": zd}
 
 
-def error_dynamics_verdict(sc: Scenario, gains: ArrayLike) -> Verdict:
-    """``pb.error_dynamics`` from python-control alone (for any gains ``k``).
+def error_dynamics_verdict(
+    sc: Scenario, gains: ArrayLike, step: dict[str, Array] | None = None
+) -> Verdict:
+    """``pb.error_dynamics``: the realised per-step error ratio is the designed one.
+
+    The design is ``xi_{k+1} = (1 - k Ts) xi_k`` (python-control poles of
+    :func:`pb_error_system`). The check measures the ratio on the run's own plant
+    (:func:`pb_step_experiment`: the true ``ell``, the actuators, the law with the
+    controller's ``ell_model``): a wrong assumed offset, or a plant that departs from
+    eq. (2), shows as a ratio away from the design.
 
     Parameters
     ----------
     sc : Scenario
-        The scenario; only its PB period ``pb.Ts`` (s) is used.
+        The scenario: its PB period ``pb.Ts`` (s), robot and assumed offset.
     gains : array_like, shape (2,)
         Gains ``k`` of law (13) for x and y (1/s).
+    step : dict, optional
+        The output of :func:`pb_step_experiment` for these gains (computed if
+        omitted).
 
     Returns
     -------
     Verdict
-        Passed when every discrete eigenvalue ``1 - k_i Ts`` of
-        :func:`pb_error_system` lies inside the unit circle; numbers give the gains,
-        ``k Ts`` and the poles (dimensionless).
+        Passed when every measured ratio is within :data:`STEP_RATIO_ATOL` of its
+        designed eigenvalue ``1 - k_i Ts`` and inside the unit circle. Numbers: the
+        gains, ``k Ts``, the design poles, the measured ratios, both offsets (m).
     """
     gains = np.asarray(gains, dtype=float)
     Ts = sc.pb.Ts
-    poles = np.sort(np.real(pb_error_system(gains, Ts).poles()))
-    kTs = gains * Ts
-    stable = bool(np.all(np.abs(poles) < 1.0))
+    step = pb_step_experiment(sc, gains) if step is None else step
+    poles = np.real(pb_error_system(gains, Ts).poles())
+    design = 1.0 - gains * Ts
+    ratio = np.asarray(step["ratio"], dtype=float)
+    close = bool(np.all(np.abs(ratio - design) <= STEP_RATIO_ATOL))
+    # Strictly inside the unit circle, designed and measured (k Ts = 2 is marginal).
+    contracting = bool(np.all(np.abs(ratio) < 1.0) and np.all(np.abs(poles) < 1.0))
+    offset_mm = 1000 * float(np.abs(step["error"][0]).max())
+    if not contracting:
+        detail = (
+            "The measured error grows by |ratio| > 1 per step: the sampled loop is "
+            "unstable (0 < k·Ts < 2 is needed, theory E11)."
+        )
+    elif not close:
+        detail = (
+            "The error contracts, but not at the designed rate: the plant is not "
+            f"the one law (13) was designed for (ℓ = {sc.robot.ell:g} m, the law "
+            f"assumes {sc.robot.ell_model:g} m)."
+        )
+    else:
+        detail = "The realised error dynamics are the designed ones."
+    detail += (
+        f" Measured in a small-signal step experiment on the run's plant (reference "
+        f"displaced by {offset_mm:g} mm per axis, true-pose feedback): the paper run "
+        "starts on its reference and has no transient to measure."
+    )
     return Verdict(
         "pb.error_dynamics",
         "Closed-loop error dynamics ξ_{k+1} = (1 - k·Ts) ξ_k of law (13)",
-        stable,
-        "the discrete eigenvalues 1 - k_i·Ts (python-control poles) lie inside the "
-        "unit circle (0 < k_i·Ts < 2, theory E11), and the per-step ratio measured on "
-        f"the true plant is within {STEP_RATIO_ATOL:g} of them",
+        close and contracting,
+        "the per-step error ratio measured on the run's plant (true ℓ, actuators, "
+        f"the law's assumed ℓ) is within {STEP_RATIO_ATOL:g} of the designed "
+        "eigenvalue 1 - k_i·Ts in each axis, and both are inside the unit circle",
         {
             "k_1": gains[0],
             "k_2": gains[1],
             "Ts_s": Ts,
-            "kTs_1": kTs[0],
-            "kTs_2": kTs[1],
-            "pole_1": 1.0 - kTs[0],
-            "pole_2": 1.0 - kTs[1],
+            "kTs_1": gains[0] * Ts,
+            "kTs_2": gains[1] * Ts,
+            "pole_1": design[0],
+            "pole_2": design[1],
             "max_abs_pole": float(np.abs(poles).max()),
-            "monotone": bool(np.all(kTs <= 1.0)),
+            "measured_ratio_1": ratio[0],
+            "measured_ratio_2": ratio[1],
+            "ell_m": sc.robot.ell,
+            "ell_model_m": sc.robot.ell_model,
+            "step_offset_m": offset_mm / 1000,
+            "step_steps": int(step["t"].size - 1),
+            "monotone": bool(np.all(gains * Ts <= 1.0)),
         },
-        "The paper's 'stable iff k > 0' is continuous-time; sampled at Ts the loop "
-        "needs k·Ts < 2."
-        if stable
-        else "An eigenvalue lies outside the unit circle: the tracking error grows "
-        "by |1 - k·Ts| per step.",
+        detail,
     )
-
-
-def _with_measured(v: Verdict, step: dict[str, Array]) -> Verdict:
-    ratio = step["ratio"]
-    poles = np.array([v.numbers["pole_1"], v.numbers["pole_2"]])
-    close = bool(np.all(np.abs(ratio - poles) <= STEP_RATIO_ATOL))
-    numbers = dict(v.numbers)
-    numbers |= {
-        "measured_ratio_1": ratio[0],
-        "measured_ratio_2": ratio[1],
-        "step_offset_m": float(np.abs(step["error"][0]).max()),
-        "step_steps": int(step["t"].size - 1),
-    }
-    passed = v.passed and close and bool(np.all(np.abs(ratio) < 1.0))
-    offset_mm = 1000 * float(np.abs(step["error"][0]).max())
-    detail = v.detail + (
-        " Measured in a small-signal step experiment (true plant and actuators, "
-        f"true-pose feedback, reference displaced by {offset_mm:g} mm per axis): the "
-        "paper run starts on its reference and has no transient to measure."
-    )
-    return replace(v, passed=passed, numbers=numbers, detail=detail)

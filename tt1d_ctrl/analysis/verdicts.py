@@ -92,8 +92,25 @@ class Analysis:
 
     @property
     def passed(self) -> bool:
-        """Whether every verdict passed."""
+        """Whether every verdict passed (checks, and facts that must hold)."""
         return all(v.passed for v in self.verdicts)
+
+    def counts(self) -> str:
+        """``"9 of 9 checks pass, 1 derived fact holds"``: the verdicts in words.
+
+        Returns
+        -------
+        str
+            The passing checks out of all checks, and the facts that hold.
+        """
+        checks = [v for v in self.verdicts if v.kind != "fact"]
+        facts = [v for v in self.verdicts if v.kind == "fact"]
+        ok = sum(v.passed for v in checks)
+        text = f"{ok} of {len(checks)} checks pass"
+        if facts:
+            held = sum(v.passed for v in facts)
+            text += f", {held} of {len(facts)} derived facts hold"
+        return text
 
     def verdict(self, key: str) -> Verdict:
         """The verdict with this key (``KeyError`` listing the keys otherwise).
@@ -286,11 +303,16 @@ def analyze(
     details["stability"] = d
     series |= s
 
-    obs = observability_along(rec)
-    rows = singular_cases()
-    verdicts += [trajectory_verdict(rec, obs), singular_cases_verdict(rows)]
-    details["observability"] = {"singular_cases": rows}
-    series["observability"] = obs
+    if rec.scheme == "pb":  # the filter's model; the IB scheme has no filter
+        obs = observability_along(rec)
+        Ts, ell = rec.period, rec.scenario.robot.ell_model
+        rows = singular_cases(Ts, ell)
+        verdicts += [
+            trajectory_verdict(rec, obs),
+            singular_cases_verdict(rows, Ts, ell),
+        ]
+        details["observability"] = {"singular_cases": rows}
+        series["observability"] = obs
 
     cv, cd, traces = _chattering_section(rec, compare_variants)
     verdicts += cv

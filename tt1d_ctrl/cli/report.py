@@ -174,9 +174,8 @@ def _one(args: argparse.Namespace, source: Path, out: Path | None) -> int:
     failed = [v.key for v in a.verdicts if not v.passed]
     verdict = "PASS" if not failed else f"FAIL ({', '.join(failed)})"
     print(
-        f"{rec.scheme.upper()} report {verdict}: {len(a.verdicts) - len(failed)}/"
-        f"{len(a.verdicts)} verdicts hold; wrote {out}/report.html "
-        f"in {time.perf_counter() - t0:.1f} s"
+        f"{rec.scheme.upper()} report {verdict}: {a.counts()}; wrote "
+        f"{out}/report.html in {time.perf_counter() - t0:.1f} s"
     )
     if stopped:
         print(f"tt1d report: the run {stopped}", file=sys.stderr)

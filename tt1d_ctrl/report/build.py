@@ -28,7 +28,6 @@ from tt1d_ctrl.report.content import (
     FigureSpec,
     chattering_blocks,
     fmt,
-    mark,
     observability_blocks,
     section_of,
     verdict_blocks,
@@ -57,9 +56,9 @@ def _document(a: Analysis, figs: dict[str, FigureSpec], source: str) -> list[Blo
     failed = [v for v in a.verdicts if not v.passed]
     label = {"ib": "image-based", "pb": "position-based"}[rec.scheme]
     head = (
-        f"**PASS**: all {len(a.verdicts)} verdicts hold."
+        f"**PASS**: {a.counts()}."
         if not failed
-        else f"**FAIL**: {len(failed)} of {len(a.verdicts)} verdicts fail: "
+        else f"**FAIL**: {a.counts()}; failing: "
         + ", ".join(f"`{v.key}`" for v in failed)
         + "."
     )
@@ -69,7 +68,7 @@ def _document(a: Analysis, figs: dict[str, FigureSpec], source: str) -> list[Blo
         Heading(2, "Verdicts"),
         Table(
             ("verdict", "key", "result"),
-            tuple((v.title, f"`{v.key}`", mark(v.passed)) for v in a.verdicts),
+            tuple((v.title, f"`{v.key}`", f"**{v.label}**") for v in a.verdicts),
         ),
         Heading(2, "Run"),
         Table(

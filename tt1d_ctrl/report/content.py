@@ -130,8 +130,8 @@ def verdict_blocks(v: Verdict) -> list[Block]:
     """
     rows = tuple((k, fmt(x)) for k, x in json_safe(v.numbers).items())
     out: list[Block] = [
-        Heading(3, f"{v.title}: {'PASS' if v.passed else 'FAIL'}"),
-        Text(f"{mark(v.passed)} `{v.key}`. Criterion: {v.criterion}."),
+        Heading(3, f"{v.title}: {v.label}"),
+        Text(f"**{v.label}** `{v.key}`. Criterion: {v.criterion}."),
         Table(("figure", "value"), rows),
     ]
     if v.detail:

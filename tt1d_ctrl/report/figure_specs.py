@@ -130,8 +130,8 @@ FIGURES = (
         "observability.png",
         fe.fig_observability,
         "Rank, smallest singular value and condition number of [H; HF; HF²] "
-        "along the true path (normalised and metric H).",
-        ("ib", "pb"),
+        "along the true path (normalised and metric H) of the PB filter's model.",
+        ("pb",),
         "observability",
     ),
     FigureSpec(

@@ -49,6 +49,12 @@ class Verdict:
         The figures behind the verdict (units in the key names).
     detail : str
         One or two sentences that interpret the numbers.
+    kind : {"check", "fact"}
+        ``"check"``: a property of this run that can fail for the reason it exists
+        (each has a test where it does). ``"fact"``: a property that holds for a
+        mathematical reason (it is evaluated with the run's parameters, and a
+        failure would mean a wrong derivation or generated function); reports show
+        it as FACT, not PASS.
     """
 
     key: str
@@ -57,6 +63,14 @@ class Verdict:
     criterion: str
     numbers: dict[str, Any] = field(default_factory=dict)
     detail: str = ""
+    kind: str = "check"
+
+    @property
+    def label(self) -> str:
+        """``"PASS"``, ``"FAIL"`` or, for a fact that holds, ``"FACT"``."""
+        if not self.passed:
+            return "FAIL"
+        return "FACT" if self.kind == "fact" else "PASS"
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready form (numbers rounded to 6 significant digits).
