@@ -71,6 +71,7 @@ def measurement() -> dict[str, sp.Matrix]:
         "H_metric": sp.simplify(h_m.jacobian(C2)),
         "h": h_n,
         "H": h_n.jacobian(C2),
+        "H_c1": h_n.jacobian(C1),
     }
 
 
@@ -190,6 +191,17 @@ def functions() -> list:
             "EKF measurement h = (T122, T211, T111) / T121 and its Jacobian.",
             (x_in, c1_in),
             (("z", meas["h"], "(3,) normalised"), ("H", meas["H"], "(3, 3)")),
+        ),
+        Spec(
+            "measurement_camera1",
+            "EKF measurement and its Jacobians in camera 2's and camera 1's poses "
+            "(camera 1 estimated with the start, theory §6).",
+            (x_in, c1_in),
+            (
+                ("z", meas["h"], "(3,) normalised"),
+                ("H", meas["H"], "(3, 3), d z / d x"),
+                ("H1", meas["H_c1"], "(3, 3), d z / d c1"),
+            ),
         ),
         Spec(
             "measurement_metric",

@@ -117,21 +117,22 @@ def test_bad_choice_is_one_line(tmp_path, capsys):
 
 
 def test_calibration_failure_reproduces_alone(tmp_path):
-    # An 8 px error of the projection centre leaves the PB heading several degrees
-    # off (measured: 5 px 2.9 deg, 10 px 6.4 deg; tolerance 2 deg): a failure, whose
-    # rerun command carries the errors through --set and gives the same run.
+    # A 25 px error of the projection centre leaves the PB robot 5.3 cm from the
+    # target (measured, seed 4: 8 px 0.56 cm, 15 px 0.88 cm, 25 px 5.3 cm; tolerance
+    # 3 cm): a failure, whose rerun command carries the errors through --set and
+    # gives the same run.
     path = _sweep_file(
         tmp_path,
         'mode = "grid"\ngrid_points = 1\nell_error_m = [0.01, 0.01]\n'
-        "center_error_u_px = [8, 8]\n",
+        "center_error_u_px = [25, 25]\n",
     )
     sc, spec = load_sweep(path)
     (result,) = run_campaign(sc, plan_runs(sc, spec, 1, seed=4))
     (failure,) = summarize_campaign([result], str(path))["failures"]
-    assert failure["orientation_error_deg"] > 2.0 and failure["stopped"] is None
+    assert failure["position_error_m"] > 0.03 and failure["stopped"] is None
     cmd = failure["rerun"]
     assert "--set robot.ell_error_m=0.01" in cmd
-    assert "--set camera.center_error_px=[8,0]" in cmd
+    assert "--set camera.center_error_px=[25,0]" in cmd
     out = tmp_path / "rerun"
     assert main([*cmd.split()[1:], "--out", str(out), "--quiet"]) == 0
     alone = json.loads((out / "summary.json").read_text())

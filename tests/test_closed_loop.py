@@ -329,7 +329,17 @@ def test_ib_commutes_before_tau_and_starts_step_two_at_tau(name):
 # stays put. That creates an initial tracking error of the *estimated* state. With the
 # paper's start (camera 1 = start view, prior = start) the reference starts at the
 # estimate and the error starts at 0, so there is no decay to see (next test).
-PB_DECAY = PB.with_overrides(
+#: Law (13) as the paper analyses it: from the true start (the prior is the start,
+#: camera 1 known), its gains k = 0.4 1/s (k Ts = 0.2) and no orientation step.
+PB_LAW = PB.with_overrides(
+    pb__prior_error="none",
+    pb__camera1_state="known",
+    pb__k=(0.4, 0.4),
+    pb__orientation_gain=0.0,
+    pb__tau=40.0,
+)
+
+PB_DECAY = PB_LAW.with_overrides(
     sensor__mode="analytic",
     sensor__noise=0.0,
     scene__camera1="pose",
@@ -371,7 +381,7 @@ def test_pb_paper_tracking_error_is_the_forced_response_of_the_reference_defect(
     # d / (k Ts)); feeding forward the increment over Ts (the default) makes d_k = 0.
     # What remains in both is the Euler-vs-exact-flow mismatch over one 0.5 s step
     # (~ Ts^2 / 2 |v omega|, plus the filter's corrections): measured 0.33 mm.
-    sc = PB.with_overrides(
+    sc = PB_LAW.with_overrides(
         sensor__mode="analytic",
         sensor__noise=0.0,
         pb__feedforward=feedforward,
@@ -397,7 +407,7 @@ def test_pb_paper_tracking_error_is_the_forced_response_of_the_reference_defect(
 
 def test_pb_increment_feedforward_halves_the_tracking_error():
     # Measured max |xi|: 2.3 mm (increment) against 5.1 mm (derivative).
-    base = PB.with_overrides(sensor__mode="analytic", sensor__noise=0.0)
+    base = PB_LAW.with_overrides(sensor__mode="analytic", sensor__noise=0.0)
     inc = run(base.with_overrides(pb__feedforward="increment"))
     der = run(base.with_overrides(pb__feedforward="derivative"))
     e_inc = np.linalg.norm(inc.s, axis=1).max()
@@ -415,7 +425,7 @@ def test_pb_filter_nees_noise_free_is_small():
     # (2), below 1 mm a step, against a process noise of 5 mm a step: the filter's
     # covariance must bound the error with room to spare. Measured max NEES 0.019
     # (a consistent filter would average 3).
-    res = run(PB.with_overrides(sensor__noise=0.0))
+    res = run(PB_LAW.with_overrides(sensor__noise=0.0))
     assert np.nanmax(res.nees) <= 0.1
 
 
@@ -444,7 +454,9 @@ def test_pb_fixed_r_filter_is_inconsistent_the_way_it_is_documented():
     # determined (short baseline: error std of T122 / T121 ~0.02 > 0.01) and very
     # conservative later (std ~0.002 << 0.01): measured mean NEES 3.7 over steps
     # 5-20 and 0.19 after. This is why the scenario estimates R.
-    fixed = PB.with_overrides(pb__measurement_noise="fixed", pb__measurement_sigma=0.01)
+    fixed = PB_LAW.with_overrides(
+        pb__measurement_noise="fixed", pb__measurement_sigma=0.01
+    )
     nees = np.array([run(fixed.with_overrides(seed=s)).nees for s in NEES_SEEDS[:10]])
     assert np.nanmean(nees[:, 25:71]) < 1.0
 

@@ -52,7 +52,10 @@ def test_fused_equals_filterpy_over_a_sequence(rng):
 
 
 def test_fused_closed_loop_equals_filterpy_loop():
-    sc = load_scenario(SIMS / "paper_pb.toml").with_overrides(duration=10.0)
+    # The fused EKF is the 3-state filter, camera 1 taken as known.
+    sc = load_scenario(SIMS / "paper_pb.toml").with_overrides(
+        duration=10.0, pb__camera1_state="known"
+    )
     a = simulate(sc.with_overrides(pb__filter="ekf"))
     b = simulate(sc.with_overrides(pb__filter="ekf_fused"))
     # Round-off differences of the filter feed back through the law; 1e-9 m over

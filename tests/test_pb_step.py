@@ -14,7 +14,10 @@ from tt1d_ctrl.sim.simulation import simulate
 from tt1d_ctrl.sim.steppers import _pb_step_applies
 
 SIMS = Path(__file__).resolve().parent.parent / "sims"
-PB = load_scenario(SIMS / "paper_pb.toml").with_overrides(pb__filter="ekf_fused")
+# The fused step is law (13) with the 3-state EKF: camera 1 known, no orientation step.
+PB = load_scenario(SIMS / "paper_pb.toml").with_overrides(
+    pb__filter="ekf_fused", pb__camera1_state="known", pb__orientation_gain=0.0
+)
 
 CASES = {
     "paper": PB,
@@ -55,6 +58,7 @@ def test_fused_step_equals_the_step_by_step_loop(name):
         {"sensor__dropout_fraction": 0.1},
         {"camera__center_error": (1.0, 0.0)},
         {"sensor__mode": "analytic", "pb__measurement_noise": "fixed"},
+        {"pb__orientation_gain": 1.0},
     ],
 )
 def test_fused_step_applies_only_where_it_is_the_same_step(overrides):

@@ -136,14 +136,16 @@ def test_counterexample_e2_fails_where_the_erratum_is_harmless():
 
 def test_error_dynamics_fail_with_a_wrong_camera_offset(pb):
     assert verdict(pb_stability(pb)[0], "pb.error_dynamics").passed
-    # The controller assumes ell = 0.18 m, the robot has 0.1 m: the x channel's
-    # realised pole is 1 - k Ts ell / ell_model = 0.889 instead of 0.8 (theory §7).
+    # The controller assumes ell = 0.18 m, the robot has 0.1 m: one channel's
+    # realised pole is 1 - k Ts ell / ell_model = 0.667 instead of 1 - k Ts = 0.4
+    # (k Ts = 0.6, theory §7).
     rec = record("paper_pb", robot__ell_error=0.08)
     v = verdict(pb_stability(rec)[0], "pb.error_dynamics")
     assert not v.passed
-    assert v.numbers["pole_1"] == pytest.approx(0.8)
+    kTs = v.numbers["kTs_1"]
+    assert v.numbers["pole_1"] == pytest.approx(1 - kTs)
     ratios = sorted([v.numbers["measured_ratio_1"], v.numbers["measured_ratio_2"]])
-    assert ratios[1] == pytest.approx(1 - 0.2 * 0.1 / 0.18, abs=0.02)
+    assert ratios[1] == pytest.approx(1 - kTs * 0.1 / 0.18, abs=0.02)
 
 
 def test_zero_dynamics_fail_with_the_camera_behind_the_axle(pb):

@@ -149,6 +149,68 @@ def build_measurement():
     return ca.Function("measurement", [x, c1], [z, H], ["x", "c1"], ["z", "H"])
 
 
+def build_measurement_camera1():
+    """EKF measurement and its Jacobians in camera 2's and camera 1's poses (camera 1 estimated with the start, theory §6).
+
+    Inputs:
+        x: camera pose (x, y, phi) in m, m, rad
+        c1: camera 1 pose (x1, y1, phi1), same length unit as x
+    Outputs:
+        z: (3,) normalised
+        H: (3, 3), d z / d x
+        H1: (3, 3), d z / d c1
+    """
+    x = ca.SX.sym("x", 3)
+    x2 = x[0]
+    y2 = x[1]
+    phi2 = x[2]
+    c1 = ca.SX.sym("c1", 3)
+    x1 = c1[0]
+    y1 = c1[1]
+    phi1 = c1[2]
+    w0 = ca.cos(phi2)
+    w1 = ca.cos(phi1)
+    w2 = w0*w1
+    w3 = w2*x2
+    w4 = ca.sin(phi2)
+    w5 = w1*w4
+    w6 = w5*y2
+    w7 = ca.sin(phi1)
+    w8 = w4*w7
+    w9 = -w5*y1 + w8*x1
+    w10 = w3 + w6 + w9
+    w11 = w0*w7
+    w12 = w11*x2
+    w13 = w2*y1
+    w14 = w8*y2
+    w15 = w0*w7*x1 - w12 - w13 - w14
+    w16 = 1/w15
+    w17 = w2*y2 - w5*x2
+    w18 = w5*x1 + w8*y1
+    w19 = w17 + w18
+    w20 = w16*w19
+    w21 = w11*y2 - w8*x2 + w9
+    w22 = w16*w2
+    w23 = 1/w15**2
+    w24 = w10*w23
+    w25 = w11*w24
+    w26 = w16*w5
+    w27 = w21*w23
+    w28 = -w0*w19*w23*w7 + w26
+    w29 = w19*w23
+    w30 = w11*y1 + w2*x1 - w3 - w6
+    w31 = w16*w8
+    w32 = -w31
+    w33 = w11*w27 + w32
+    w34 = -w26
+    w35 = -w30
+    w36 = w23*w35
+    z = ca.densify(ca.vertcat(w10*w16, w20, w16*w21))
+    H = ca.densify(ca.blockcat([[w22 + w25, w24*w8 + w26, w10*w27 + w16*(w11*x1 - w13 + w17)], [-w28, w22 + w29*w8, w16*w30 + w19*w27], [w33, w11*w16 + w27*w8, w21**2*w23 + 1]]))
+    H1 = ca.densify(ca.blockcat([[-w25 - w32, w2*w24 + w34, w10*w36 + w16*(-w12 - w14 + w18)], [w28, w2*w29 + w31, -w16*w21 + w19*w36], [-w33, w2*w27 + w34, w20 + w27*w35]]))
+    return ca.Function("measurement_camera1", [x, c1], [z, H, H1], ["x", "c1"], ["z", "H", "H1"])
+
+
 def build_measurement_metric():
     """Metric (T122, T211, T111) and eq. (11).
 
@@ -291,4 +353,4 @@ def build_io_linearization():
     return ca.Function("io_linearization", [phi, ell], [M, M_inv], ["phi", "ell"], ["M", "M_inv"])
 
 
-BUILDERS = {"camera_kinematics": build_camera_kinematics, "exact_flow": build_exact_flow, "discrete_model": build_discrete_model, "measurement": build_measurement, "measurement_metric": build_measurement_metric, "observability": build_observability, "io_linearization": build_io_linearization}
+BUILDERS = {"camera_kinematics": build_camera_kinematics, "exact_flow": build_exact_flow, "discrete_model": build_discrete_model, "measurement": build_measurement, "measurement_camera1": build_measurement_camera1, "measurement_metric": build_measurement_metric, "observability": build_observability, "io_linearization": build_io_linearization}

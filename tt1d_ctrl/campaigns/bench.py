@@ -74,7 +74,12 @@ def _scenario(scheme: str, steps: int):
         duration = steps / sc.ib.rate
         return sc.with_overrides(duration=duration, ib__tau=0.75 * duration)
     return sc.with_overrides(
-        duration=steps * 0.1, pb__Ts=0.1, pb__tau=steps * 0.1, pb__filter="ekf_fused"
+        duration=steps * 0.1,
+        pb__Ts=0.1,
+        pb__tau=steps * 0.1,
+        pb__filter="ekf_fused",
+        pb__camera1_state="known",  # the fused step is the 3-state EKF
+        pb__orientation_gain=0.0,  # and law (13) alone
     )
 
 
@@ -128,7 +133,8 @@ def run_benchmark(*, quick: bool = False, seed: int = 0) -> dict[str, float | No
     z = (Tp / Tp[2])[[3, 4, 0]]
     u = np.array([0.05, 0.01])
     for key, kind in (("pb_step_us", "ekf_fused"), ("pb_step_filterpy_us", "ekf")):
-        ekf, _ = make_filter(sc_pb.with_overrides(pb__filter=kind), x0)
+        one = sc_pb.with_overrides(pb__filter=kind, pb__camera1_state="known")
+        ekf, _ = make_filter(one, x0)
 
         def pb_step(ekf=ekf) -> None:
             ekf.predict(u)

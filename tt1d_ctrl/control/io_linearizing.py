@@ -14,6 +14,7 @@ so that it ends near 0 (see :func:`tt1d_ctrl.control.references.path_reference`)
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from functools import cache
 
@@ -22,6 +23,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from tt1d_ctrl.control.references import path_point
+from tt1d_ctrl.conventions import wrap_angle
 from tt1d_ctrl.functions import Evaluator, casadi_function
 from tt1d_ctrl.params import DEG, key, pose_key
 
@@ -41,22 +43,33 @@ class PBParams:
     (leaves an O(Ts^2 x_d'') tracking error); ``filter``
     "ekf" (filterpy), "ukf" (filterpy) or "ekf_fused" (the same EKF as one fused
     CasADi function per step, several times faster); ``prior_pose`` the stated prior
-    of the start pose (m, m, rad), or None for "the robot is told its nominal start
-    ``robot.x0``" (the paper measured
-    it); ``prior_sigma`` its standard deviations (m, m, rad); ``process_sigma`` per-step
+    of the start pose (m, m, rad); without one, ``prior_error``: "drawn" (the default:
+    the prior is the true start plus an error drawn from ``N(0, prior_sigma^2)`` with
+    the run's seed, as a user's measured start would be) or "none" (the prior is the
+    true start, for analysis only); ``prior_sigma`` its standard deviations (m, m,
+    rad); ``camera1_state``: "estimated" (camera 1, the start view, is part of the
+    filter's state, correlated with the initial pose:
+    :class:`~tt1d_ctrl.filters.augmented_ekf.AugmentedEKF`; needs ``filter = "ekf"``)
+    or "known" (the prior mean taken as camera 1's exact pose, as in the paper);
+    ``process_sigma`` per-step
     process noise std (m, m, rad); ``measurement_noise``: "fixed" (R =
     measurement_sigma^2 I) or "estimated" (R = first-order covariance of the tensor
     estimate from its residuals, plus measurement_sigma^2 I as a floor);
     ``measurement_sigma`` std of each normalised
-    measured element.
+    measured element; ``orientation_gain`` (1/s, an extension of the paper; 0: off):
+    once the reference has arrived (``t >= tau``), the heading, which law (13)
+    leaves free (its zero dynamics are not driven at rest, and the estimate's noise
+    makes it wander), is regulated to 0: ``omega = -orientation_gain phi``, with ``v =
+    -k_2 d`` on the distance ``d`` of the target along the heading; the camera, ``ell``
+    ahead of the axle, then moves sideways by ``ell`` times the heading corrected.
     """
 
     Ts: float = field(default=0.5, metadata=key("Ts_s", "s", gt=0))
-    tau: float = field(default=40.0, metadata=key("tau_s", "s", gt=0))
+    tau: float = field(default=36.0, metadata=key("tau_s", "s", gt=0))
     k: tuple[float, float] = field(
-        default=(0.4, 0.4), metadata=key("k", "1/s", length=2, gt=0)
+        default=(1.2, 1.2), metadata=key("k", "1/s", length=2, gt=0)
     )
-    path_exponent: float = field(default=2.0, metadata=key("path_exponent", None, ge=2))
+    path_exponent: float = field(default=4.0, metadata=key("path_exponent", None, ge=2))
     feedforward: str = field(
         default="increment",
         metadata=key("feedforward", None, choices=("increment", "derivative")),
@@ -68,19 +81,29 @@ class PBParams:
     prior_pose: tuple[float, float, float] | None = field(
         default=None, metadata=pose_key("prior_pose")
     )
+    prior_error: str = field(
+        default="drawn", metadata=key("prior_error", None, choices=("drawn", "none"))
+    )
     prior_sigma: tuple[float, float, float] = field(
         default=(0.05, 0.05, 2 * DEG), metadata=pose_key("prior_sigma", gt=0)
     )
+    camera1_state: str = field(
+        default="estimated",
+        metadata=key("camera1_state", None, choices=("estimated", "known")),
+    )
     process_sigma: tuple[float, float, float] = field(
-        default=(0.005, 0.005, 0.2 * DEG),
+        default=(0.002, 0.002, 0.1 * DEG),
         metadata=pose_key("process_sigma", gt=0),
     )
     measurement_noise: str = field(
-        default="fixed",
+        default="estimated",
         metadata=key("measurement_noise", None, choices=("fixed", "estimated")),
     )
     measurement_sigma: float = field(
-        default=0.01, metadata=key("measurement_sigma", None, gt=0)
+        default=0.001, metadata=key("measurement_sigma", None, gt=0)
+    )
+    orientation_gain: float = field(
+        default=1.0, metadata=key("orientation_gain", "1/s", ge=0)
     )
 
 
@@ -186,6 +209,14 @@ class IOLinearizingController:
             Reference position (m).
         """
         ref, rate = self.feedforward(t)
+        p = self.params
+        if p.orientation_gain > 0 and self._since_start(t) >= p.tau:
+            # Arrived: regulate the heading, hold the distance along it.
+            phi = float(wrap_angle(x_hat[2]))
+            # the camera's position along its heading (the target is at the origin)
+            along = -math.sin(phi) * x_hat[0] + math.cos(phi) * x_hat[1]
+            u = np.array([-p.k[1] * along, -p.orientation_gain * phi])
+            return u, np.asarray(x_hat[:2] - ref, dtype=float), np.array(ref)
         ev = self._law
         ev.inputs[0][...], ev.inputs[1][...], ev.inputs[2][...] = x_hat, ref, rate
         u, err = ev.run()

@@ -177,6 +177,17 @@ def validate(sc: Scenario) -> Scenario:
             f"ib.bootstrap_v_mps = {sc.ib.bootstrap_v}: must not exceed "
             f"robot.v_max_mps = {sc.robot.v_max}"
         )
+    if (
+        sc.scheme == "pb"
+        and sc.pb.camera1_state == "estimated"
+        and sc.scene.camera1 == "initial"
+        and sc.pb.filter != "ekf"
+    ):
+        raise ValueError(
+            f"pb.camera1_state = 'estimated' needs pb.filter = 'ekf' (got "
+            f"{sc.pb.filter!r}); set pb.camera1_state = 'known' for the UKF or the "
+            "fused EKF"
+        )
     prior = sc.pb.prior_pose if sc.pb.prior_pose is not None else sc.robot.x0
     if sc.scheme == "pb" and abs(prior[1]) < 1e-9:
         raise ValueError(

@@ -26,6 +26,7 @@ from numpy.typing import NDArray
 
 from tt1d_ctrl.conventions import wrap_angle
 from tt1d_ctrl.errors import DegenerateGeometryError, TrackingLostError
+from tt1d_ctrl.filters.augmented_ekf import AugmentedEKF
 from tt1d_ctrl.filters.ekf import FilterParams, TensorEKF
 from tt1d_ctrl.filters.fused_ekf import FusedEKF
 
@@ -42,7 +43,7 @@ from tt1d_ctrl.sim.steppers import (
     _pb_stepper,
 )
 
-__all__ = ["SimulationResult", "make_filter", "simulate"]
+__all__ = ["SimulationResult", "make_filter", "prior_of_start", "simulate"]
 
 
 def simulate(
@@ -124,31 +125,65 @@ def simulate(
     return res
 
 
-def make_filter(sc: Scenario, camera1: NDArray[np.float64]):
-    """The PB scheme's filter (``pb.filter``) and its stated prior of the start pose.
+#: The random stream of the drawn prior (a second key beside the seed).
+_PRIOR_STREAM = 0x7072  # "pr"
 
-    Camera 1 as the filter knows it: the stated prior when camera 1 is the start
-    view (``scene.camera1 = "initial"``), else the stated auxiliary pose ``camera1``.
+
+def prior_of_start(sc: Scenario) -> NDArray[np.float64]:
+    """The PB filter's prior mean of the start pose (m, m, rad).
 
     Parameters
     ----------
     sc : Scenario
-        The scenario: its ``pb`` table (filter kind, period, noise and prior
-        standard deviations), ``robot.ell_model`` (m, the offset the filter assumes)
-        and ``scene.camera1``.
+        Its ``pb.prior_pose`` (stated), else ``pb.prior_error``: "drawn" adds to the
+        true start ``robot.x0`` an error from ``N(0, diag(pb.prior_sigma^2))``, drawn
+        from its own stream of the run's seed (the other draws are unchanged);
+        "none" is the true start.
+
+    Returns
+    -------
+    ndarray, shape (3,)
+        The prior mean, heading wrapped.
+    """
+    p = sc.pb
+    if p.prior_pose is not None:
+        return np.array(p.prior_pose, dtype=float)
+    prior = np.array(sc.robot.x0, dtype=float)
+    if p.prior_error == "drawn":
+        rng = np.random.default_rng([sc.seed, _PRIOR_STREAM])
+        prior += rng.normal(0.0, 1.0, 3) * np.asarray(p.prior_sigma)
+        prior[2] = wrap_angle(prior[2])
+    return prior
+
+
+def make_filter(sc: Scenario, camera1: NDArray[np.float64]):
+    """The PB scheme's filter (``pb.filter``) and its prior of the start pose.
+
+    Camera 1 as the filter knows it: when it is the start view (``scene.camera1 =
+    "initial"``), either part of the state, correlated with the start
+    (``pb.camera1_state = "estimated"``,
+    :class:`~tt1d_ctrl.filters.augmented_ekf.AugmentedEKF`), or the prior mean taken
+    as exact (``"known"``); else the stated auxiliary pose ``camera1``.
+
+    Parameters
+    ----------
+    sc : Scenario
+        The scenario: its ``pb`` table (filter kind, period, noise and prior),
+        ``robot.ell_model`` (m, the offset the filter assumes) and ``scene.camera1``.
     camera1 : ndarray, shape (3,)
         The pose of camera 1 (m, m, rad), used when it is not the start view.
 
     Returns
     -------
-    filter : TensorEKF or FusedEKF
+    filter : TensorEKF, FusedEKF or AugmentedEKF
         Initialised at the prior, with ``R = measurement_sigma^2 I`` by default.
     prior : ndarray, shape (3,)
-        ``pb.prior_pose``, or the nominal start ``robot.x0`` (m, m, rad).
+        The prior mean of the start (:func:`prior_of_start`), m, m, rad.
     """
     p = sc.pb
-    prior = np.array(p.prior_pose if p.prior_pose is not None else sc.robot.x0)
-    c1_hat = prior.copy() if sc.scene.camera1 == "initial" else camera1
+    prior = prior_of_start(sc)
+    start_view = sc.scene.camera1 == "initial"
+    c1_hat = prior.copy() if start_view else camera1
     params = FilterParams(
         Ts=p.Ts,
         ell=sc.robot.ell_model,
@@ -157,8 +192,11 @@ def make_filter(sc: Scenario, camera1: NDArray[np.float64]):
         R=np.eye(3) * p.measurement_sigma**2,
         kind="ukf" if p.filter == "ukf" else "ekf",
     )
+    P0 = np.diag(np.square(p.prior_sigma))
+    if start_view and p.camera1_state == "estimated":
+        return AugmentedEKF(params, prior, P0), prior
     filter_class = FusedEKF if p.filter == "ekf_fused" else TensorEKF
-    return filter_class(params, prior, np.diag(np.square(p.prior_sigma))), prior
+    return filter_class(params, prior, P0), prior
 
 
 def _belief_statistics(res: SimulationResult, P: NDArray[np.float64]) -> None:
@@ -218,5 +256,10 @@ def summarize(res: SimulationResult, period: float) -> dict:
         out["estimation_error_deg"] = math.degrees(abs(float(wrap_angle(e[2]))))
         assert res.nees is not None
         out["mean_nees"] = float(np.nanmean(res.nees))
+        prior = prior_of_start(sc)
+        out["prior_pose"] = [float(prior[0]), float(prior[1]), math.degrees(prior[2])]
+        d = prior - np.asarray(sc.robot.x0)
+        out["prior_error_m"] = float(np.hypot(d[0], d[1]))
+        out["prior_error_deg"] = math.degrees(abs(float(wrap_angle(d[2]))))
     out.update(res.tracking)
     return out

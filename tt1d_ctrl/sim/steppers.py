@@ -172,6 +172,7 @@ def _pb_step_applies(
         and measure.fixed
         and not measure.analytic
         and not any(center_error)  # not a CasADi function (the model's)
+        and pb.orientation_gain == 0  # the fused step is law (13) alone
         and pb.measurement_noise in ("estimated", "fixed")
     )
 
