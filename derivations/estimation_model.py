@@ -1,4 +1,4 @@
-"""Discrete model, EKF measurement, observability and the IO-linearising law (theory §5-§7).
+"""Discrete model, EKF measurement, observability, IO-linearising law (theory §5-§7).
 
 * The discrete model (2) is derived as the forward-Euler step of eq. (1); its
   Jacobians ``F = df/dx`` and ``G = df/du`` follow by differentiation.

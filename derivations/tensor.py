@@ -47,7 +47,7 @@ def tensor_from_poses() -> sp.Matrix:
 
 
 def paper_eq4() -> sp.Matrix:
-    """Eq. (4) as printed, to check the derivation against (theory §2: it is correct)."""
+    """Eq. (4) as printed, to check the derivation against (theory §2: correct)."""
     tx1, ty1 = translation(C1)
     tx2, ty2 = translation(C2)
     s1, c1 = sp.sin(C1[2]), sp.cos(C1[2])
@@ -95,10 +95,16 @@ def verify() -> dict[str, str]:
     T = tensor_from_poses()
     check(T - paper_eq4(), "the determinant construction reproduces eq. (4)")
     check(K * T, "both calibration constraints hold for every pose")
-    printed_k2 = T[1] + T[2] + T[4] + T[7]
-    if sp.simplify(printed_k2) == 0:  # pragma: no cover - would contradict erratum E1
-        raise AssertionError("the printed second constraint unexpectedly holds")
     t1, t2 = translation(C1), translation(C2)
+    # Erratum E1: the printed second constraint leaves exactly this residual, and the
+    # residual is not identically zero (an exact witness pose where it is -1).
+    printed_k2 = T[1] + T[2] + T[4] + T[7]
+    residual = 2 * (t2[0] * sp.sin(C1[2]) - t1[0] * sp.sin(C2[2]))
+    check(printed_k2 - residual, "printed K2 leaves 2 (tx2 sin phi1 - tx1 sin phi2)")
+    witness = {C1[0]: 0, C1[1]: -2, C1[2]: sp.pi / 6, C2[0]: 0, C2[1]: -1}
+    witness[C2[2]] = sp.pi / 2
+    if sp.nsimplify(printed_k2.subs(witness)) != -1:
+        raise AssertionError("derivation check failed: the printed K2 has a witness")
     r1t2 = rot(C1[2]) * t2
     check(r1t2 - sp.Matrix([T[0] - T[3], T[1] + T[2]]), "R(phi1) t2 = (T111-T122, xi1)")
     check(r1t2 - sp.Matrix([T[5] + T[6], T[7] - T[4]]), "R(phi1) t2 = (xi2, T222-T211)")
@@ -119,6 +125,8 @@ def verify() -> dict[str, str]:
         "eq4": "determinant construction = eq. (4) as printed",
         "K1": "-T111 + T122 + T212 + T221 = 0 identically",
         "K2": "T112 + T121 + T211 - T222 = 0 identically (paper prints +T222)",
+        "E1": "the printed +T222 leaves 2 (tx2 sin phi1 - tx1 sin phi2), -1 at a "
+        "witness pose: not identically zero",
         "xi": "xi1 = [R(phi1) t2]_y, xi2 = [R(phi1) t2]_x",
         "ghm": "g = R(phi1) t2, h = R(phi2) t1, m = R(phi2)^T t1 - R(phi1)^T t2",
     }
