@@ -84,16 +84,20 @@ def simulate(
     res = allocate(sc, n)
     res.x[0] = robot.x
     ell = sc.robot.ell_model  # the offset the law and the filter assume
+
+    def odometry() -> NDArray[np.float64]:
+        return robot.u_nominal  # the command executed: what the steppers know
+
     if sc.scheme == "ib":
-        step, belief = _ib_stepper(sc.ib, ell, res, robot, period, measure), None
+        step, belief = _ib_stepper(sc.ib, ell, res, odometry, period, measure), None
     else:
         ekf, prior = make_filter(sc, camera1)
         if fused and _pb_step_applies(sc.pb, sc.camera.center_error, measure):
             step, belief = _pb_fused_stepper(
-                sc.pb, ell, sc.sensor.min_gap, ekf, prior, res, robot, measure
+                sc.pb, ell, sc.sensor.min_gap, ekf, prior, res, odometry, measure
             )
         else:
-            step, belief = _pb_stepper(sc.pb, ell, ekf, prior, res, robot, measure)
+            step, belief = _pb_stepper(sc.pb, ell, ekf, prior, res, odometry, measure)
     # PB: the filter's covariance at every step (NEES and sigma after the run)
     P_hat = np.zeros((n + 1, 3, 3) if belief is not None else (0, 3, 3))
     for k in range(n):

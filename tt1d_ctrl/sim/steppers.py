@@ -28,6 +28,7 @@ not survive.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 from numpy.typing import NDArray
@@ -42,9 +43,13 @@ from tt1d_ctrl.sim.bearing_sensor import BearingSensor
 from tt1d_ctrl.sim.measure import Measure
 from tt1d_ctrl.sim.meter import T121_ZERO
 from tt1d_ctrl.sim.result import SimulationResult
-from tt1d_ctrl.sim.robot import Robot
 
 __all__ = ["ALIGNED", "MEASURED"]
+
+#: The command the robot last executed (m/s, rad/s): odometry, all a stepper knows
+#: of the plant. The true pose reaches a stepper only as the view it hands to the
+#: sensor (``measure(pose)``, or the fused step's projection).
+Odometry = Callable[[], NDArray[np.float64]]
 
 #: The turn towards the target ends within this bearing (rad).
 ALIGNED = math.radians(1.0)
@@ -58,7 +63,7 @@ def _ib_stepper(
     ib: IBParams,
     ell: float,
     res: SimulationResult,
-    robot: Robot,
+    odometry: Odometry,
     period: float,
     measure: Measure,
 ):
@@ -93,7 +98,7 @@ def _ib_stepper(
                     remaining.append(target_bearing_after_straight_motion(m.N))
                     res.events["target_bearing_deg"] = math.degrees(remaining[0])
                 else:  # odometry of the turn so far: the commands executed
-                    remaining[0] += robot.u_nominal[1] * period
+                    remaining[0] += odometry()[1] * period
                 if abs(remaining[0]) > ALIGNED:
                     res.phase[k] = Phase.ALIGN
                     return np.array([0.0, -ib.align_gain * remaining[0]])
@@ -114,7 +119,9 @@ def _ib_stepper(
     return step
 
 
-def _pb_parts(pb: PBParams, ell: float, ekf, prior: NDArray[np.float64], robot: Robot):
+def _pb_parts(
+    pb: PBParams, ell: float, ekf, prior: NDArray[np.float64], odometry: Odometry
+):
     """The PB law (13) started at the filter's prior, and the belief logger."""
     ctrl = IOLinearizingController(pb, ell)
     ctrl.start(0.0, prior)
@@ -122,7 +129,7 @@ def _pb_parts(pb: PBParams, ell: float, ekf, prior: NDArray[np.float64], robot: 
     def belief(final: bool):
         """The filter's mean and covariance; at the end, predicted to the last time."""
         if final:
-            ekf.advance(robot.u_nominal, None)
+            ekf.advance(odometry(), None)
         return ekf.mean, ekf.covariance
 
     return ctrl, belief
@@ -134,11 +141,11 @@ def _pb_stepper(
     ekf,
     prior: NDArray[np.float64],
     res: SimulationResult,
-    robot: Robot,
+    odometry: Odometry,
     measure: Measure,
 ):
     """The PB step: filter update on the measured elements, then law (13)."""
-    ctrl, belief = _pb_parts(pb, ell, ekf, prior, robot)
+    ctrl, belief = _pb_parts(pb, ell, ekf, prior, odometry)
     floor = np.eye(3) * pb.measurement_sigma**2
 
     def step(k: int, t: float, pose: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -150,7 +157,7 @@ def _pb_stepper(
             if m.cov is not None:
                 R = m.cov[_MEASURED_BLOCK] + floor
         # Predict with the command the robot executed (odometry), then update.
-        nis = ekf.advance(robot.u_nominal if k > 0 else None, z, R)
+        nis = ekf.advance(odometry() if k > 0 else None, z, R)
         if z is not None:
             assert res.nis is not None
             res.nis[k] = nis
@@ -184,7 +191,7 @@ def _pb_fused_stepper(
     ekf,
     prior: NDArray[np.float64],
     res: SimulationResult,
-    robot: Robot,
+    odometry: Odometry,
     measure: Measure,
 ):
     """:func:`_pb_stepper` with everything after the SVD in one CasADi call."""
@@ -194,7 +201,7 @@ def _pb_fused_stepper(
     from tt1d_ctrl.sim.pb_step import INPUTS, pb_step_function, rows_from_pose_function
 
     p = pb
-    ctrl, belief = _pb_parts(pb, ell, ekf, prior, robot)
+    ctrl, belief = _pb_parts(pb, ell, ekf, prior, odometry)
     assert isinstance(ekf, FusedEKF)
     fixed = measure.meter.fixed_views
     assert isinstance(measure.sensor, BearingSensor) and fixed is not None
@@ -229,7 +236,7 @@ def _pb_fused_stepper(
         s, vt = _null_vectors(pre.run()[0])
         vt_arg[...], s_arg[...] = vt, s
         x_arg[...], P_arg[...] = ekf.mean, ekf.covariance
-        u_arg[...], predict[...] = robot.u_nominal, k > 0
+        u_arg[...], predict[...] = odometry(), k > 0
         ref_arg[...], rate_arg[...] = ctrl.feedforward(t)
         x, P, u, err, N, _, determined, degenerate, nis, _ = ev.run()
         if determined[0]:

@@ -1,0 +1,118 @@
+"""The true pose reaches only the plant and the sensor's projection.
+
+The loop hands each stepper the true pose only as the view its sensor projects
+(``measure(pose)``, or the fused PB step's view); a stepper knows the plant otherwise
+only by odometry (the command executed). Here the pose handed over is a guard that
+raises as soon as it is read from a controller or a filter (``tt1d_ctrl.control``,
+``tt1d_ctrl.filters``, filterpy), anywhere down the call stack; the runs must be
+bit for bit those of the unguarded loop.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tt1d_ctrl.control.io_linearizing import IOLinearizingController, PBParams
+from tt1d_ctrl.sim import simulation
+from tt1d_ctrl.sim.scenario_io import load_scenario
+
+SIMS = Path(__file__).resolve().parent.parent / "sims"
+FORBIDDEN = ("tt1d_ctrl.control", "tt1d_ctrl.filters", "filterpy")
+
+
+class GroundTruthLeak(AssertionError):
+    """The true pose was read by a controller or a filter."""
+
+
+class GuardedPose:
+    """A pose that refuses to be read from a forbidden module."""
+
+    reads = 0  #: reads allowed so far (the sensor's projection)
+
+    def __init__(self, pose: np.ndarray) -> None:
+        self._pose = np.array(pose, dtype=float)
+
+    def _check(self) -> None:
+        GuardedPose.reads += 1
+        frame = sys._getframe(2)
+        while frame is not None:
+            module = frame.f_globals.get("__name__", "")
+            if module.startswith(FORBIDDEN):
+                raise GroundTruthLeak(f"the true pose was read in {module}")
+            frame = frame.f_back
+
+    def __array__(self, dtype=None, copy=None):
+        self._check()
+        return self._pose if dtype is None else self._pose.astype(dtype)
+
+    def __getitem__(self, index):
+        self._check()
+        return self._pose[index]
+
+    def __len__(self) -> int:
+        return 3
+
+    def __iter__(self):
+        self._check()
+        return iter(self._pose)
+
+
+def _guard(monkeypatch, name: str) -> None:
+    factory = getattr(simulation, name)
+
+    def guarded(*args, **kwargs):
+        made = factory(*args, **kwargs)
+        step, belief = made if isinstance(made, tuple) else (made, None)
+
+        def step_guarded(k, t, pose):
+            return step(k, t, GuardedPose(pose))
+
+        return (step_guarded, belief) if isinstance(made, tuple) else step_guarded
+
+    monkeypatch.setattr(simulation, name, guarded)
+
+
+@pytest.mark.parametrize(
+    ("name", "overrides"),
+    [
+        ("paper_ib", {}),
+        ("paper_ib", {"ib__align": True}),
+        ("paper_ib", {"sensor__outlier_fraction": 0.2}),
+        ("paper_pb", {}),
+        ("paper_pb", {"pb__camera1_state": "known", "pb__filter": "ukf"}),
+        (
+            "paper_pb",
+            {
+                "pb__filter": "ekf_fused",
+                "pb__camera1_state": "known",
+                "pb__orientation_gain": 0.0,
+            },
+        ),
+    ],
+)
+def test_no_controller_or_filter_reads_the_true_pose(monkeypatch, name, overrides):
+    sc = load_scenario(SIMS / f"{name}.toml").with_overrides(duration=6.0, **overrides)
+    reference = simulation.simulate(sc)
+    for factory in ("_ib_stepper", "_pb_stepper", "_pb_fused_stepper"):
+        _guard(monkeypatch, factory)
+    GuardedPose.reads = 0
+    guarded = simulation.simulate(sc)
+    assert GuardedPose.reads >= guarded.u.shape[0]  # the sensor read every view
+    np.testing.assert_array_equal(guarded.u, reference.u)
+    np.testing.assert_array_equal(guarded.x, reference.x)
+
+
+def test_the_guard_catches_a_controller_that_reads_it():
+    law = IOLinearizingController(PBParams(), ell=0.1)
+    pose = GuardedPose(np.array([-0.6, -1.8, 0.0]))
+    law.start(0.0, np.array([-0.6, -1.8, 0.0]))
+    with pytest.raises(GroundTruthLeak, match=r"tt1d_ctrl\.control"):
+        law(0.5, pose)
+    # ... and lets the sensor's projection read it.
+    from tt1d_ctrl.conventions import bearings
+
+    assert bearings(pose, np.array([[1.0, 2.0]])).shape == (1,)
