@@ -21,7 +21,6 @@ estimate is :attr:`AugmentedEKF.camera1`.
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import numpy as np
@@ -29,13 +28,19 @@ from filterpy.kalman import ExtendedKalmanFilter
 from numpy.typing import ArrayLike, NDArray
 
 from tt1d_ctrl.conventions import wrap_angle
-from tt1d_ctrl.filters.filter_params import Belief, FilterParams, _array, _covariance
+from tt1d_ctrl.filters.filter_params import (
+    Belief,
+    FilterParams,
+    PredictUpdate,
+    _array,
+    _covariance,
+    gated_update,
+)
 from tt1d_ctrl.functions import Evaluator
 
 __all__ = ["AugmentedEKF"]
 
 Array = NDArray[np.float64]
-_LOG_2PI = float(np.log(2.0 * np.pi))
 _HEADINGS = (2, 5)
 
 
@@ -56,7 +61,7 @@ class _JointEKF(ExtendedKalmanFilter):
         self.x[:3, 0] = x_next
 
 
-class AugmentedEKF:
+class AugmentedEKF(PredictUpdate):
     """EKF of camera 2's and camera 1's poses from normalised tensor elements.
 
     Parameters
@@ -179,49 +184,15 @@ class AugmentedEKF:
             return self._belief
         z = _array("z", z, (3,))
         kf = self._kf
-        x_prior, P_prior = kf.x.copy(), kf.P.copy()
         Rz = None if R is None else np.array(_covariance("R", R, definite=True))
-        kf.update(z.reshape(3, 1), self._H, self._hx, R=Rz, residual=np.subtract)
-        y = kf.y.ravel().copy()
-        nis = float(y @ kf.SI @ y)
-        logdet = float(np.linalg.slogdet(kf.S)[1])
-        gated = self.params.gate_nis is not None and nis > self.params.gate_nis
-        if gated:
-            kf.x, kf.P = x_prior, P_prior
-        else:
+
+        def update() -> None:
+            kf.update(z.reshape(3, 1), self._H, self._hx, R=Rz, residual=np.subtract)
+
+        y, S, nis, ll, gated = gated_update(kf, update, self.params.gate_nis)
+        if not gated:
             self._wrap()
-        ll = -0.5 * (nis + logdet + 3 * _LOG_2PI)
         self._belief = self._camera2_belief(
-            innovation=y,
-            S=np.array(kf.S),
-            nis=nis,
-            log_likelihood=ll,
-            updated=not gated,
+            innovation=y, S=S, nis=nis, log_likelihood=ll, updated=not gated
         )
         return self._belief
-
-    def advance(
-        self, u: ArrayLike | None, z: ArrayLike | None, R: ArrayLike | None = None
-    ) -> float:
-        """:meth:`predict` with ``u`` then :meth:`update` with ``z``, each if given.
-
-        Parameters
-        ----------
-        u : array_like, shape (2,), or None
-            Command (m/s, rad/s) to predict with; None: no prediction.
-        z : array_like, shape (3,), or None
-            Measurement to correct with; None: no correction.
-        R : array_like, shape (3, 3), optional
-            Its noise covariance; ``params.R`` when omitted.
-
-        Returns
-        -------
-        float
-            The NIS of the correction (applied or gated), nan without ``z``.
-        """
-        if u is not None:
-            self.predict(u)
-        if z is None:
-            return math.nan
-        nis = self.update(z, R).nis
-        return math.nan if nis is None else nis

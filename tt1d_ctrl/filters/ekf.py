@@ -24,7 +24,6 @@ re-exported here); filterpy's column vectors and attribute configuration stay in
 
 from __future__ import annotations
 
-import math
 from functools import partial
 from typing import Any
 
@@ -38,14 +37,20 @@ from numpy.typing import ArrayLike, NDArray
 
 from tt1d_ctrl.conventions import wrap_angle
 from tt1d_ctrl.errors import DegenerateGeometryError
-from tt1d_ctrl.filters.filter_params import Belief, FilterParams, _array, _covariance
+from tt1d_ctrl.filters.filter_params import (
+    Belief,
+    FilterParams,
+    PredictUpdate,
+    _array,
+    _covariance,
+    gated_update,
+)
 from tt1d_ctrl.functions import Evaluator, evaluate
 from tt1d_ctrl.geometry.recovery import PosePrior, recover_poses
 
 __all__ = ["Belief", "FilterParams", "TensorEKF", "initial_belief_from_tensor"]
 
 Array = NDArray[np.float64]
-_LOG_2PI = float(np.log(2.0 * np.pi))
 
 
 class _EKF(ExtendedKalmanFilter):
@@ -76,7 +81,7 @@ def _circular_mean(sigmas: Array, Wm: Array) -> Array:
     return m
 
 
-class TensorEKF:
+class TensorEKF(PredictUpdate):
     """EKF or UKF of the camera-2 pose from normalised tensor elements.
 
     Parameters
@@ -175,24 +180,22 @@ class TensorEKF:
             return self._belief
         z = _array("z", z, (3,))
         kf = self._kf
-        x_prior, P_prior = kf.x.copy(), kf.P.copy()
         Rz = None if R is None else np.array(_covariance("R", R, definite=True))
         if self.params.kind == "ekf":
             H, hx = partial(self._hz, i=1), lambda x: self._hz(x).reshape(3, 1)
-            kf.update(z.reshape(3, 1), H, hx, R=Rz, residual=np.subtract)
+
+            def update() -> None:
+                kf.update(z.reshape(3, 1), H, hx, R=Rz, residual=np.subtract)
         else:
-            kf.update(z, R=Rz)
-        y = kf.y.ravel().copy()
-        nis = float(y @ kf.SI @ y)
-        logdet = float(np.linalg.slogdet(kf.S)[1])
-        gated = self.params.gate_nis is not None and nis > self.params.gate_nis
-        if gated:
-            kf.x, kf.P = x_prior, P_prior
-        else:
+
+            def update() -> None:
+                kf.update(z, R=Rz)
+
+        y, S, nis, ll, gated = gated_update(kf, update, self.params.gate_nis)
+        if not gated:
             self._wrap()
-        ll = -0.5 * (nis + logdet + 3 * _LOG_2PI)
         self._belief = Belief(
-            self._x().copy(), np.array(kf.P), y, np.array(kf.S), nis, ll, not gated
+            self._x().copy(), np.array(kf.P), y, S, nis, ll, not gated
         )
         return self._belief
 
@@ -205,34 +208,6 @@ class TensorEKF:
     def covariance(self) -> NDArray[np.float64]:
         """The current covariance (3, 3), that of :attr:`belief`."""
         return self._belief.P
-
-    def advance(
-        self, u: ArrayLike | None, z: ArrayLike | None, R: ArrayLike | None = None
-    ) -> float:
-        """:meth:`predict` with ``u`` then :meth:`update` with ``z``, each if given.
-
-        The interface of :meth:`tt1d_ctrl.filters.fused_ekf.FusedEKF.advance`.
-
-        Parameters
-        ----------
-        u : array_like, shape (2,), or None
-            Command (m/s, rad/s) to predict with; None: no prediction.
-        z : array_like, shape (3,), or None
-            Measurement to correct with; None: no correction.
-        R : array_like, shape (3, 3), optional
-            Its noise covariance; ``params.R`` when omitted.
-
-        Returns
-        -------
-        float
-            The NIS of the correction (applied or gated), nan without ``z``.
-        """
-        if u is not None:
-            self.predict(u)
-        if z is None:
-            return math.nan
-        nis = self.update(z, R).nis
-        return math.nan if nis is None else nis
 
     def step(
         self, u: ArrayLike, z: ArrayLike | None, R: ArrayLike | None = None

@@ -9,14 +9,15 @@ check the arrays both filters take. Both names are re-exported by
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from numbers import Real
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-__all__ = ["Belief", "FilterParams"]
+__all__ = ["Belief", "FilterParams", "PredictUpdate", "gated_update"]
 
 Array = NDArray[np.float64]
 
@@ -140,3 +141,113 @@ class Belief:
     nis: float | None = None
     log_likelihood: float | None = None
     updated: bool = False
+
+
+_LOG_2PI = float(np.log(2.0 * np.pi))
+
+
+def gated_update(
+    kf: Any, update: Any, gate_nis: float | None, dim_z: int = 3
+) -> tuple[Array, Array, float, float, bool]:
+    """Run a filterpy ``update`` with an NIS gate; undo it when the gate rejects z.
+
+    Parameters
+    ----------
+    kf : filterpy Kalman filter
+        The filter (its ``x``, ``P``, ``y``, ``S``, ``SI`` after the update).
+    update : callable
+        ``update()`` performs the filterpy update on ``kf``.
+    gate_nis : float or None
+        Reject the update (restore the prior) if its NIS exceeds this.
+    dim_z : int
+        Dimension of the measurement (for the log-likelihood).
+
+    Returns
+    -------
+    y : ndarray, shape (dim_z,)
+        Innovation.
+    S : ndarray, shape (dim_z, dim_z)
+        Innovation covariance.
+    nis : float
+        ``y^T S^-1 y``.
+    log_likelihood : float
+        ``log N(y; 0, S)``.
+    gated : bool
+        Whether the update was rejected (``kf`` is back at its prior).
+    """
+    x_prior, P_prior = kf.x.copy(), kf.P.copy()
+    update()
+    y = kf.y.ravel().copy()
+    nis = float(y @ kf.SI @ y)
+    logdet = float(np.linalg.slogdet(kf.S)[1])
+    gated = gate_nis is not None and nis > gate_nis
+    if gated:
+        kf.x, kf.P = x_prior, P_prior
+    ll = -0.5 * (nis + logdet + dim_z * _LOG_2PI)
+    return y, np.array(kf.S), nis, ll, gated
+
+
+class PredictUpdate:
+    """``advance(u, z, R)`` for a filter with ``predict(u)`` and ``update(z, R)``."""
+
+    def predict(self, u: ArrayLike) -> Belief:  # pragma: no cover - overridden
+        """Propagate the belief over one period with command ``u``.
+
+        Parameters
+        ----------
+        u : array_like, shape (2,)
+            Command (m/s, rad/s).
+
+        Returns
+        -------
+        Belief
+            The prior.
+        """
+        raise NotImplementedError
+
+    def update(
+        self, z: ArrayLike | None, R: ArrayLike | None = None
+    ) -> Belief:  # pragma: no cover - overridden
+        """Correct the belief with one measurement.
+
+        Parameters
+        ----------
+        z : array_like, shape (3,), or None
+            The measurement.
+        R : array_like, shape (3, 3), optional
+            Its noise covariance.
+
+        Returns
+        -------
+        Belief
+            The posterior.
+        """
+        raise NotImplementedError
+
+    def advance(
+        self, u: ArrayLike | None, z: ArrayLike | None, R: ArrayLike | None = None
+    ) -> float:
+        """:meth:`predict` with ``u`` then :meth:`update` with ``z``, each if given.
+
+        The interface of :meth:`tt1d_ctrl.filters.fused_ekf.FusedEKF.advance`.
+
+        Parameters
+        ----------
+        u : array_like, shape (2,), or None
+            Command (m/s, rad/s) to predict with; None: no prediction.
+        z : array_like, shape (3,), or None
+            Measurement to correct with; None: no correction.
+        R : array_like, shape (3, 3), optional
+            Its noise covariance; ``params.R`` when omitted.
+
+        Returns
+        -------
+        float
+            The NIS of the correction (applied or gated), nan without ``z``.
+        """
+        if u is not None:
+            self.predict(u)
+        if z is None:
+            return math.nan
+        nis = self.update(z, R).nis
+        return math.nan if nis is None else nis
