@@ -95,9 +95,12 @@ def test_ib_second_step_decays_at_lambda_omega(ib):
     # With the median of three measurements: the slowest root of z^2 - z + lam dt.
     z = (1 + math.sqrt(1 - 4 * lam * dt)) / 2
     assert v["design_rate_per_s"] == pytest.approx(-math.log(z) / dt)
-    # The fit covers the decay until |N122| reaches the noise floor (about 1.2 s at
-    # this rate). The recursion's second root (0.28 a step) shapes its first steps:
-    # measured r2 0.91, against 0.98 without the median.
+    # The fit covers the decay until |N122| reaches the noise floor: about 1.2 s at
+    # this rate, 12 samples (the paper's lambda_omega = 1 without the median: 20+).
+    # The recursion's second root (0.28 a step) makes the first steps faster than
+    # one exponential: measured r2 0.91 (0.98 without the median). 0.85 still
+    # refuses a decay that is not exponential (a saturated omega decays linearly:
+    # tests/test_verdicts_fail.py); the rate itself is the verdict's check.
     assert v["samples"] >= 10 and v["fit_r2"] > 0.85
     assert v["measured_rate_per_s"] == pytest.approx(v["design_rate_per_s"], rel=0.25)
 
@@ -258,7 +261,8 @@ def test_paper_trajectory_is_observable(ib, pb):
     assert v["min_rank"] == 3 and v["min_rank_metric"] == 3
     assert v["min_sigma_min"] > 0.1 and v["max_cond"] < 100
     # Generated O against central differences (1e-6 steps) of the model's values:
-    # measured 2e-10 relative.
+    # truncation ~h^2 = 1e-12 plus rounding ~eps/h = 2e-10 relative; measured 1.7e-10.
+    # 1e-8 is 50 times that, far below any wrong term of a Jacobian (order 1).
     assert v["obsv_max_diff"] < 1e-8
     assert "obs.trajectory" not in {w.key for w in ib.verdicts}
 

@@ -64,4 +64,5 @@ def test_defaults_state_what_they_are():
     assert sc.scene.count == 60 and sc.pb.path_exponent == 4.0
     assert sc.pb.camera1_state == "estimated" and sc.pb.prior_error == "drawn"
     assert sc.ib.phi1_source == "recovered" and sc.ib.settle_layer > 0
-    assert math.isclose(sc.pb.k[0] * sc.pb.Ts, 0.6)
+    assert math.isclose(sc.pb.k[0] * sc.pb.Ts, 0.2)
+    assert sc.pb.orientation_gain > 0 and sc.pb.tau < 40.0

@@ -1,11 +1,11 @@
 """The true pose reaches only the plant and the sensor's projection.
 
 The loop hands each stepper the true pose only as the view its sensor projects
-(``measure(pose)``, or the fused PB step's view); a stepper knows the plant otherwise
-only by odometry (the command executed). Here the pose handed over is a guard that
-raises as soon as it is read from a controller or a filter (``tt1d_ctrl.control``,
-``tt1d_ctrl.filters``, filterpy), anywhere down the call stack; the runs must be
-bit for bit those of the unguarded loop.
+(``measure(pose)``, or the fused PB step's view, ``measure.view_into``); a stepper
+knows the plant otherwise only by odometry (the command executed). Here the pose
+handed over is a guard that raises as soon as it is read anywhere but in the
+sensor's projection (the stepper itself, a controller, a filter included); the runs
+must be bit for bit those of the unguarded loop.
 """
 
 from __future__ import annotations
@@ -21,11 +21,21 @@ from tt1d_ctrl.sim import simulation
 from tt1d_ctrl.sim.scenario_io import load_scenario
 
 SIMS = Path(__file__).resolve().parent.parent / "sims"
-FORBIDDEN = ("tt1d_ctrl.control", "tt1d_ctrl.filters", "filterpy")
+#: The modules that may read the true pose: the sensor's projection and what it uses.
+ALLOWED = (
+    "tt1d_ctrl.sim.measure",
+    "tt1d_ctrl.sim.bearing_sensor",
+    "tt1d_ctrl.sim.rendered_sensor",
+    "tt1d_ctrl.sim.meter",
+    "tt1d_ctrl.vision",
+    "tt1d_ctrl.geometry",
+    "tt1d_ctrl.conventions",
+    "tt1d_ctrl.functions",
+)
 
 
 class GroundTruthLeak(AssertionError):
-    """The true pose was read by a controller or a filter."""
+    """The true pose was read outside the sensor's projection."""
 
 
 class GuardedPose:
@@ -38,12 +48,14 @@ class GuardedPose:
 
     def _check(self) -> None:
         GuardedPose.reads += 1
-        frame = sys._getframe(2)
-        while frame is not None:
-            module = frame.f_globals.get("__name__", "")
-            if module.startswith(FORBIDDEN):
-                raise GroundTruthLeak(f"the true pose was read in {module}")
+        frame = sys._getframe(2)  # the reader (past this class), or numpy's code
+        while frame is not None and frame.f_globals.get("__name__", "").startswith(
+            "numpy"
+        ):
             frame = frame.f_back
+        module = frame.f_globals.get("__name__", "") if frame is not None else ""
+        if not module.startswith(ALLOWED):
+            raise GroundTruthLeak(f"the true pose was read in {module}")
 
     def __array__(self, dtype=None, copy=None):
         self._check()
@@ -112,6 +124,8 @@ def test_the_guard_catches_a_controller_that_reads_it():
     law.start(0.0, np.array([-0.6, -1.8, 0.0]))
     with pytest.raises(GroundTruthLeak, match=r"tt1d_ctrl\.control"):
         law(0.5, pose)
+    with pytest.raises(GroundTruthLeak, match="test_ground_truth"):
+        float(pose[1])  # a stepper's own "if pose[1] > ..." is caught the same way
     # ... and lets the sensor's projection read it.
     from tt1d_ctrl.conventions import bearings
 

@@ -181,7 +181,7 @@ def test_observability_fails_with_camera_1_on_a_singular_set(pb, camera1, why):
     assert not v.passed
     if why == "rank":
         assert v.numbers["min_rank"] == 2
-    else:  # measured: condition number 4.1e3, against 4.1 on the paper run
+    else:  # measured: condition number 1e5 (it depends on the run); paper run 4.1
         assert v.numbers["min_rank"] == 3 and v.numbers["max_cond"] > 1e3
 
 

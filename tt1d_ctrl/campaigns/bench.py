@@ -127,7 +127,7 @@ def run_benchmark(*, quick: bool = False, seed: int = 0) -> dict[str, float | No
     sc_pb = _scenario("pb", 400)
     p = sc_pb.pb
     x0 = np.array(sc_pb.robot.x0)
-    law = IOLinearizingController(p, sc_pb.robot.ell)
+    law = IOLinearizingController(p, sc_pb.robot.ell_model)
     law.start(0.0, x0)
     Tp = tensor_from_poses(x0, [-0.5, -1.5, 0.1])
     z = (Tp / Tp[2])[[3, 4, 0]]

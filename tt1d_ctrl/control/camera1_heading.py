@@ -8,7 +8,7 @@ rotation ``phi1``). An angle is scale-free, so the tensor determines it: pose re
 (theory §9) gives, for each determined tensor, candidates for ``phi1`` from its two
 roots, each modulo ``pi``. The true root is the same at every step, the false one
 moves with camera 2: over the first determined steps the true value is the mode of
-all candidates. Each candidate is taken modulo ``pi`` into ``(-pi/2, pi/2]``, the
+all candidates. Each candidate is taken modulo ``pi`` into ``[-pi/2, pi/2)``, the
 representative for which the paper's positive stand-in ``T_N`` of the normaliser has
 the right sign (the sign condition of theory §4: the target in front of camera 1).
 No ground truth and no metric information is used.

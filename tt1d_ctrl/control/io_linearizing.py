@@ -25,7 +25,7 @@ from numpy.typing import NDArray
 from tt1d_ctrl.control.references import path_point
 from tt1d_ctrl.conventions import wrap_angle
 from tt1d_ctrl.functions import Evaluator, casadi_function
-from tt1d_ctrl.params import DEG, key, pose_key
+from tt1d_ctrl.params import DEG, check_fields, key, pose_key
 
 __all__ = ["IOLinearizingController", "PBParams", "io_law"]
 
@@ -67,7 +67,7 @@ class PBParams:
     Ts: float = field(default=0.5, metadata=key("Ts_s", "s", gt=0))
     tau: float = field(default=36.0, metadata=key("tau_s", "s", gt=0))
     k: tuple[float, float] = field(
-        default=(1.2, 1.2), metadata=key("k", "1/s", length=2, gt=0)
+        default=(0.4, 0.4), metadata=key("k", "1/s", length=2, gt=0)
     )
     path_exponent: float = field(default=4.0, metadata=key("path_exponent", None, ge=2))
     feedforward: str = field(
@@ -105,6 +105,16 @@ class PBParams:
     orientation_gain: float = field(
         default=1.0, metadata=key("orientation_gain", "1/s", ge=0)
     )
+
+    def __post_init__(self) -> None:
+        check_fields(self, "pb.")
+        if not self.orientation_gain * self.Ts < 2:
+            gts = self.orientation_gain * self.Ts
+            raise ValueError(
+                f"pb.orientation_gain = {self.orientation_gain:g} 1/s with Ts = "
+                f"{self.Ts:g} s: gain * Ts = {gts:.3g} must be below 2 for the "
+                "sampled heading loop phi+ = (1 - gain Ts) phi to converge"
+            )
 
 
 class IOLinearizingController:

@@ -11,6 +11,12 @@ position) the law commutes, for the rest of the step, to the bounded law (8),
 Second step (orientation), for ``t >= tau``: law (9), ``omega = lambda_omega N122 /
 N112``, keeping the translational command ``v = k_v sw(s1)`` of (8).
 
+That is the paper's law (``sims/paper_ib_sign.toml``). The package's settling
+(:class:`IBParams`: ``settle_layer``, ``step2_distance``, ``step2_median``,
+``phi1_source``) replaces ``v = k_v sign(s1)`` of (8) and (9) by ``k_v sat(q /
+settle_layer)``, with ``q`` the target's forward distance in step 2, and takes the
+median of the last step-2 measurements (docs/theory.md §4).
+
 All derived quantities come from the generated ``ib_terms`` function.
 """
 
@@ -26,7 +32,7 @@ from tt1d_ctrl.control.switching import Switching
 from tt1d_ctrl.conventions import I112, I122, I211, I222
 from tt1d_ctrl.errors import DegenerateGeometryError
 from tt1d_ctrl.functions import Evaluator
-from tt1d_ctrl.params import DEG, key
+from tt1d_ctrl.params import DEG, check_fields, key
 
 __all__ = ["IBParams", "Phase", "SlidingModeController", "SlidingModeState"]
 
@@ -54,9 +60,11 @@ class IBParams:
     the paper's law): ``v`` of laws (8) and (9) is ``k_v sat(q / settle_layer)``, a
     boundary layer instead of ``sign(q)``, so that at the 10 Hz actuation limit the
     robot does not limit-cycle by ``k_v Ts`` about the target; in step 2 ``q`` is the
-    target's forward distance ``-det D T_N`` (``step2_distance = "forward"``: with the
-    true ``phi1``, ``det D T_N^2 = -(ell + ty2)``, theory §4), which the motion along
-    the heading removes whatever the lateral offset, instead of ``s1`` (``"xi1"``),
+    target's forward distance ``ty2 / T121 = -det D_A T_N - ell / T_N``
+    (``step2_distance = "forward"``: with the true ``phi1``, ``det D_A T_N^2 = -(ell +
+    ty2)`` for metric elements, theory §4; ``D_A`` whatever ``decoupling``), which
+    the motion along the heading removes whatever the lateral offset, instead of
+    ``s1`` (``"xi1"``),
     whose zero moves with the lateral offset; and the step-2 measurements are the
     median of the last ``step2_median`` steps, which removes a single wrong estimate
     near the target (theory E12).
@@ -103,6 +111,14 @@ class IBParams:
     step2_median: int = field(
         default=3, metadata=key("step2_median", None, integer=True, ge=1)
     )
+
+    def __post_init__(self) -> None:
+        check_fields(self, "ib.")
+        if self.step2_median % 2 == 0:
+            raise ValueError(
+                f"ib.step2_median = {self.step2_median}: expected an odd number (the "
+                "median of an odd number of steps is one of them)"
+            )
 
 
 _D_INDEX = {"A": 1, "B": 2, "paper": 3}
@@ -160,6 +176,7 @@ class SlidingModeController:
         self._terms.inputs[1][...] = params.phi1
         self._terms.inputs[2][...] = params.T_N
         self._terms.inputs[3][...] = ell
+        self._ell = ell
         self._d_out = _D_INDEX[params.decoupling]
         self._det_min = params.switch_det / params.T_N
         self._switch = Switching(
@@ -254,7 +271,12 @@ class SlidingModeController:
                 raise DegenerateGeometryError(
                     "law (9) is singular: N112 = 0 (cos phi2 = 0 or ty1 = 0, theory E7)"
                 )
-            forward = -det * p.T_N if p.step2_distance == "forward" else s[0]
+            if p.step2_distance == "forward":  # ty2 / T121, from D_A whatever D is
+                A = out[1]
+                det_a = float(A[0, 0] * A[1, 1] - A[0, 1] * A[1, 0])
+                forward = -det_a * p.T_N - self._ell / p.T_N
+            else:
+                forward = s[0]
             self._recent.append((forward, N[I122] / N[I112]))
             del self._recent[: -p.step2_median]
             u[0] = p.k_v * self._v_unit(_median([f for f, _ in self._recent]))

@@ -50,7 +50,8 @@ FIGURES = (
         "monte_carlo.png",
         fa.fig_monte_carlo,
         "The same scenario over seeded noise draws: final positions against the "
-        "tolerance, and the share of runs ending within a distance.",
+        "tolerance (x: outside over the last second), and the share of runs whose "
+        "worst distance over the last second is within d.",
         ("ib", "pb"),
         "run",
         "monte_carlo",

@@ -38,9 +38,10 @@ def fig_monte_carlo(a: Analysis) -> Figure:
     Returns
     -------
     matplotlib.figure.Figure
-        The figure: final positions in cm with the tolerance circle (left); the
-        empirical distribution of the final distance in cm, with the tolerance and
-        the required share (right).
+        The figure: final positions in cm with the tolerance circle, marked by the
+        verdict over the last window (left); the empirical distribution of the worst
+        distance over that window in cm, with the tolerance and the required share
+        (right).
     """
     rec = a.record
     results = [r for r in a.series["monte_carlo"] if "error" not in r]
@@ -62,15 +63,15 @@ def fig_monte_carlo(a: Analysis) -> Figure:
     ax.set_ylabel("final y [cm]")
     ax.grid(alpha=0.3)
     add_legend(ax, loc="upper left")
-    ax.set_title("final positions (target +)")
+    ax.set_title("final positions (target +; x: outside over the last second)")
     ax = axes[0, 1]
-    d = np.sort(np.hypot(xy[:, 0], xy[:, 1]))
+    d = np.sort([100.0 * r["envelope_position_m"] for r in results])
     share = np.arange(1, d.size + 1) / max(1, len(a.series["monte_carlo"]))
-    ax.step(d, share, where="post", color="tab:blue", label="runs ending within d")
+    ax.step(d, share, where="post", color="tab:blue", label="runs within d")
     ax.axvline(tol_cm, color="black", ls="--", lw=1, label="tolerance")
     ax.axhline(numbers["required_share"], color="tab:orange", ls=":", lw=1.2,
                label=f"required {100 * numbers['required_share']:g} %")  # fmt: skip
-    ax.set_xlabel("final distance d [cm]")
+    ax.set_xlabel(f"worst distance over the last {numbers['window_s']:g} s, d [cm]")
     ax.set_ylabel("share of runs [-]")
     ax.set_ylim(0.0, 1.02)
     ax.grid(alpha=0.3)

@@ -97,6 +97,19 @@ class Measure:
             m = replace(m, cov=m.cov * self.cov_scale)
         return m
 
+    def view_into(self, out: NDArray[np.float64], pose: NDArray[np.float64]) -> None:
+        """Hand the true pose to the fused PB step's projection (its view input).
+
+        Parameters
+        ----------
+        out : ndarray, shape (3,)
+            The pose input of the fused step's view function
+            (:func:`tt1d_ctrl.sim.pb_step.rows_from_pose_function`).
+        pose : ndarray, shape (3,)
+            The current true pose (m, m, rad): only the sensor's projection reads it.
+        """
+        out[...] = pose
+
     def figures(self) -> dict:
         """Tracking figures of a rendered camera; empty for the ideal sensor.
 

@@ -52,7 +52,8 @@ class Tolerances:
 
     ``position`` (m) and ``orientation`` (rad) bound the worst distance to the target
     and the worst heading error over the last ``window`` seconds of the run
-    (:func:`tt1d_ctrl.sim.metrics.envelope`).
+    (:func:`tt1d_ctrl.sim.metrics.envelope`); a run shorter than the window is
+    judged over all of it, its start included.
     """
 
     position: float = field(default=0.02, metadata=key("position_m", "m", gt=0))
@@ -167,11 +168,6 @@ def validate(sc: Scenario) -> Scenario:
     check_fields(sc, "")
     if sc.scene.height[0] > sc.scene.height[1]:
         raise ValueError("scene.height_m = [low, high]: low must not exceed high")
-    if sc.ib.step2_median % 2 == 0:
-        raise ValueError(
-            f"ib.step2_median = {sc.ib.step2_median}: expected an odd number (the "
-            "median of an odd number of steps is one of them)"
-        )
     if abs(sc.ib.bootstrap_v) > sc.robot.v_max:
         raise ValueError(
             f"ib.bootstrap_v_mps = {sc.ib.bootstrap_v}: must not exceed "

@@ -127,6 +127,20 @@ def _set(data: dict[str, Any], key: str, value: Any) -> None:
     target[name] = value
 
 
+#: Keys a run folder written before they existed does not hold, with the value that
+#: reproduces how its run was made (the law before the key): a run is rebuilt as it
+#: ran, not with today's defaults.
+_LEGACY: dict[str, dict[str, Any]] = {
+    "ib": {
+        "phi1_source": "given",
+        "settle_layer": 0.0,
+        "step2_distance": "xi1",
+        "step2_median": 1,
+    },
+    "pb": {"prior_error": "none", "camera1_state": "known", "orientation_gain": 0.0},
+}
+
+
 def scenario_from_dict(data: dict[str, Any]) -> Scenario:
     """Rebuild a :class:`Scenario` from ``dataclasses.asdict`` output (SI, radians).
 
@@ -153,6 +167,11 @@ def scenario_from_dict(data: dict[str, Any]) -> Scenario:
 
     def tup(v: Any) -> Any:
         return tuple(tup(x) for x in v) if isinstance(v, list) else v
+
+    data = {
+        name: {**_LEGACY.get(name, {}), **table} if name in _LEGACY else table
+        for name, table in data.items()
+    }
 
     tables = {
         name: cls(**{k: tup(v) for k, v in data.get(name, {}).items()})

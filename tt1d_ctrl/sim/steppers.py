@@ -231,7 +231,7 @@ def _pb_fused_stepper(
     nis_log = res.nis
 
     def step(k: int, t: float, pose: NDArray[np.float64]) -> NDArray[np.float64]:
-        pose_arg[...] = pose
+        measure.view_into(pose_arg, pose)  # the fused step's projection input
         sensor.draw(z_arg)
         s, vt = _null_vectors(pre.run()[0])
         vt_arg[...], s_arg[...] = vt, s
