@@ -299,3 +299,31 @@ def test_pb_start_abeam_of_target_is_rejected():
         sc.with_overrides(robot__x0=(0.5, 0.0, 0.0))
     with pytest.raises(ValueError, match="k \\* Ts"):
         sc.with_overrides(pb__k=(4.0, 0.4))
+
+
+def test_a_run_folder_written_before_new_keys_is_rebuilt_as_it_ran():
+    # A scenario.json of a run made before the IB settling and the PB filter's
+    # camera-1 state existed lacks those keys: they take the values of the law that
+    # made the run, not today's defaults.
+    import dataclasses
+
+    from tt1d_ctrl.sim.scenario_io import scenario_from_dict
+
+    data = dataclasses.asdict(load_scenario(FILES["pb"]))
+    for table, keys in {
+        "ib": ("phi1_source", "settle_layer", "step2_distance", "step2_median"),
+        "pb": ("prior_error", "camera1_state", "orientation_gain"),
+    }.items():
+        for k in keys:
+            del data[table][k]
+    old = scenario_from_dict(data)
+    assert (old.ib.phi1_source, old.ib.settle_layer, old.ib.step2_median) == (
+        "given",
+        0.0,
+        1,
+    )
+    assert old.pb.camera1_state == "known" and old.pb.orientation_gain == 0.0
+    assert old.pb.prior_error == "none"
+    # A complete scenario.json keeps its own values.
+    new = scenario_from_dict(dataclasses.asdict(load_scenario(FILES["pb"])))
+    assert new.pb.camera1_state == "estimated" and new.pb.orientation_gain == 1.0
