@@ -137,8 +137,8 @@ def test_counterexample_e2_fails_where_the_erratum_is_harmless():
 def test_error_dynamics_fail_with_a_wrong_camera_offset(pb):
     assert verdict(pb_stability(pb)[0], "pb.error_dynamics").passed
     # The controller assumes ell = 0.18 m, the robot has 0.1 m: one channel's
-    # realised pole is 1 - k Ts ell / ell_model = 0.667 instead of 1 - k Ts = 0.4
-    # (k Ts = 0.6, theory §7).
+    # realised pole is 1 - k Ts ell / ell_model = 0.889 instead of 1 - k Ts = 0.8
+    # (k Ts = 0.2, theory §7).
     rec = record("paper_pb", robot__ell_error=0.08)
     v = verdict(pb_stability(rec)[0], "pb.error_dynamics")
     assert not v.passed
