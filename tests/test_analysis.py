@@ -383,7 +383,10 @@ def test_monte_carlo_verdict_fails_below_the_required_share(ib_draws):
     v = monte_carlo_verdict(results, sc, cfg)
     assert not v.passed  # the limit cycle of the printed law leaves runs outside
     worst = v.numbers["outside"][0]["seed"]
-    rerun = f"tt1d simulate sims/paper_ib_sign.toml --seed {worst}"
+    rerun = (
+        f"tt1d simulate sims/paper_ib_sign.toml --seed {worst} "
+        f"--out runs/paper_ib_sign_seed{worst}"  # each rerun its own folder
+    )
     assert v.numbers["outside"][0]["rerun"] == rerun
     assert f"seed {worst}" in v.detail and rerun in v.detail
     # A failed run (an error) counts as outside and is listed first.

@@ -189,3 +189,29 @@ def test_help_exits_0(capsys, argv):
     assert out.startswith("usage: tt1d")
     if "estimate" in argv:
         assert "theta1,theta2,theta3" in out and "--deg" in out
+
+
+def test_newcomer_edges(tmp_path, capsys):
+    # Degree data without --deg is refused, not estimated into a meaningless tensor.
+    csv = tmp_path / "deg.csv"
+    csv.write_text("theta1,theta2,theta3\n" + "10,20,30\n" * 6)
+    assert main(["estimate", str(csv)]) == 2
+    assert "pass --deg" in capsys.readouterr().err
+    # A row with more values than the header names is refused.
+    csv.write_text("theta1,theta2,theta3\n0.1,0.2,0.3,0.4\n")
+    assert main(["estimate", str(csv)]) == 2
+    assert "4 values for the 3 columns" in capsys.readouterr().err
+    # The output folder is the user's to name.
+    with pytest.raises(SystemExit) as exit_:
+        main(["simulate", str(ROOT / "sims/paper_ib.toml")])
+    assert exit_.value.code == 2 and "--out" in capsys.readouterr().err
+    # A bad --set value is blamed on the --set, not on the file.
+    args = ["simulate", str(ROOT / "sims/paper_pb.toml"), "--out", str(tmp_path / "r")]
+    assert main([*args, "--set", "pb.orientation_gain=5"]) == 2
+    assert "with --set pb.orientation_gain:" in capsys.readouterr().err
+    # A camera behind the axle gets a one-line warning.
+    assert main([*args, "--set", "robot.ell_m=-0.1", "--duration", "2", "--quiet"]) == 0
+    assert "behind the axle" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as exit_:
+        main(["--version"])
+    assert exit_.value.code == 0 and capsys.readouterr().out.startswith("tt1d ")

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -173,7 +174,11 @@ def monte_carlo_verdict(
                 "stopped": r["stopped"],
             }
         if cfg.scenario_path is not None:
-            item["rerun"] = f"tt1d simulate {cfg.scenario_path} --seed {r['seed']}"
+            stem = Path(cfg.scenario_path).stem
+            item["rerun"] = (
+                f"tt1d simulate {cfg.scenario_path} --seed {r['seed']} "
+                f"--out runs/{stem}_seed{r['seed']}"
+            )
         listed.append(item)
     share = within / n
     numbers: dict[str, Any] = {

@@ -7,6 +7,8 @@ command that reruns each failure on its own.
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 
 from tt1d_ctrl.campaigns.campaign import _SETTINGS
@@ -52,9 +54,11 @@ def rerun_command(run: dict, scenario_path: str) -> str:
     Returns
     -------
     str
-        The command line (``--set`` for the swept calibration errors).
+        The command line (``--set`` for the swept calibration errors), writing into
+        its own folder ``runs/<scenario>_seed<seed>`` (``--force`` to repeat it).
     """
     x, y, phi = run["x0"]
+    stem = Path(scenario_path).stem
     cmd = (
         f"tt1d simulate {scenario_path} --seed {run['seed']} "
         f"--x0 {x:.17g} {y:.17g} {phi:.17g} --noise-deg {run['noise_deg']:.17g}"
@@ -67,7 +71,7 @@ def rerun_command(run: dict, scenario_path: str) -> str:
         cmd += f" --set camera.center_error_px=[{du:.17g},{dv:.17g}]"
     if "camera" in run:
         cmd += f" --camera {run['camera']}"
-    return cmd
+    return cmd + f" --out runs/{stem}_seed{run['seed']}"
 
 
 def summarize_campaign(results: list[dict], scenario_path: str) -> dict:
@@ -85,8 +89,9 @@ def summarize_campaign(results: list[dict], scenario_path: str) -> dict:
     dict
         ``runs``, ``success_rate`` (fraction), ``success_by_camera`` (runs and
         success rate per camera mode, when swept), counts of ``errors`` and ``stopped``
-        runs, percentiles (p50, p90, p95, max) of the final position error (m),
-        orientation error (deg), convergence time (s) and chattering figures, the
+        runs, percentiles (p50, p90, p95, max) of the envelope (worst over the last
+        window) and of the final position error (m) and orientation error (deg), the
+        convergence time (s) and chattering figures, the
         ``failures`` with a ``rerun`` command each, and all ``results``.
     """
     ok = [r for r in results if "error" not in r]
@@ -106,6 +111,10 @@ def summarize_campaign(results: list[dict], scenario_path: str) -> dict:
         "success_by_camera": by_camera,
         "errors": sum("error" in r for r in results),
         "stopped": sum(bool(r.get("stopped")) for r in results),
+        "envelope_position_m": percentiles([r["envelope_position_m"] for r in ok]),
+        "envelope_orientation_deg": percentiles(
+            [r["envelope_orientation_deg"] for r in ok]
+        ),
         "position_error_m": percentiles([r["position_error_m"] for r in ok]),
         "orientation_error_deg": percentiles([r["orientation_error_deg"] for r in ok]),
         "convergence_time_s": percentiles(times),

@@ -69,6 +69,11 @@ def read_triplets(path: Path, *, deg: bool) -> tuple[list[float], ...]:
         reader.fieldnames = header
         cols: tuple[list[float], ...] = ([], [], [])
         for line, row in enumerate(reader, start=2):
+            if None in row:  # more fields than the header names
+                raise ValueError(
+                    f"{path}:{line}: {len(header) + len(row[None])} values for the "
+                    f"{len(header)} columns of the header ({','.join(header)})"
+                )
             for col, c in zip(cols, COLUMNS, strict=True):
                 text = (row.get(c) or "").strip()
                 try:
@@ -79,6 +84,15 @@ def read_triplets(path: Path, *, deg: bool) -> tuple[list[float], ...]:
                     ) from None
                 if not math.isfinite(value):
                     raise ValueError(f"{path}:{line}: {c} = {text} is not finite")
+                if not deg and abs(value) > math.pi + 1e-9:
+                    raise ValueError(
+                        f"{path}:{line}: {c} = {text} is outside [-pi, pi] rad; for "
+                        "bearings in degrees pass --deg"
+                    )
+                if deg and abs(value) > 360.0:
+                    raise ValueError(
+                        f"{path}:{line}: {c} = {text} deg is outside [-360, 360]"
+                    )
                 col.append(math.radians(value) if deg else value)
     return cols
 

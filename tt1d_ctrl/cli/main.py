@@ -42,6 +42,9 @@ def _build_parser(selected: str | None) -> argparse.ArgumentParser:
             "of bearing measurements. Run 'tt1d COMMAND --help' for each command."
         ),
     )
+    from tt1d_ctrl import __version__
+
+    parser.add_argument("--version", action="version", version=f"tt1d {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     for name, (module, help_text) in COMMANDS.items():
         if name == selected:

@@ -76,7 +76,10 @@ def add_parser(sub: argparse._SubParsersAction, name: str, help_text: str) -> No
         "--set robot.ell_error_m=0.01 --set camera.center_error_px=[2,0]",
     )
     p.add_argument(
-        "--out", type=Path, default=Path("runs/latest"), help="output folder"
+        "--out",
+        type=Path,
+        required=True,
+        help="output folder (created; an existing one needs --force)",
     )
     p.add_argument("--force", action="store_true", help="overwrite the output folder")
     p.add_argument("--quiet", action="store_true", help="no progress bar, no summary")
@@ -117,7 +120,14 @@ def prepare_out(out: Path, force: bool) -> None:
 
 
 def _warn_outside_design(sc) -> None:
-    """One line on stderr when an IB start breaks the sign condition of law (8)."""
+    """One line on stderr when a start or a robot is outside the schemes' design."""
+    if sc.robot.ell < 0:
+        print(
+            f"tt1d simulate: warning: robot.ell_m = {sc.robot.ell:g} < 0 puts the "
+            "camera behind the axle: the heading dynamics under law (13) are then "
+            "unstable (pb.zero_dynamics), and the robot tends to arrive turned round",
+            file=sys.stderr,
+        )
     if sc.scheme != "ib":
         return
     from tt1d_ctrl.geometry.tensor import sign_condition

@@ -185,15 +185,15 @@ def run(args: argparse.Namespace) -> int:
     summary = summarize_campaign(results, str(args.scenario))
     (args.out / "campaign.json").write_text(json.dumps(summary, indent=2) + "\n")
     _plots(summary, args.out)
-    pe = summary["position_error_m"]
+    pe, ae = summary["envelope_position_m"], summary["envelope_orientation_deg"]
     print(
         f"{summary['runs']} runs: success {100 * summary['success_rate']:.1f} %, "
         f"{len(summary['failures'])} failed"
         + (
             ""
             if pe is None
-            else f", final error p50 {100 * pe['p50']:.2f} cm, "
-            f"p95 {100 * pe['p95']:.2f} cm"
+            else f"; worst error over the last second p50 {100 * pe['p50']:.2f} cm "
+            f"{ae['p50']:.2f} deg, p95 {100 * pe['p95']:.2f} cm {ae['p95']:.2f} deg"
         )
         + f"; wrote {args.out}/"
     )

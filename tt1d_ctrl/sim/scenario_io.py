@@ -110,7 +110,10 @@ def load_scenario(
     try:
         return parse_scenario(data)
     except ValueError as exc:
-        raise ValueError(f"{p}: {exc}") from None
+        # Blame a --set value when the message starts with its key, else the file.
+        given = next((k for k in settings or {} if str(exc).startswith(k)), None)
+        where = f"{p} with --set {given}" if given else str(p)
+        raise ValueError(f"{where}: {exc}") from None
 
 
 def _set(data: dict[str, Any], key: str, value: Any) -> None:
