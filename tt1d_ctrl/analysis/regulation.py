@@ -49,7 +49,7 @@ def regulation_verdict(rec: RunRecord) -> Verdict:
             "window_s": tol.window,
             "position_error_cm": 100 * final_pos,
             "orientation_error_deg": math.degrees(final_ang),
-            "final_pose": [float(x[0]), float(x[1]), math.degrees(float(x[2]))],
+            "final_pose_m_m_deg": [float(x[0]), float(x[1]), math.degrees(float(x[2]))],
             "duration_s": float(t[-1]),
             "stopped": stopped,
         },

@@ -289,7 +289,7 @@ def analyze(
             progress=monte_carlo_progress,
         )
         verdicts.append(monte_carlo_verdict(results, rec.scenario, monte_carlo))
-        keep = ("seed", "converged", "stopped", "error", "final_pose")
+        keep = ("seed", "converged", "stopped", "error", "final_pose_m_m_deg")
         details["monte_carlo"] = [{k: r[k] for k in keep if k in r} for r in results]
         series["monte_carlo"] = results
     if rec.scheme == "ib":

@@ -225,7 +225,7 @@ def _one_run(args: tuple[Scenario, dict]) -> dict:
     one = _scenario_for(sc, run)
     run = {
         **run,
-        "x0": [one.robot.x0[0], one.robot.x0[1], math.degrees(one.robot.x0[2])],
+        "x0_m_m_deg": [one.robot.x0[0], one.robot.x0[1], math.degrees(one.robot.x0[2])],
         "noise_deg": math.degrees(one.sensor.noise),
     }
     if any(one.camera.center_error):
@@ -244,7 +244,7 @@ def _one_run(args: tuple[Scenario, dict]) -> dict:
         **run,
         "converged": s["converged"],
         "stopped": s["stopped"],
-        "final_pose": s["final_pose"],
+        "final_pose_m_m_deg": s["final_pose_m_m_deg"],
         "position_error_m": s["position_error_m"],
         "orientation_error_deg": s["orientation_error_deg"],
         "envelope_position_m": s["envelope_position_m"],
@@ -293,11 +293,11 @@ def run_campaign(
     Returns
     -------
     list of dict
-        One result per run, in plan order: the plan's values, the start ``x0``
-        (m, m, deg), ``noise_deg``, ``converged``, ``stopped``, ``final_pose`` (m, m,
-        deg), final errors
-        (``position_error_m``, ``orientation_error_deg``), ``convergence_time_s``
-        and chattering figures; or ``error`` (a message) for a run that raised.
+        One result per run, in plan order: the plan's values, the start
+        ``x0_m_m_deg``, ``noise_deg``, ``converged``, ``stopped``,
+        ``final_pose_m_m_deg``, final errors (``position_error_m``,
+        ``orientation_error_deg``) and their envelope, ``convergence_time_s`` and
+        chattering figures; or ``error`` (a message) for a run that raised.
 
     Raises
     ------

@@ -113,7 +113,7 @@ def noise_monte_carlo(
     -------
     list of dict
         The results of :func:`tt1d_ctrl.campaigns.campaign.run_campaign`, in seed order
-        (``seed``, ``converged``, ``final_pose`` (m, m, deg), ``position_error_m``,
+        (``seed``, ``converged``, ``final_pose_m_m_deg``, ``position_error_m``,
         ``orientation_error_deg``, ...; ``error`` for a run that raised).
     """
     planned = [{"seed": sc.seed + i} for i in range(runs)]

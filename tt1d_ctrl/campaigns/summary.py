@@ -57,7 +57,7 @@ def rerun_command(run: dict, scenario_path: str) -> str:
         The command line (``--set`` for the swept calibration errors), writing into
         its own folder ``runs/<scenario>_seed<seed>`` (``--force`` to repeat it).
     """
-    x, y, phi = run["x0"]
+    x, y, phi = run["x0_m_m_deg"]
     stem = Path(scenario_path).stem
     cmd = (
         f"tt1d simulate {scenario_path} --seed {run['seed']} "

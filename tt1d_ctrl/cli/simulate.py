@@ -190,5 +190,9 @@ def run(args: argparse.Namespace) -> int:
             f"{s['orientation_error_deg']:.2f} deg) after {s['duration_s']:.1f} s "
             f"({s['steps']} steps at {s['control_rate_hz']:g} Hz); wrote {args.out}/"
         )
-        print(json.dumps({k: s[k] for k in ("final_pose", "chattering")}, indent=None))
+        print(
+            json.dumps(
+                {k: s[k] for k in ("final_pose_m_m_deg", "chattering")}, indent=None
+            )
+        )
     return 0

@@ -73,7 +73,7 @@ def _plots(summary: dict, out: Path) -> None:
     ok = [r for r in summary["results"] if "error" not in r]
     if not ok:
         return
-    x0 = np.array([r["x0"] for r in ok])
+    x0 = np.array([r["x0_m_m_deg"] for r in ok])
     err = np.array([100 * r["position_error_m"] for r in ok])
     conv = np.array([r["converged"] for r in ok])
     from matplotlib.colors import LogNorm

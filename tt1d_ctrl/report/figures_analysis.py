@@ -47,7 +47,7 @@ def fig_monte_carlo(a: Analysis) -> Figure:
     results = [r for r in a.series["monte_carlo"] if "error" not in r]
     numbers = a.verdict("run.monte_carlo").numbers
     tol_cm = 100.0 * rec.scenario.tolerances.position
-    xy = np.array([r["final_pose"][:2] for r in results]).reshape(-1, 2) * 100.0
+    xy = np.array([r["final_pose_m_m_deg"][:2] for r in results]).reshape(-1, 2) * 100.0
     inside = np.array([bool(r["converged"]) for r in results], dtype=bool)
     fig, axes = new_figure(1, 2, height=3.6)
     ax = axes[0, 0]

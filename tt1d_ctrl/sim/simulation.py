@@ -224,8 +224,12 @@ def summarize(res: SimulationResult, period: float) -> dict:
     dur = float(res.t[-1])
     out = {
         "scheme": sc.scheme,
-        "x0": [sc.robot.x0[0], sc.robot.x0[1], math.degrees(sc.robot.x0[2])],
-        "final_pose": [float(final[0]), float(final[1]), math.degrees(final[2])],
+        "x0_m_m_deg": [sc.robot.x0[0], sc.robot.x0[1], math.degrees(sc.robot.x0[2])],
+        "final_pose_m_m_deg": [
+            float(final[0]),
+            float(final[1]),
+            math.degrees(final[2]),
+        ],
         "position_error_m": pos_err,
         "orientation_error_deg": math.degrees(ang_err),
         "envelope_position_m": env_pos,
@@ -241,8 +245,8 @@ def summarize(res: SimulationResult, period: float) -> dict:
         "control_rate_hz": 1.0 / period,
         "actuation_rate_hz": sc.robot.actuation_rate,
         "steps": int(res.u.shape[0]),
-        "max_abs_v": float(np.abs(res.u[:, 0]).max()),
-        "max_abs_omega": float(np.abs(res.u[:, 1]).max()),
+        "max_abs_v_mps": float(np.abs(res.u[:, 0]).max()),
+        "max_abs_omega_radps": float(np.abs(res.u[:, 1]).max()),
         "chattering": chattering(res.u, dur),
         "sensor_mode": sc.sensor.mode,
         "camera_mode": sc.camera.mode,
@@ -261,7 +265,11 @@ def summarize(res: SimulationResult, period: float) -> dict:
         assert res.nees is not None
         out["mean_nees"] = float(np.nanmean(res.nees))
         prior = prior_of_start(sc)
-        out["prior_pose"] = [float(prior[0]), float(prior[1]), math.degrees(prior[2])]
+        out["prior_pose_m_m_deg"] = [
+            float(prior[0]),
+            float(prior[1]),
+            math.degrees(prior[2]),
+        ]
         d = prior - np.asarray(sc.robot.x0)
         out["prior_error_m"] = float(np.hypot(d[0], d[1]))
         out["prior_error_deg"] = math.degrees(abs(float(wrap_angle(d[2]))))
