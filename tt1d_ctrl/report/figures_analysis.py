@@ -63,7 +63,7 @@ def fig_monte_carlo(a: Analysis) -> Figure:
     ax.set_ylabel("final y [cm]")
     ax.grid(alpha=0.3)
     add_legend(ax, loc="upper left")
-    ax.set_title("final positions (target +; x: outside over the last second)")
+    ax.set_title("final positions (target +, x: outside)")
     ax = axes[0, 1]
     d = np.sort([100.0 * r["envelope_position_m"] for r in results])
     share = np.arange(1, d.size + 1) / max(1, len(a.series["monte_carlo"]))
