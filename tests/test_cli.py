@@ -215,3 +215,14 @@ def test_newcomer_edges(tmp_path, capsys):
     with pytest.raises(SystemExit) as exit_:
         main(["--version"])
     assert exit_.value.code == 0 and capsys.readouterr().out.startswith("tt1d ")
+
+
+def test_readme_python_snippet_runs_and_prints(capsys, monkeypatch):
+    # The README's Python example, run as a script from the repository root.
+    text = (ROOT / "README.md").read_text()
+    start = text.index("```python") + len("```python")
+    code = text[start : text.index("```", start)]
+    monkeypatch.chdir(ROOT)
+    exec(compile(code, "README.md", "exec"), {"__name__": "__main__"})
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0] == "True" and float(lines[1].split()[0]) < 0.03

@@ -256,6 +256,7 @@ def analyze(
     counterexample: bool = True,
     monte_carlo: MonteCarloConfig | None = None,
     monte_carlo_progress: Callable[[int], None] | None = None,
+    progress: Callable[[str], None] | None = None,
 ) -> Analysis:
     """Every verdict of the report for one run.
 
@@ -272,16 +273,20 @@ def analyze(
         when the seed changes nothing (no noise, outliers or drops).
     monte_carlo_progress : callable, optional
         Called with 1 after each Monte Carlo run.
+    progress : callable, optional
+        Called with a line saying each long stage as it starts (and how to skip it).
 
     Returns
     -------
     Analysis
     """
+    say = progress or (lambda _msg: None)
     N_true = rec.true_tensor()
     verdicts = [regulation_verdict(rec)]
     details: dict[str, Any] = {}
     series: dict[str, Any] = {"N_true": N_true}
     if monte_carlo is not None and is_random(rec.scenario):
+        say(f"Monte Carlo over {monte_carlo.runs} seeds (--mc-runs 0 skips it)")
         results = noise_monte_carlo(
             rec.scenario,
             monte_carlo.runs,
@@ -314,12 +319,18 @@ def analyze(
         details["observability"] = {"singular_cases": rows}
         series["observability"] = obs
 
+    if compare_variants and rec.scheme == "ib":
+        say(
+            "comparing the switching functions: 12 short runs of the scenario "
+            "(--no-variants skips them; with rendered images they take about a minute)"
+        )
     cv, cd, traces = _chattering_section(rec, compare_variants)
     verdicts += cv
     details["chattering"] = cd
     series["chattering"] = traces
 
     if counterexample:
+        say("running the counter-example (ideal sensor)")
         ce, ce_d, ce_s = run_counterexample(rec)
         verdicts.append(ce)
         details["counterexample"] = ce_d

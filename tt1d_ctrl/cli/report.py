@@ -117,7 +117,10 @@ def _prepare_out(out: Path, force: bool) -> None:
 
 def _say(args: argparse.Namespace, msg: str) -> None:
     if not args.quiet:
-        print(f"tt1d report: {msg}", file=sys.stderr)
+        from tqdm import tqdm
+
+        # Through tqdm, so that a status line never lands inside a progress bar.
+        tqdm.write(f"tt1d report: {msg}", file=sys.stderr)
 
 
 def _simulate(args: argparse.Namespace, scenario: Path, out: Path):
@@ -158,6 +161,13 @@ def _one(args: argparse.Namespace, source: Path, out: Path | None) -> int:
     mc = _monte_carlo(args, rec, source)
     t0 = time.perf_counter()
     bar = _run_progress(args, mc)
+
+    def count_run(n: int) -> None:
+        assert bar is not None
+        bar.update(n)
+        if bar.n >= bar.total:  # done: no bar left open under the status lines
+            bar.close()
+
     try:
         a = build_report(
             rec,
@@ -165,7 +175,7 @@ def _one(args: argparse.Namespace, source: Path, out: Path | None) -> int:
             source=source.as_posix(),
             compare_variants=not args.no_variants,
             monte_carlo=mc,
-            monte_carlo_progress=bar.update if bar is not None else None,
+            monte_carlo_progress=count_run if bar is not None else None,
             progress=lambda m: _say(args, m),
         )
     finally:

@@ -164,6 +164,7 @@ def build_report(
             counterexample=counterexample,
             monte_carlo=monte_carlo,
             monte_carlo_progress=monte_carlo_progress,
+            progress=say,
         )
     figs = {
         f.file: f
