@@ -132,7 +132,7 @@ def test_report_holds_derivations_and_errata(reports, scheme):
     for e in ERRATA:
         assert f"| {e[0]} |" in md
     page = (reports[scheme] / "report.html").read_text()
-    assert page.count('<pre class="math">') == derivations.count("$$") // 2
+    assert page.count('<div class="math"><math') == derivations.count("$$") // 2
 
 
 def test_ib_report_chattering_table(reports):
@@ -264,3 +264,16 @@ def test_unstable_run_is_reported_as_failing(tmp_path):
     assert md.count("**FAIL**") >= 2 * len(failed)  # overview table and sections
     page = (tmp_path / "report.html").read_text()
     assert 'class="fail">FAIL' in page
+
+
+@pytest.mark.parametrize("scheme", ["ib", "pb"])
+def test_html_renders_its_maths_as_mathml(reports, scheme):
+    # Every derived expression is MathML (rendered by browsers without a script);
+    # no LaTeX source is left in the HTML, and report.md keeps the LaTeX.
+    html_text = (reports[scheme] / "report.html").read_text()
+    md = (reports[scheme] / "report.md").read_text()
+    blocks = md.count("$$") // 2
+    assert blocks >= 20
+    assert html_text.count('<math xmlns="http://www.w3.org/1998/Math/MathML"') == blocks
+    for latex in ("\\left", "\\frac", "\\begin{", "\\sin{", "$$", 'class="math latex"'):
+        assert latex not in html_text, latex

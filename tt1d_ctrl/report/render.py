@@ -4,8 +4,9 @@ A report is a list of blocks (:class:`Heading`, :class:`Text`, :class:`Table`,
 :class:`Image`, :class:`Markdown`). :func:`to_markdown` writes them as GitHub
 Markdown (figures as relative links, maths in ``$$`` blocks); :func:`to_html` writes
 one HTML file with the figures embedded as base64 PNG and no external resource at
-all. Maths stays as LaTeX source in the HTML (no script is loaded), so that the file
-opens anywhere; ``report.md`` renders it where Markdown maths is supported.
+all. Maths is converted to presentation MathML (latex2mathml, offline), which
+current browsers render natively with no script, so that the file opens anywhere;
+``report.md`` keeps the LaTeX, which renders where Markdown maths is supported.
 
 Inline markup in text and cells: ``code`` spans and ``**bold**`` only.
 """
@@ -124,6 +125,21 @@ def _inline(text: str) -> str:
     return t.replace("<strong>FAIL</strong>", '<strong class="fail">FAIL</strong>')
 
 
+def _math_html(tex: str) -> str:
+    """Display maths as presentation MathML, which browsers render without a script.
+
+    The LaTeX comes from sympy's printer (``tt1d derive``); latex2mathml converts it
+    offline. A formula it cannot convert is shown as its LaTeX source, marked so.
+    """
+    from latex2mathml.converter import convert
+
+    try:
+        mathml = convert(tex.strip(), display="block")
+    except Exception:  # any converter failure: show the source
+        return f'<pre class="math latex">\\[{html.escape(tex)}\\]</pre>'
+    return f'<div class="math">{mathml}</div>'
+
+
 def _markdown_html(text: str, shift: int) -> str:
     """HTML of the Markdown subset of :class:`Markdown`."""
     out: list[str] = []
@@ -151,7 +167,7 @@ def _markdown_html(text: str, shift: int) -> str:
             while j < len(lines) and lines[j].strip() != "$$":
                 j += 1
             tex = "\n".join(lines[i + 1 : j])
-            out.append(f'<pre class="math">\\[{html.escape(tex)}\\]</pre>')
+            out.append(_math_html(tex))
             i = j + 1
             continue
         if m:
@@ -185,6 +201,7 @@ figcaption { font-size: 0.9rem; color: #444; }
 code { background: #f4f4f4; padding: 0 0.2rem; }
 pre.math { background: #fafafa; border: 1px solid #eee; padding: 0.5rem;
            white-space: pre-wrap; word-break: break-all; font-size: 0.75rem; }
+div.math { overflow-x: auto; margin: 0.5rem 0; }
 strong.pass { color: #176d1b; } strong.fail { color: #b00020; }
 """
 
