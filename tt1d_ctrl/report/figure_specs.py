@@ -39,10 +39,12 @@ FIGURES = (
     FigureSpec(
         "paths.png",
         fr.fig_paths,
-        "Paths: true (black), odometry-only dead reckoning (green, eq. (2) from "
-        "the stated start), EKF estimate (blue) and reference (orange) for PB; "
-        "the robot drawn at nine instants (paper Fig. 3(a), 5(a)). The IB "
-        "references are in the space of ξ, not of positions.",
+        "Path of the camera, true (black), with the robot drawn at nine instants "
+        "(paper Fig. 3(a), 5(a)), and the odometry-only dead reckoning (green, "
+        "dotted, eq. (2) from the start the robot is given). PB also: the EKF "
+        "estimate (blue, dashed) and the reference (orange, wide); where they "
+        "overlap they agree to millimetres. IB has no position reference: its "
+        "references are in the space of ξ.",
         ("ib", "pb"),
         "run",
     ),
@@ -116,7 +118,9 @@ FIGURES = (
     FigureSpec(
         "ekf.png",
         fe.fig_ekf,
-        "EKF estimation errors against the true pose, with ±3σ bounds.",
+        "EKF estimation errors against the true pose, with ±3σ bounds, scaled to "
+        "the errors once the filter has measured (the prior's band runs off the "
+        "axes).",
         ("pb",),
         "estimation",
     ),

@@ -30,6 +30,7 @@ from tt1d_ctrl.report.figure_style import (
     shade_phases,
 )
 from tt1d_ctrl.sim.run_record import RunRecord
+from tt1d_ctrl.sim.simulation import prior_of_start
 
 __all__ = [
     "COLORS",
@@ -53,8 +54,9 @@ Array = NDArray[np.float64]
 def odometry(rec: RunRecord) -> Array:
     """Dead reckoning: eq. (2) integrated from the stated start with the commands.
 
-    Start: the PB filter's prior (``pb.prior_pose`` or ``robot.x0``), the IB robot's
-    nominal start ``robot.x0``.
+    Start: the PB filter's prior of the start
+    (:func:`~tt1d_ctrl.sim.simulation.prior_of_start`: stated, or drawn with the
+    seed), the IB robot's nominal start ``robot.x0``.
 
     Parameters
     ----------
@@ -67,7 +69,7 @@ def odometry(rec: RunRecord) -> Array:
         Poses ``(x, y, phi)`` (m, m, rad), the start first.
     """
     sc = rec.scenario
-    x0 = sc.pb.prior_pose if rec.scheme == "pb" and sc.pb.prior_pose else sc.robot.x0
+    x0 = prior_of_start(sc) if rec.scheme == "pb" else np.asarray(sc.robot.x0)
     ev = Evaluator("discrete_model")
     u = rec.get("u")
     out = np.zeros((rec.n + 1, 3))
@@ -102,29 +104,36 @@ def fig_paths(a: Analysis) -> Figure:
     x = rec.get("x")
     fig, axes = new_figure(1, height=5.2, width=6.8)
     ax = axes[0, 0]
+    if rec.scheme == "pb":  # wide and light underneath: the lines on it stay visible
+        refs = rec.get("refs")
+        ax.plot(
+            refs[:, 0],
+            refs[:, 1],
+            color=COLORS["reference"],
+            lw=6,
+            alpha=0.35,
+            solid_capstyle="round",
+            label="reference path",
+        )
     ax.plot(x[:, 0], x[:, 1], color=COLORS["true"], lw=1.6, label="true path")
     odo = odometry(rec)
     ax.plot(
         odo[:, 0],
         odo[:, 1],
         color=COLORS["odometry"],
-        ls="--",
-        lw=1.2,
+        ls=":",
+        lw=1.6,
         label="odometry only (dead reckoning, eq. (2))",
     )
     if rec.scheme == "pb":
         xh = rec.get("x_hat")
         ax.plot(
-            xh[:, 0], xh[:, 1], color=COLORS["estimate"], lw=1.2, label="EKF estimate"
-        )
-        refs = rec.get("refs")
-        ax.plot(
-            refs[:, 0],
-            refs[:, 1],
-            color=COLORS["reference"],
-            ls="-.",
+            xh[:, 0],
+            xh[:, 1],
+            color=COLORS["estimate"],
+            ls="--",
             lw=1.2,
-            label="reference path",
+            label="EKF estimate",
         )
     span = float(np.ptp(x[:, :2], axis=0).max()) or 1.0
     size = 0.045 * span

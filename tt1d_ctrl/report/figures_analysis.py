@@ -104,6 +104,7 @@ def fig_chattering(a: Analysis) -> Figure:
     grid = fig.add_gridspec(len(VARIANTS), 2, width_ratios=(1.6, 1))
     psd = fig.add_subplot(grid[:, 1])
     first = None
+    floor = np.inf  # lower end of the spectrum axis: the data's, not the 1e-12 clip
     for i, name in enumerate(VARIANTS):
         tr = traces[name]
         ax = fig.add_subplot(grid[i, 0], sharex=first)
@@ -118,10 +119,15 @@ def fig_chattering(a: Analysis) -> Figure:
             ax.set_xlabel("t [s]")
         f, P = tr["f"], tr["P_omega"]
         psd.semilogy(f[1:], np.maximum(P[1:], 1e-12), color=c, lw=1, label=name)
+        positive = P[1:][P[1:] > 0]
+        if positive.size:
+            floor = min(floor, float(np.percentile(positive, 5)))
     psd.axvline(CUTOFF_HZ, color="0.3", ls=":", label=f"{CUTOFF_HZ:g} Hz cut-off")
     psd.set_xlabel("f [Hz]")
     psd.set_ylabel("PSD of ω [(rad/s)²/Hz]")
     psd.set_xlim(0, 5)  # the Nyquist frequency of the 10 Hz command
+    if np.isfinite(floor):
+        psd.set_ylim(bottom=0.5 * floor)
     psd.grid(alpha=0.3, which="both")
     add_legend(psd, loc="upper right")
     fig.suptitle(f"{rec.name}: chattering of ω by switching function (10 Hz)")

@@ -70,9 +70,18 @@ def fig_ekf(a: Analysis) -> Figure:
         )
         ax.set_ylabel(names[i])
         ax.grid(alpha=0.3)
+        # Scaled to the error once the filter has measured (the prior's ±3σ band,
+        # 15 cm, would flatten millimetre errors), with its band where it fits.
+        k0 = min(rec.closed_loop_start() + 1, t.size - 1)
+        reach = max(
+            float(np.abs(err[k0:, i]).max()),
+            float(np.percentile(3 * sig[k0:, i], 50)),
+        )
+        if reach > 0:
+            ax.set_ylim(-1.3 * reach * scale[i], 1.3 * reach * scale[i])
     figure_legend(fig)
     axes[-1, 0].set_xlabel("t [s]")
-    axes[0, 0].set_title(f"{rec.name}: EKF estimation error (true pose as reference)")
+    axes[0, 0].set_title(f"{rec.name}: EKF error against the true pose")
     return fig
 
 
