@@ -145,3 +145,35 @@ def test_scheduler_without_dask_is_a_clear_error(tmp_path, capsys, monkeypatch):
     assert code == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "dask[distributed]" in err[0]
+
+
+def test_campaign_figures_from_a_summary(tmp_path):
+    from tt1d_ctrl.report.figures_campaign import write_campaign_figures
+    from tt1d_ctrl.sim.scenario import Tolerances
+
+    rng = np.random.default_rng(0)
+    results = [
+        {
+            "x0_m_m_deg": [
+                rng.uniform(-1, 1),
+                rng.uniform(-2, -1),
+                rng.uniform(-20, 20),
+            ],
+            "noise_deg": rng.uniform(0, 0.5),
+            "camera": "ideal" if i % 2 else "rendered",
+            "ell_error_m": rng.uniform(-0.02, 0.02),
+            "envelope_position_m": rng.uniform(0, 0.05),
+            "envelope_orientation_deg": rng.uniform(0, 3),
+            "converged": bool(i % 3),
+        }
+        for i in range(12)
+    ]
+    files = write_campaign_figures({"results": results}, Tolerances(), tmp_path)
+    assert files == ["starts.png", "noise.png", "calibration.png"]
+    for f in files:
+        assert (tmp_path / f).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    # Nothing finished: nothing to draw.
+    assert (
+        write_campaign_figures({"results": [{"error": "x"}]}, Tolerances(), tmp_path)
+        == []
+    )

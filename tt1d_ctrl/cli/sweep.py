@@ -63,90 +63,6 @@ def add_parser(sub: argparse._SubParsersAction, name: str, help_text: str) -> No
     p.set_defaults(run=run)
 
 
-def _plots(summary: dict, out: Path) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    import numpy as np
-
-    ok = [r for r in summary["results"] if "error" not in r]
-    if not ok:
-        return
-    x0 = np.array([r["x0_m_m_deg"] for r in ok])
-    err = np.array([100 * r["position_error_m"] for r in ok])
-    conv = np.array([r["converged"] for r in ok])
-    from matplotlib.colors import LogNorm
-
-    fig, ax = plt.subplots(figsize=(6, 5), layout="constrained")
-    heading = np.radians(x0[:, 2])
-    ax.quiver(
-        x0[:, 0],
-        x0[:, 1],
-        -np.sin(heading),
-        np.cos(heading),
-        color="0.6",
-        scale=25,
-        width=0.004,
-        label="start heading",
-    )
-    norm = LogNorm(vmin=max(0.01, err.min()), vmax=max(err.max(), 0.02))
-    sc = ax.scatter(x0[:, 0], x0[:, 1], c=err, cmap="viridis", s=30, norm=norm)
-    ax.scatter(x0[~conv, 0], x0[~conv, 1], marker="x", c="red", s=60, label="failed")
-    ax.plot(0, 0, marker="*", c="k", ms=12, ls="none", label="target")
-    fig.colorbar(sc, label="final position error (cm, log scale)")
-    ax.set(xlabel="start x (m)", ylabel="start y (m)", title="Success over the starts")
-    ax.set_aspect("equal")
-    ax.legend()
-    fig.savefig(out / "starts.png", dpi=120)
-    plt.close(fig)
-    fig, ax = plt.subplots(figsize=(6, 4), layout="constrained")
-    noise = np.array([r["noise_deg"] for r in ok])
-    ax.scatter(noise, err, s=15, c=np.where(conv, "tab:blue", "tab:red"))
-    ax.set(
-        xlabel="bearing noise std (deg)",
-        ylabel="final position error (cm)",
-        title="Error against bearing noise (red: not converged)",
-    )
-    ax.grid(alpha=0.3)
-    fig.savefig(out / "noise.png", dpi=120)
-    plt.close(fig)
-    _calibration_plot(ok, out)
-
-
-def _calibration_plot(ok: list[dict], out: Path) -> None:
-    """Final errors against the swept calibration errors, if any were swept."""
-    import matplotlib.pyplot as plt
-    import numpy as np
-
-    panels = []
-    if "ell_error_m" in ok[0]:
-        panels.append(("error of ell (cm)", [100 * r["ell_error_m"] for r in ok]))
-    if "center_error_u_px" in ok[0] or "center_error_v_px" in ok[0]:
-        size = [float(np.hypot(*r.get("center_error", (0.0, 0.0)))) for r in ok]
-        panels.append(("|error of the projection centre| (px)", size))
-    if not panels:
-        return
-    conv = np.array([r["converged"] for r in ok])
-    colour = np.where(conv, "tab:blue", "tab:red")
-    fig, axes = plt.subplots(
-        2, len(panels), figsize=(4.5 * len(panels), 6), layout="constrained",
-        squeeze=False, sharex="col",
-    )  # fmt: skip
-    for j, (label, x) in enumerate(panels):
-        pos = axes[0, j]
-        pos.scatter(x, [100 * r["position_error_m"] for r in ok], s=15, c=colour)
-        deg = axes[1, j]
-        deg.scatter(x, [r["orientation_error_deg"] for r in ok], s=15, c=colour)
-        pos.set(ylabel="final position error (cm)")
-        deg.set(xlabel=label, ylabel="final heading error (deg)")
-        for ax in (pos, deg):
-            ax.grid(alpha=0.3)
-    fig.suptitle("Final errors against calibration errors (red: not converged)")
-    fig.savefig(out / "calibration.png", dpi=120)
-    plt.close(fig)
-
-
 def run(args: argparse.Namespace) -> int:
     """Plan, run and summarise the campaign; return the exit code."""
     if args.workers < 1:
@@ -184,7 +100,9 @@ def run(args: argparse.Namespace) -> int:
         bar.close()
     summary = summarize_campaign(results, str(args.scenario))
     (args.out / "campaign.json").write_text(json.dumps(summary, indent=2) + "\n")
-    _plots(summary, args.out)
+    from tt1d_ctrl.report.figures_campaign import write_campaign_figures
+
+    write_campaign_figures(summary, sc.tolerances, args.out)
     pe, ae = summary["envelope_position_m"], summary["envelope_orientation_deg"]
     print(
         f"{summary['runs']} runs: success {100 * summary['success_rate']:.1f} %, "
