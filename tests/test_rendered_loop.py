@@ -264,3 +264,25 @@ def test_distinct_auxiliary_view_is_matched_like_the_start():
     ok = np.isfinite(s.points[idx]).all(1)
     err = np.abs(wrap_angle(th2[ok] - bearings(start, s.points[idx[ok]])))
     assert np.median(err) < math.radians(0.1)
+
+
+def test_video_kinds(tmp_path, capfd):
+    # WebM (VP9) plays in browsers; an unknown kind is refused before anything runs.
+    import cv2
+
+    from tt1d_ctrl.cli.main import main
+    from tt1d_ctrl.sim.rendered_sensor import FrameWriter
+
+    writer = FrameWriter(None, tmp_path / "v.webm", fps=10.0)
+    for k in range(5):
+        writer(k, np.full((120, 160, 3), 40 * k, np.uint8))
+    writer.close()
+    cap = cv2.VideoCapture(str(tmp_path / "v.webm"))
+    fourcc = int(cap.get(cv2.CAP_PROP_FOURCC)).to_bytes(4, "little")
+    assert fourcc == b"VP90" and cap.get(cv2.CAP_PROP_FRAME_COUNT) == 5
+    assert "not supported" not in capfd.readouterr().err  # OpenCV's tag notice
+    out = tmp_path / "run"
+    args = ["simulate", str(SIMS / "paper_ib_rendered.toml"), "--out", str(out)]
+    assert main([*args, "--video", str(tmp_path / "v.gif")]) == 2
+    assert ".webm (plays in browsers)" in capfd.readouterr().err
+    assert not out.exists()  # nothing half-made

@@ -25,13 +25,14 @@ features) stops with a message, writes what it has, and exits with status 1.
 With --camera rendered (or camera.mode = "rendered" in the file) the bearings come
 from rendered images (matched, tracked and verified features; summary.json adds the
 tracking figures); --save-frames writes frames/frame_NNNN.png into the output folder
-and --video FILE (.mp4 or .avi) a video of the camera's view with the tracks drawn.
+and --video FILE (.webm, which browsers play; .mp4 or .avi) a video of the camera's
+view with the tracks drawn and a legend of their colours.
 
 examples:
   tt1d simulate sims/paper_ib.toml --out runs/ib
   tt1d simulate sims/paper_pb.toml --x0 -0.4 -1.5 10 --noise-deg 0.5 --seed 3 \\
       --out runs/pb_noisy --force
-  tt1d simulate sims/paper_ib.toml --camera rendered --video runs/ib.mp4 \\
+  tt1d simulate sims/paper_ib.toml --camera rendered --video runs/ib.webm \\
       --out runs/ib_rendered
 """
 
@@ -64,7 +65,10 @@ def add_parser(sub: argparse._SubParsersAction, name: str, help_text: str) -> No
         help="write the rendered views with their tracks to OUT/frames/",
     )
     p.add_argument(
-        "--video", type=Path, metavar="FILE", help="write them as a video (.mp4/.avi)"
+        "--video",
+        type=Path,
+        metavar="FILE",
+        help="write them as a video (.webm plays in browsers; .mp4/.avi)",
     )
     p.add_argument("--duration", type=float, help="simulated time (s)")
     p.add_argument(
@@ -155,6 +159,10 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(
             "--save-frames and --video need rendered images: pass --camera rendered"
         )
+    if args.video is not None:  # before the output folder is made
+        from tt1d_ctrl.sim.rendered_sensor import check_video
+
+        check_video(args.video)
     prepare_out(args.out, args.force)
     _warn_outside_design(sc)
     writer = None

@@ -18,8 +18,11 @@ every step, with the time spent rendering and tracking.
 from __future__ import annotations
 
 import math
+import os
+import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, Final
 
@@ -33,7 +36,7 @@ from tt1d_ctrl.vision.camera_params import CameraParams, known_camera, make_came
 from tt1d_ctrl.vision.render import Renderer, RenderParams
 from tt1d_ctrl.vision.tracking import FeatureTracker, TrackerParams
 
-__all__ = ["FrameSink", "FrameWriter", "RenderedSensor"]
+__all__ = ["FrameSink", "FrameWriter", "RenderedSensor", "check_video"]
 
 #: Receives ``(step, annotated BGR image)`` for every measured frame.
 FrameSink = Callable[[int, NDArray[np.uint8]], None]
@@ -241,7 +244,43 @@ class RenderedSensor:
 
 
 #: Video codec of each supported suffix.
-_CODECS: Final = {".mp4": "mp4v", ".avi": "MJPG"}
+#: Video containers and their codecs: WebM (VP9) plays in every current browser;
+#: OpenCV's wheels have no H.264 encoder, so .mp4 (MPEG-4 part 2) and .avi (MJPEG)
+#: play in desktop players only.
+_CODECS: Final = {".webm": "VP90", ".mp4": "mp4v", ".avi": "MJPG"}
+
+
+@contextmanager
+def _stderr_silenced() -> Iterator[None]:
+    """Send file descriptor 2 to /dev/null for the block (native libraries' prints)."""
+    sys.stderr.flush()
+    saved = os.dup(2)
+    try:
+        with open(os.devnull, "w") as null:
+            os.dup2(null.fileno(), 2)
+            yield
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
+
+
+def check_video(video: Path | None) -> None:
+    """Refuse a video file whose kind cannot be written, before anything runs.
+
+    Parameters
+    ----------
+    video : Path or None
+        The ``--video`` file.
+
+    Raises
+    ------
+    ValueError
+        A suffix other than .webm, .mp4 or .avi (one line, with the choices).
+    """
+    if video is not None and video.suffix.lower() not in _CODECS:
+        raise ValueError(
+            f"--video {video}: expected a .webm (plays in browsers), .mp4 or .avi file"
+        )
 
 
 class FrameWriter:
@@ -265,8 +304,7 @@ class FrameWriter:
     def __init__(
         self, folder: Path | None = None, video: Path | None = None, fps: float = 10.0
     ) -> None:
-        if video is not None and video.suffix.lower() not in _CODECS:
-            raise ValueError(f"--video {video}: expected a .mp4 or .avi file")
+        check_video(video)
         if folder is not None:
             folder.mkdir(parents=True, exist_ok=True)
         self.folder, self.video, self.fps = folder, video, fps
@@ -295,9 +333,13 @@ class FrameWriter:
                 cv: Any = cv2  # the stubs lack VideoWriter_fourcc
                 fourcc = cv.VideoWriter_fourcc(*_CODECS[self.video.suffix.lower()])
                 h, w = image.shape[:2]
-                self._writer = cv2.VideoWriter(
-                    str(self.video), fourcc, self.fps, (w, h)
-                )
+                # OpenCV's FFmpeg backend prints that WebM has no tag for VP9 (it
+                # writes VP9 in WebM all the same) straight to the stderr file
+                # descriptor: silence that descriptor while the writer opens.
+                with _stderr_silenced():
+                    self._writer = cv2.VideoWriter(
+                        str(self.video), fourcc, self.fps, (w, h)
+                    )
                 if not self._writer.isOpened():
                     raise ValueError(f"--video {self.video}: cannot open for writing")
             self._writer.write(image)

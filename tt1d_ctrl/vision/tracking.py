@@ -401,4 +401,24 @@ class FeatureTracker:
                 1,
                 cv2.LINE_AA,
             )
+        _legend(out)
         return np.asarray(out, dtype=np.uint8)
+
+
+#: The overlay's colours (BGR) and what they mean, drawn at the bottom left.
+LEGEND: tuple[tuple[str, tuple[int, int, int]], ...] = (
+    ("target view", (255, 120, 0)),
+    ("start view", (170, 170, 170)),
+    ("tracked", (0, 230, 0)),
+    ("rejected", (0, 0, 255)),
+)
+
+
+def _legend(out: NDArray) -> None:
+    """Draw :data:`LEGEND` in the bottom-left corner of ``out`` (BGR, in place)."""
+    h = out.shape[0]
+    for i, (name, colour) in enumerate(LEGEND):
+        y = h - 12 - 16 * (len(LEGEND) - 1 - i)
+        cv2.circle(out, (14, y - 4), 4, colour, -1, cv2.LINE_AA)
+        cv2.putText(out, name, (24, y), cv2.FONT_HERSHEY_SIMPLEX, 0.4,
+                    (255, 255, 255), 1, cv2.LINE_AA)  # fmt: skip
