@@ -278,12 +278,15 @@ def test_chattering_ranks_the_variants(ib):
     for r in rows:
         groups.setdefault((r["rate_hz"], r["noise_deg"]), {})[r["variant"]] = r
     for g in groups.values():
-        tv = {k: r["omega_total_variation"] for k, r in g.items()}
+        tv = {k: r["omega_total_variation_radps"] for k, r in g.items()}
         hf = {k: r["omega_hf_share"] for k, r in g.items()}
         assert tv["sign"] > tv["super_twisting"] > tv["saturation"], tv
         assert hf["sign"] > max(hf["saturation"], hf["super_twisting"]), hf
         # The discontinuous law switches v at almost every sample in step 2.
-        assert g["sign"]["v_total_variation"] > 3 * g["saturation"]["v_total_variation"]
+        assert (
+            g["sign"]["v_total_variation_mps"]
+            > 3 * g["saturation"]["v_total_variation_mps"]
+        )
     # Its chattering frequency follows the control rate.
     s10 = groups[(10.0, 0.0)]["sign"]["v_sign_changes_per_s"]
     s50 = groups[(50.0, 0.0)]["sign"]["v_sign_changes_per_s"]

@@ -226,3 +226,24 @@ def test_readme_python_snippet_runs_and_prints(capsys, monkeypatch):
     exec(compile(code, "README.md", "exec"), {"__name__": "__main__"})
     lines = capsys.readouterr().out.splitlines()
     assert lines[0] == "True" and float(lines[1].split()[0]) < 0.03
+
+
+def test_estimate_warns_on_implausible_residuals(tmp_path, capsys, rng):
+    # Random numbers are no bearing triplets: the fit leaves residuals of degrees
+    # (measured median 14 deg), where noise of a real camera leaves tenths.
+    csv = tmp_path / "garbage.csv"
+    rows = "\n".join(",".join(map(str, r)) for r in rng.uniform(-3, 3, (20, 3)))
+    csv.write_text("theta1,theta2,theta3\n" + rows + "\n")
+    assert main(["estimate", str(csv)]) == 0
+    assert "beyond any plausible noise" in capsys.readouterr().err
+    # Bearings of real points: no warning.
+    c1, c2 = np.array([-0.55, -1.35, -0.6]), np.array([-0.3, -0.9, -0.35])
+    pts = rng.uniform(-4, 4, (20, 2))
+    th = np.column_stack([bearings(c, pts) for c in (c1, c2, np.zeros(3))])
+    csv.write_text(
+        "theta1,theta2,theta3\n"
+        + "\n".join(",".join(map(repr, map(float, r))) for r in th)
+        + "\n"
+    )
+    assert main(["estimate", str(csv)]) == 0
+    assert "plausible" not in capsys.readouterr().err

@@ -483,7 +483,7 @@ def test_ib_sign_law_chatters_more_than_boundary_layer():
         ]
         return (
             float(np.mean([f["omega_sign_changes_per_s"] for f in figures])),
-            float(np.mean([f["omega_total_variation"] for f in figures])),
+            float(np.mean([f["omega_total_variation_radps"] for f in figures])),
         )
 
     assert IB.ib.rate == 10.0 and IB.robot.actuation_rate == 10.0

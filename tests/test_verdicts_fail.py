@@ -111,12 +111,12 @@ def test_chattering_ranking_fails_when_sign_is_not_the_worst():
     rows = [
         {"variant": name, "rate_hz": 10.0, "noise_deg": 0.2, **figures}
         for name, figures in (
-            ("sign", {"omega_total_variation": 1.0, "omega_hf_share": 0.5}),
-            ("saturation", {"omega_total_variation": 2.0, "omega_hf_share": 0.1}),
+            ("sign", {"omega_total_variation_radps": 1.0, "omega_hf_share": 0.5}),
+            ("saturation", {"omega_total_variation_radps": 2.0, "omega_hf_share": 0.1}),
         )
     ]
     assert not ranking_verdict(rows).passed
-    rows[1]["omega_total_variation"] = 0.5
+    rows[1]["omega_total_variation_radps"] = 0.5
     assert ranking_verdict(rows).passed
     assert not ranking_verdict([]).passed  # nothing compared: no claim
 

@@ -194,7 +194,7 @@ def ranking_verdict(rows: list[dict[str, Any]]) -> Verdict:
     ----------
     rows : list of dict
         One row per run of the comparison, with ``variant``, ``rate_hz`` (Hz),
-        ``noise_deg`` (deg), ``omega_total_variation`` (rad/s) and
+        ``noise_deg`` (deg), ``omega_total_variation_radps`` (rad/s) and
         ``omega_hf_share`` (fraction).
 
     Returns
@@ -210,7 +210,7 @@ def ranking_verdict(rows: list[dict[str, Any]]) -> Verdict:
     order: dict[str, list[str]] = {}
     failing = []
     for (rate, noise), rs in groups.items():
-        by_tv = sorted(rs, key=lambda r: -r["omega_total_variation"])
+        by_tv = sorted(rs, key=lambda r: -r["omega_total_variation_radps"])
         by_hf = sorted(rs, key=lambda r: -r["omega_hf_share"])
         label = f"{rate:g} Hz, {noise:g} deg"
         order[label] = [r["variant"] for r in by_tv]

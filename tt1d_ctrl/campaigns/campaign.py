@@ -251,7 +251,7 @@ def _one_run(args: tuple[Scenario, dict]) -> dict:
         "envelope_orientation_deg": s["envelope_orientation_deg"],
         "convergence_time_s": float(res.t[k]) if k < res.t.shape[0] else None,
         "omega_sign_changes_per_s": s["chattering"]["omega_sign_changes_per_s"],
-        "omega_total_variation": s["chattering"]["omega_total_variation"],
+        "omega_total_variation_radps": s["chattering"]["omega_total_variation_radps"],
     }
 
 

@@ -121,7 +121,9 @@ def summarize_campaign(results: list[dict], scenario_path: str) -> dict:
         "omega_sign_changes_per_s": percentiles(
             [r["omega_sign_changes_per_s"] for r in ok]
         ),
-        "omega_total_variation": percentiles([r["omega_total_variation"] for r in ok]),
+        "omega_total_variation_radps": percentiles(
+            [r["omega_total_variation_radps"] for r in ok]
+        ),
         "failures": failures,
         "results": results,
     }

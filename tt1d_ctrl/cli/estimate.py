@@ -6,6 +6,7 @@ import argparse
 import csv
 import json
 import math
+import sys
 from pathlib import Path
 
 from tt1d_ctrl.cli.common import new_parser
@@ -97,6 +98,29 @@ def read_triplets(path: Path, *, deg: bool) -> tuple[list[float], ...]:
     return cols
 
 
+#: Median bearing residual (rad) beyond any plausible measurement noise: 3 deg, ten
+#: times the noise the scenarios study, and far beyond a calibrated camera's.
+IMPLAUSIBLE_RESIDUAL = math.radians(3.0)
+
+
+def _warn_implausible(est) -> None:
+    """One line on stderr when the fit's residuals are beyond any plausible noise."""
+    import numpy as np
+
+    if est.residuals is None or est.residuals.size == 0:
+        return
+    inl = est.residuals[est.inliers] if est.inliers.any() else est.residuals
+    median = float(np.median(inl))
+    if median > IMPLAUSIBLE_RESIDUAL:
+        deg = math.degrees(median)
+        print(
+            f"tt1d estimate: warning: median bearing residual {deg:.2g} deg, beyond "
+            "any plausible noise: are the columns bearings of the same "
+            "points in the views 1, 2, 3, positive to the right (theory §1)?",
+            file=sys.stderr,
+        )
+
+
 def run(args: argparse.Namespace) -> int:
     """Estimate and print the tensor; return the exit code."""
     if args.out is not None and args.out.exists() and not args.force:
@@ -127,6 +151,7 @@ def run(args: argparse.Namespace) -> int:
     )
     text = json.dumps(est.to_dict(), indent=2)
     print(text)
+    _warn_implausible(est)
     if args.out is not None:
         args.out.write_text(text + "\n")
     return 0

@@ -159,8 +159,8 @@ def chattering_blocks(a: Analysis) -> list[Block]:
     cols = (
         ("v_sign_changes_per_s", "v sign changes /s"),
         ("omega_sign_changes_per_s", "ω sign changes /s"),
-        ("v_total_variation", "TV of v [m/s]"),
-        ("omega_total_variation", "TV of ω [rad/s]"),
+        ("v_total_variation_mps", "TV of v [m/s]"),
+        ("omega_total_variation_radps", "TV of ω [rad/s]"),
         ("v_hf_share", f"v power > {ch['cutoff_hz']:g} Hz"),
         ("omega_hf_share", f"ω power > {ch['cutoff_hz']:g} Hz"),
     )

@@ -55,8 +55,8 @@ def chattering(u: NDArray[np.float64], duration: float) -> dict[str, float]:
     -------
     dict of str to float
         ``v_sign_changes_per_s`` and ``omega_sign_changes_per_s`` (1/s), and
-        ``v_total_variation`` (m/s) and ``omega_total_variation`` (rad/s), the sums
-        of absolute increments.
+        ``v_total_variation_mps`` and ``omega_total_variation_radps``, the sums of
+        absolute increments.
 
     Raises
     ------
@@ -68,8 +68,8 @@ def chattering(u: NDArray[np.float64], duration: float) -> dict[str, float]:
     return {
         "v_sign_changes_per_s": sign_changes(u[:, 0]) / duration,
         "omega_sign_changes_per_s": sign_changes(u[:, 1]) / duration,
-        "v_total_variation": float(np.abs(np.diff(u[:, 0])).sum()),
-        "omega_total_variation": float(np.abs(np.diff(u[:, 1])).sum()),
+        "v_total_variation_mps": float(np.abs(np.diff(u[:, 0])).sum()),
+        "omega_total_variation_radps": float(np.abs(np.diff(u[:, 1])).sum()),
     }
 
 
