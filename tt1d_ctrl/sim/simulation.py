@@ -42,6 +42,7 @@ from tt1d_ctrl.sim.steppers import (
     _pb_step_applies,
     _pb_stepper,
 )
+from tt1d_ctrl.vision.camera_params import bearing_method
 
 __all__ = ["SimulationResult", "make_filter", "prior_of_start", "simulate"]
 
@@ -250,6 +251,7 @@ def summarize(res: SimulationResult, period: float) -> dict:
         "chattering": chattering(res.u, dur),
         "sensor_mode": sc.sensor.mode,
         "camera_mode": sc.camera.mode,
+        "camera_bearings": bearing_method(sc.camera),
         "undetermined_steps": int((~res.determined).sum()),
     }
     if sc.scheme == "ib":

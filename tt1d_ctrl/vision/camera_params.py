@@ -18,7 +18,7 @@ from tt1d_ctrl.params import DEG, key
 if TYPE_CHECKING:  # the models import OpenCV: loaded when a camera is made
     from tt1d_ctrl.vision.camera_base import Camera
 
-__all__ = ["CameraParams", "known_camera", "make_camera"]
+__all__ = ["CameraParams", "bearing_method", "known_camera", "make_camera"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -27,10 +27,13 @@ class CameraParams:
 
     ``mode``: ``"ideal"`` (bearings of the landmarks with the ``[sensor]`` errors) or
     ``"rendered"`` (markers rendered into 8-bit images, matched, tracked and turned into
-    bearings with the projection centre only; ``sensor.noise_deg``, ``outlier_fraction``
+    bearings as ``bearings`` says; ``sensor.noise_deg``, ``outlier_fraction``
     and ``dropout_fraction`` are then unused: the errors are those of the image chain).
     ``model``: ``"omni"`` (unified sphere model, ``cv2.omnidir`` conventions) or
-    ``"perspective"`` (pinhole looking forward). ``calibration``: a
+    ``"perspective"`` (pinhole looking forward). ``bearings`` (omni): "centre" (the
+    image angle about the projection centre, the paper's weak calibration), "calibrated"
+    (the exact unprojection of the whole model) or "auto" (the default: calibrated when
+    a ``calibration`` file is loaded, else centre). ``calibration``: a
     ``cv2.omnidir.calibrate`` result (``.yml``/``.xml``/``.npz``, path relative to the
     working folder) that replaces ``focal``, ``center``, ``xi``, ``distortion`` and
     ``image_size``. ``image_size`` (px), ``center`` projection centre (px), ``focal``
@@ -59,6 +62,10 @@ class CameraParams:
         default="omni", metadata=key("model", None, choices=("omni", "perspective"))
     )
     calibration: str = field(default="", metadata=key("calibration", None, text=True))
+    bearings: str = field(
+        default="auto",
+        metadata=key("bearings", None, choices=("auto", "centre", "calibrated")),
+    )
     image_size: tuple[float, float] = field(
         default=(800.0, 600.0), metadata=key("image_size_px", "px", length=2, gt=0)
     )
@@ -119,6 +126,26 @@ class CameraParams:
     )
 
 
+def bearing_method(p: CameraParams) -> str:
+    """How the omnidirectional camera turns pixels into bearings.
+
+    Parameters
+    ----------
+    p : CameraParams
+        Its ``bearings``: "centre" (the projection centre only, the paper's weak
+        calibration), "calibrated" (the exact unprojection of the whole model) or
+        "auto" (calibrated when a ``calibration`` file is loaded, else centre).
+
+    Returns
+    -------
+    str
+        ``"centre"`` or ``"calibrated"``.
+    """
+    if p.bearings == "auto":
+        return "calibrated" if p.calibration else "centre"
+    return p.bearings
+
+
 def make_camera(p: CameraParams) -> Camera:
     """The camera model a ``[camera]`` table describes.
 
@@ -141,6 +168,7 @@ def make_camera(p: CameraParams) -> Camera:
         K = np.array([[f[0], 0.0, p.center[0]], [0.0, f[1], p.center[1]], [0, 0, 1]])
         return PerspectiveCamera(K=K, image_size=size, height=p.height)
     mount: dict[str, Any] = {
+        "bearing_method": bearing_method(p),
         "height": p.height,
         "mirrored": p.mirrored,
         "forward": p.forward,

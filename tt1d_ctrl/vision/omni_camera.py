@@ -113,6 +113,7 @@ class OmniCamera(_WorldProjection):
     forward: float = -np.pi / 2
     rim_radius: float = 280.0
     blind_radius: float = 30.0
+    bearing_method: str = "centre"
     mount: NDArray[np.float64] = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
@@ -124,6 +125,11 @@ class OmniCamera(_WorldProjection):
             raise ValueError(f"xi must be finite and >= 0, got {self.xi}")
         if not 0 <= self.blind_radius < self.rim_radius:
             raise ValueError("need 0 <= blind_radius < rim_radius (px)")
+        if self.bearing_method not in ("centre", "calibrated"):
+            raise ValueError(
+                f"bearing_method = {self.bearing_method!r}: expected 'centre' (the "
+                "projection centre only, the paper's weak calibration) or 'calibrated'"
+            )
         object.__setattr__(self, "K", K)
         object.__setattr__(self, "D", D)
         object.__setattr__(self, "xi", float(self.xi))
@@ -306,10 +312,14 @@ class OmniCamera(_WorldProjection):
         return self.from_model(self.unproject_model(uv))
 
     def bearing(self, uv: ArrayLike) -> NDArray[np.float64]:
-        """Bearings (rad) of pixels (n, 2), from the projection centre only.
+        """Bearings (rad) of pixels (n, 2): weak or full calibration.
 
-        Uses :func:`bearing_from_pixel` with this camera's ``forward`` and
-        ``mirrored``.
+        ``bearing_method = "centre"`` (the paper's weak calibration): the image angle
+        about the projection centre, :func:`bearing_from_pixel` with this camera's
+        ``forward`` and ``mirrored``; exact only for a symmetric, undistorted camera.
+        ``"calibrated"``: the direction of the exact unprojection :meth:`rays` (K,
+        xi and the distortion, as ``cv2.omnidir.undistortPoints``), ``atan2(right,
+        forward)``.
 
         Parameters
         ----------
@@ -321,6 +331,9 @@ class OmniCamera(_WorldProjection):
         ndarray, shape (n,)
             Bearings (rad) in (-pi, pi], positive to the robot's right (theory §1).
         """
+        if self.bearing_method == "calibrated":
+            d = self.rays(uv)
+            return np.arctan2(d[:, 0], d[:, 1])
         return bearing_from_pixel(
             uv, self.center, forward=self.forward, mirrored=self.mirrored
         )
