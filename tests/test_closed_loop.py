@@ -77,8 +77,8 @@ def assert_converged(runs: dict[str, SimulationResult], scheme: str) -> None:
 
 @pytest.mark.parametrize("scheme", ["ib", "pb"])
 def test_paper_scenario_converges_noise_free(scheme):
-    # Measured (envelope over the last second): IB 0.91 cm 0.30 deg; PB 0.28 cm
-    # 0.17 deg (its last sample: 0.0013 cm).
+    # Measured (envelope over the last second): IB 0.91 cm 0.30 deg; PB 0.05 cm
+    # 0.003 deg (after the orientation step).
     res = run(PAPER[scheme].with_overrides(sensor__noise=0.0))
     assert_converged({"noise-free": res}, scheme)
 

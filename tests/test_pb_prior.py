@@ -54,7 +54,7 @@ def test_the_published_prior_is_not_the_truth():
 def test_drawn_priors_give_a_consistent_filter_and_runs_that_converge(runs):
     # Ensemble NEES: the mean over S runs at one step is chi2(3 S) / S if consistent;
     # 99 % band for S = 50: [2.18, 3.97]. Over the tracking phase (steps 5-70, the
-    # tensor determined) measured: grand mean 2.83, 89 % of the steps inside the band.
+    # tensor determined) measured: grand mean 2.59, 85 % of the steps inside the band.
     nees = np.array([r.nees for r in runs])
     tracking = nees[:, 5:71]
     assert np.isfinite(tracking).all()
@@ -64,14 +64,15 @@ def test_drawn_priors_give_a_consistent_filter_and_runs_that_converge(runs):
     assert np.mean((per_step >= low) & (per_step <= high)) >= 0.8
     assert low <= tracking.mean() <= high
     # At least 98 % within 3 cm / 2 deg over the last second. Measured: 50 of 50
-    # (worst 0.99 cm, 0.21 deg).
+    # (worst 0.96 cm, 0.21 deg).
     converged = [r.summary["converged"] for r in runs]
     assert np.mean(converged) >= 0.98, [r.summary["envelope_position_m"] for r in runs]
 
 
 def test_taking_the_prior_as_camera_1_exactly_is_overconfident(runs):
     # The paper's filter (camera 1 = the prior mean, exactly) on the first 10 of the
-    # same drawn priors: measured median of the mean NEES 377 (a consistent filter: 3).
+    # same drawn priors: measured median of the mean NEES 379 (a consistent filter: 3;
+    # this filter on the same priors: 1.7).
     known = PB.with_overrides(pb__camera1_state="known")
     nees = [np.nanmean(simulate(known.with_overrides(seed=s)).nees) for s in SEEDS[:10]]
     assert np.median(nees) > 50
