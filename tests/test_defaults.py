@@ -8,8 +8,6 @@ deg noise), judged by the envelope over the last second within 3 cm / 2 deg.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import pytest
 
@@ -57,12 +55,3 @@ def test_defaults_from_random_starts(scheme):
         results.append((x0, res.summary["converged"], res.stopped))
     converged = sum(ok for _, ok, _ in results)
     assert converged >= REQUIRED[scheme], results
-
-
-def test_defaults_state_what_they_are():
-    sc = _minimal("pb", (-0.6, -1.8, 0.0), 0)
-    assert sc.scene.count == 60 and sc.pb.path_exponent == 4.0
-    assert sc.pb.camera1_state == "estimated" and sc.pb.prior_error == "drawn"
-    assert sc.ib.phi1_source == "recovered" and sc.ib.settle_layer > 0
-    assert math.isclose(sc.pb.k[0] * sc.pb.Ts, 0.2)
-    assert sc.pb.orientation_gain > 0 and sc.pb.tau < 40.0

@@ -272,8 +272,11 @@ class SlidingModeController:
                     "law (9) is singular: N112 = 0 (cos phi2 = 0 or ty1 = 0, theory E7)"
                 )
             if p.step2_distance == "forward":  # ty2 / T121, from D_A whatever D is
-                A = out[1]
-                det_a = float(A[0, 0] * A[1, 1] - A[0, 1] * A[1, 0])
+                if self._d_out == _D_INDEX["A"]:
+                    det_a = det
+                else:
+                    A = out[_D_INDEX["A"]]
+                    det_a = float(A[0, 0] * A[1, 1] - A[0, 1] * A[1, 0])
                 forward = -det_a * p.T_N - self._ell / p.T_N
             else:
                 forward = s[0]
@@ -285,9 +288,8 @@ class SlidingModeController:
         elif self.switch_time is not None or abs(det) < self._det_min:
             if self.switch_time is None:
                 self.switch_time = t
-            w = self._switch.unit(np.array([s[0], s[1] * d22]))
             u[0] = p.k_v * self._v_unit(s[0])
-            u[1] = -p.k_omega * w[1]
+            u[1] = -p.k_omega * self._switch.unit(np.array([s[1] * d22]))[0]
             phase = Phase.BOUNDED
         else:
             rhs = ref_rate + self._switch.term(s, self._dt) - self._lam * s

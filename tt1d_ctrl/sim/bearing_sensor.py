@@ -19,7 +19,7 @@ from numpy.typing import NDArray
 
 from tt1d_ctrl.conventions import bearings, wrap_angle
 from tt1d_ctrl.functions import Evaluator
-from tt1d_ctrl.params import DEG, key
+from tt1d_ctrl.params import DEG, check_fields, key
 from tt1d_ctrl.vision.camera_params import CameraParams
 
 __all__ = ["BearingSensor", "CentreError", "SensorParams", "view_function"]
@@ -54,6 +54,9 @@ class SensorParams:
         metadata=key("ransac_threshold_deg", "deg", scale=DEG, gt=0),
     )
     min_gap: float = field(default=2.5, metadata=key("min_gap", None, gt=1))
+
+    def __post_init__(self) -> None:
+        check_fields(self, "sensor.")
 
 
 _TARGET = np.zeros(3)

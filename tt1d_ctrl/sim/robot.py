@@ -18,7 +18,7 @@ from numpy.typing import NDArray
 
 from tt1d_ctrl.conventions import wrap_angle
 from tt1d_ctrl.functions import Evaluator
-from tt1d_ctrl.params import key, pose_key
+from tt1d_ctrl.params import check_fields, key, pose_key
 
 __all__ = ["Robot", "RobotParams"]
 
@@ -54,6 +54,9 @@ class RobotParams:
     def ell_model(self) -> float:
         """The offset (m) the controllers and the filter use: ``ell + ell_error``."""
         return self.ell + self.ell_error
+
+    def __post_init__(self) -> None:
+        check_fields(self, "robot.")
 
 
 class Robot:

@@ -62,6 +62,9 @@ class Tolerances:
     )
     window: float = field(default=1.0, metadata=key("window_s", "s", gt=0))
 
+    def __post_init__(self) -> None:
+        check_fields(self, "tolerances.")
+
 
 @dataclass(frozen=True, slots=True)
 class Scenario:
@@ -163,8 +166,7 @@ def validate(sc: Scenario) -> Scenario:
     ValueError
         Naming the key (``pb.k``) and what is expected.
     """
-    for name in TABLES:
-        check_fields(getattr(sc, name), f"{name}.")
+    # Each table checked its own fields when it was made (its __post_init__).
     check_fields(sc, "")
     if sc.scene.height[0] > sc.scene.height[1]:
         raise ValueError("scene.height_m = [low, high]: low must not exceed high")

@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from tt1d_ctrl.params import DEG, key, pose_key
+from tt1d_ctrl.params import DEG, check_fields, key, pose_key
 
 __all__ = ["SceneParams"]
 
@@ -73,3 +73,6 @@ class SceneParams:
             a = rng.uniform(lo, hi, self.count) + math.pi / 2
         z = rng.uniform(*self.height, self.count)
         return np.column_stack((r * np.cos(a), r * np.sin(a), z))
+
+    def __post_init__(self) -> None:
+        check_fields(self, "scene.")

@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from tt1d_ctrl.params import DEG, key
+from tt1d_ctrl.params import DEG, check_fields, key
 
 if TYPE_CHECKING:  # the models import OpenCV: loaded when a camera is made
     from tt1d_ctrl.vision.camera_base import Camera
@@ -124,6 +124,9 @@ class CameraParams:
         default=0.5 * DEG,
         metadata=key("ransac_threshold_deg", "deg", scale=DEG, gt=0),
     )
+
+    def __post_init__(self) -> None:
+        check_fields(self, "camera.")
 
 
 def bearing_method(p: CameraParams) -> str:
