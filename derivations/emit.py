@@ -51,6 +51,8 @@ class CasadiPrinter(PythonCodePrinter):
         "exp": "ca.exp",
         "log": "ca.log",
         "sinc": "_sinc",
+        "Max": "ca.fmax",
+        "Min": "ca.fmin",
     }
 
     def _call(self, expr: sp.Function) -> str:
@@ -59,6 +61,7 @@ class CasadiPrinter(PythonCodePrinter):
 
     _print_sin = _print_cos = _print_tan = _print_atan2 = _call
     _print_Abs = _print_exp = _print_log = _print_sinc = _call
+    _print_Max = _print_Min = _call
 
     def _print_Pow(self, expr: sp.Pow, rational: bool = False) -> str:
         base, exp = expr.as_base_exp()

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from derivations import dynamics, emit, estimation_model, tensor
+from derivations import dynamics, emit, estimation_model, polar, tensor
 
 #: Generated module name -> (title, derivation module).
 MODULES = {
@@ -14,6 +14,7 @@ MODULES = {
         "Robot model, EKF measurement, observability and IO linearisation.",
         estimation_model,
     ),
+    "polar": ("Image-based polar law: terms from the tensor, law, Lyapunov.", polar),
 }
 
 

@@ -40,11 +40,10 @@ def _minimal(scheme: str, x0: tuple[float, float, float], seed: int):
 
 
 #: Measured with the defaults: PB 12 of 12 (the defaults before the verification
-#: issue: 3); IB 9 of 12 (before: 4): 2 stop where the equiangular spiral of law (7)
-#: crosses T121 = 0 (see tests/test_closed_loop.py) and 1 ends 4.9 cm away (start
-#: (-0.60, -1.87, 15.8 deg)); ib.align_first brings all 12 in, at a cost in precision
-#: from the paper's start (95 % instead of 99.5 % of seeds 100-299).
-REQUIRED = {"pb": 12, "ib": 9}
+#: issue: 3); IB 12 of 12 with the polar law (theory §13; worst 0.88 cm, 0.06 deg).
+#: The sliding-mode law with its settling brought 9 (2 stop where the equiangular
+#: spiral of law (7) crosses T121 = 0, 1 ends 4.9 cm away), the printed law 4.
+REQUIRED = {"pb": 12, "ib": 12}
 
 
 @pytest.mark.parametrize("scheme", ["pb", "ib"])

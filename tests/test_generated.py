@@ -22,7 +22,7 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 
-from derivations import dynamics, estimation_model, tensor
+from derivations import dynamics, estimation_model, polar, tensor
 from derivations.generate import generate
 from tt1d_ctrl.conventions import CALIBRATION_CONSTRAINTS, bearings, rotation
 from tt1d_ctrl.functions import NAMES, Evaluator, evaluate
@@ -120,7 +120,7 @@ def generated():
 def specs(generated):
     """Every Spec of every derivation module by name (caches warm after generate)."""
     out = {}
-    for module in (tensor, dynamics, estimation_model):
+    for module in (tensor, dynamics, estimation_model, polar):
         for spec in module.functions():
             assert spec.name not in out, f"duplicate spec {spec.name}"
             out[spec.name] = spec

@@ -54,7 +54,7 @@ def _cited_files() -> list[Path]:
 
 def test_theory_document_numbers_every_section_and_erratum():
     sections, errata = _headings(THEORY.read_text())
-    assert sections == set(range(1, 13)), sorted(sections)
+    assert sections == set(range(1, 14)), sorted(sections)
     assert errata == set(range(1, 16)), sorted(errata)
 
 
@@ -69,5 +69,5 @@ def test_every_citation_resolves(path):
 
 def test_an_unknown_citation_is_reported():
     sections, errata = _headings(THEORY.read_text())
-    text = "see theory §4 and theory §13;\nerratum E2, E16\nx = 1  # noqa: E731"
-    assert unresolved(text, sections, errata) == ["§13", "E16"]
+    text = "see theory §4 and theory §14;\nerratum E2, E16\nx = 1  # noqa: E731"
+    assert unresolved(text, sections, errata) == ["§14", "E16"]

@@ -4,9 +4,11 @@
 from tt1d_ctrl._generated import tensor
 from tt1d_ctrl._generated import dynamics
 from tt1d_ctrl._generated import estimation_model
+from tt1d_ctrl._generated import polar
 
 BUILDERS = {
     **tensor.BUILDERS,
     **dynamics.BUILDERS,
     **estimation_model.BUILDERS,
+    **polar.BUILDERS,
 }

@@ -52,8 +52,11 @@ def run_counterexample(rec: RunRecord) -> tuple[Verdict, dict[str, Any], Any]:
         runs = {
             d: RunRecord.from_result(
                 simulate(
-                    sc.with_overrides(
-                        ib__decoupling=d, ib__phi1=phi1, ib__phi1_source="given"
+                    sc.with_overrides(  # E2 is the sliding-mode law's erratum
+                        ib__law="sliding_mode",
+                        ib__decoupling=d,
+                        ib__phi1=phi1,
+                        ib__phi1_source="given",
                     )
                 ),
                 name=f"{rec.name}, D21 {label}",

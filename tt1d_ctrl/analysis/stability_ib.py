@@ -120,7 +120,9 @@ def ib_stability(
     Returns
     -------
     verdicts : list of Verdict
-        ``ib.reaching``, ``ib.lyapunov``, ``ib.commutation``, ``ib.orientation_decay``.
+        ``ib.reaching``, ``ib.lyapunov``, ``ib.commutation``, ``ib.orientation_decay``
+        (the polar law, ``ib.law = "polar"``: ``ib.polar_lyapunov`` of
+        :mod:`tt1d_ctrl.analysis.stability_polar`).
     details : dict
         JSON-ready figures (band, noise, fit).
     series : dict
@@ -129,6 +131,10 @@ def ib_stability(
     """
     sc = rec.scenario
     p = sc.ib
+    if p.law == "polar":
+        from tt1d_ctrl.analysis.stability_polar import polar_stability
+
+        return polar_stability(rec)
     dt = rec.period
     s = rec.get("s")
     phase = rec.get("phase")

@@ -231,8 +231,11 @@ def _chattering_section(
     dt = rec.period
     k0 = rec.closed_loop_start() if rec.scheme == "ib" else 0
     u = rec.get("u")[k0:]
+    polar = rec.scheme == "ib" and rec.scenario.ib.law == "polar"
     own = {
-        "variant": rec.scenario.ib.switching
+        "variant": "polar"
+        if polar
+        else rec.scenario.ib.switching
         if rec.scheme == "ib"
         else "IO-linearising",
         "rate_hz": 1.0 / dt,
@@ -242,8 +245,8 @@ def _chattering_section(
         "v_hf_share": high_frequency_share(u[:, 0], dt),
     }
     section: dict[str, Any] = {"cutoff_hz": CUTOFF_HZ, "grid_hz": GRID_HZ, "run": own}
-    if not (run_comparison and rec.scheme == "ib"):
-        return [], section, {}
+    if not (run_comparison and rec.scheme == "ib") or polar:
+        return [], section, {}  # the switching functions are the sliding mode's
     rows, traces = compare_switching(rec.scenario)
     section["rows"] = rows
     return [ranking_verdict(rows)], section, traces
@@ -319,7 +322,7 @@ def analyze(
         details["observability"] = {"singular_cases": rows}
         series["observability"] = obs
 
-    if compare_variants and rec.scheme == "ib":
+    if compare_variants and rec.scheme == "ib" and rec.scenario.ib.law != "polar":
         say(
             "comparing the switching functions: 12 short runs of the scenario "
             "(--no-variants skips them; with rendered images they take about a minute)"

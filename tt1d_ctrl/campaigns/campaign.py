@@ -44,6 +44,7 @@ from tt1d_ctrl.sim.scenario_io import load_scenario
 
 __all__ = [
     "SweepSpec",
+    "grid_size",
     "load_sweep",
     "plan_runs",
     "run_campaign",
@@ -138,6 +139,25 @@ def load_sweep(path: str | Path) -> tuple[Scenario, SweepSpec]:
     if isinstance(points, bool) or not isinstance(points, int) or points < 1:
         raise ValueError(f"sweep.grid_points = {points!r}: expected an integer >= 1")
     return sc, SweepSpec(mode, ranges, points, choices)
+
+
+def grid_size(spec: SweepSpec) -> int:
+    """Number of runs of the full factorial design of a grid-mode sweep.
+
+    Parameters
+    ----------
+    spec : SweepSpec
+        The sweep (its ranges, ``grid_points`` and choices).
+
+    Returns
+    -------
+    int
+        ``grid_points ** len(ranges)`` times the number of each choice's options.
+    """
+    n = spec.grid_points ** len(spec.ranges)
+    for options in spec.choices.values():
+        n *= len(options)
+    return n
 
 
 def plan_runs(sc: Scenario, spec: SweepSpec, runs: int, seed: int) -> list[dict]:

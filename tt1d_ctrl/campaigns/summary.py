@@ -13,7 +13,16 @@ import numpy as np
 
 from tt1d_ctrl.campaigns.campaign import _SETTINGS
 
-__all__ = ["percentiles", "rerun_command", "summarize_campaign"]
+__all__ = ["CAUSES", "outcome", "percentiles", "rerun_command", "summarize_campaign"]
+
+#: The outcome of a run, in the order the basin figure lists them.
+CAUSES = (
+    "converged",
+    "T121 crossed zero",
+    "stopped",
+    "position off",
+    "heading off",
+)
 
 
 def percentiles(values: list[float]) -> dict[str, float] | None:
@@ -74,7 +83,42 @@ def rerun_command(run: dict, scenario_path: str) -> str:
     return cmd + f" --out runs/{stem}_seed{run['seed']}"
 
 
-def summarize_campaign(results: list[dict], scenario_path: str) -> dict:
+def outcome(run: dict, position: float, orientation_deg: float) -> str:
+    """Why a run converged or not: one of :data:`CAUSES`.
+
+    Parameters
+    ----------
+    run : dict
+        A result of :func:`~tt1d_ctrl.campaigns.campaign.run_campaign`.
+    position : float
+        The position tolerance (m).
+    orientation_deg : float
+        The orientation tolerance (deg).
+
+    Returns
+    -------
+    str
+        "converged"; "T121 crossed zero" (the sliding-mode law's stop, theory §2);
+        "stopped" (any other stop or error); "position off" (the envelope's position
+        beyond the tolerance); else "heading off".
+    """
+    if run["converged"]:
+        return CAUSES[0]
+    why = run.get("stopped") or run.get("error") or ""
+    if "T121" in why:
+        return CAUSES[1]
+    if why:
+        return CAUSES[2]
+    if run["envelope_position_m"] > position:
+        return CAUSES[3]
+    return CAUSES[4]
+
+
+def summarize_campaign(
+    results: list[dict],
+    scenario_path: str,
+    tolerances: tuple[float, float] | None = None,
+) -> dict:
     """The statistics of ``campaign.json``, with each failure's rerun command.
 
     Parameters
@@ -83,6 +127,9 @@ def summarize_campaign(results: list[dict], scenario_path: str) -> dict:
         The results of :func:`run_campaign`.
     scenario_path : str
         The scenario file, as written in the rerun commands.
+    tolerances : (float, float), optional
+        Position (m) and orientation (deg) tolerances: each result then gets its
+        ``outcome`` (:func:`outcome`) and the summary counts them (``outcomes``).
 
     Returns
     -------
@@ -92,14 +139,15 @@ def summarize_campaign(results: list[dict], scenario_path: str) -> dict:
         runs, percentiles (p50, p90, p95, max) of the envelope (worst over the last
         window) and of the final position error (m) and orientation error (deg), the
         convergence time (s) and chattering figures, the
-        ``failures`` with a ``rerun`` command each, and all ``results``.
+        ``failures``, and all ``results``, each with its ``rerun`` command.
     """
+    results = [{**r, "rerun": rerun_command(r, scenario_path)} for r in results]
+    outcomes: dict[str, int] = {}
+    if tolerances is not None:
+        results = [{**r, "outcome": outcome(r, *tolerances)} for r in results]
+        outcomes = {c: sum(r["outcome"] == c for r in results) for c in CAUSES}
     ok = [r for r in results if "error" not in r]
-    failures = []
-    for r in results:
-        if r["converged"]:
-            continue
-        failures.append({**r, "rerun": rerun_command(r, scenario_path)})
+    failures = [r for r in results if not r["converged"]]
     times = [r["convergence_time_s"] for r in ok if r["convergence_time_s"] is not None]
     by_camera = {}
     for mode in sorted({r["camera"] for r in results if "camera" in r}):
@@ -124,6 +172,7 @@ def summarize_campaign(results: list[dict], scenario_path: str) -> dict:
         "omega_total_variation_radps": percentiles(
             [r["omega_total_variation_radps"] for r in ok]
         ),
+        "outcomes": outcomes,
         "failures": failures,
         "results": results,
     }

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import sys
 from pathlib import Path
@@ -20,6 +21,9 @@ parallel, and write into the output folder:
   starts.png       final position error over the start positions (failures marked)
   noise.png        final position error against bearing noise
   calibration.png  final errors against the calibration errors (when swept)
+  basin.png        the basin of attraction (grid mode over x_m and y_m): each start
+                   coloured by its outcome (converged, T121 crossed zero, stopped,
+                   position or heading off), one panel per start heading
 Run i has seed SEED + i.
 
 [sweep] keys (a quantity left out keeps the scenario's value):
@@ -36,6 +40,7 @@ Run i has seed SEED + i.
 examples:
   tt1d sweep sims/sweep_ib.toml --runs 200 --workers 2 --seed 1 --out runs/sweep
   tt1d sweep sims/sweep_pb_calibration.toml --runs 100 --out runs/calibration
+  tt1d sweep sims/basin_ib.toml --out runs/basin        (the whole grid)
 """
 
 
@@ -43,7 +48,12 @@ def add_parser(sub: argparse._SubParsersAction, name: str, help_text: str) -> No
     """Register the ``sweep`` subcommand."""
     p = new_parser(sub, name, help_text, HELP)
     p.add_argument("scenario", type=Path, metavar="SCENARIO.toml")
-    p.add_argument("--runs", type=int, default=100, help="number of runs (100)")
+    p.add_argument(
+        "--runs",
+        type=int,
+        default=None,
+        help="number of runs (random mode: 100; grid mode: the whole grid once)",
+    )
     p.add_argument(
         "--workers",
         type=int,
@@ -70,6 +80,7 @@ def run(args: argparse.Namespace) -> int:
     if args.seed < 0:
         raise ValueError(f"--seed must be >= 0, got {args.seed}")
     from tt1d_ctrl.campaigns.campaign import (
+        grid_size,
         load_sweep,
         plan_runs,
         run_campaign,
@@ -82,7 +93,10 @@ def run(args: argparse.Namespace) -> int:
 
         require_dask()
     sc, spec = load_sweep(args.scenario)
-    planned = plan_runs(sc, spec, args.runs, args.seed)
+    runs = args.runs
+    if runs is None:
+        runs = grid_size(spec) if spec.mode == "grid" else 100
+    planned = plan_runs(sc, spec, runs, args.seed)
     prepare_out(args.out, args.force)
     bar = None
     if not args.quiet:
@@ -98,11 +112,14 @@ def run(args: argparse.Namespace) -> int:
     )
     if bar is not None:
         bar.close()
-    summary = summarize_campaign(results, str(args.scenario))
+    tol = sc.tolerances
+    summary = summarize_campaign(
+        results, str(args.scenario), (tol.position, math.degrees(tol.orientation))
+    )
     (args.out / "campaign.json").write_text(json.dumps(summary, indent=2) + "\n")
     from tt1d_ctrl.report.figures_campaign import write_campaign_figures
 
-    write_campaign_figures(summary, sc.tolerances, args.out)
+    write_campaign_figures(summary, sc.tolerances, args.out, grid=spec.mode == "grid")
     pe, ae = summary["envelope_position_m"], summary["envelope_orientation_deg"]
     print(
         f"{summary['runs']} runs: success {100 * summary['success_rate']:.1f} %, "

@@ -65,6 +65,11 @@ class Camera1Heading:
         self._score = np.zeros_like(self._grid)  # kernel density of the candidates
 
     @property
+    def used(self) -> int:
+        """Number of determined tensors used so far."""
+        return self._used
+
+    @property
     def complete(self) -> bool:
         """Whether ``samples`` tensors have been used (the estimate is frozen)."""
         return self._used >= self.samples

@@ -68,6 +68,16 @@ class IBParams:
     whose zero moves with the lateral offset; and the step-2 measurements are the
     median of the last ``step2_median`` steps, which removes a single wrong estimate
     near the target (theory E12).
+
+    ``law``: "polar" (the package's default, :mod:`tt1d_ctrl.control.polar`, theory
+    §13) or "sliding_mode" (the paper's two-step law above). The polar law's gains:
+    ``polar_k_v`` (m/s), ``polar_rho_s`` (distance, in units of camera 1's, below
+    which the speed scales with it), ``polar_k_alpha`` (1/s), ``polar_h`` (weight of
+    the line of sight), ``polar_L`` (m, positive stand-in for camera 1's distance to
+    the target); it settles the last centimetres below ``polar_end`` (or an
+    undetermined tensor below ``polar_end_undetermined``) with ``k_v sat(q /
+    polar_layer)``, ``lambda_omega`` and ``step2_median``; it closes the loop after
+    ``polar_min_tensors`` determined tensors of the straight bootstrap.
     """
 
     rate: float = field(default=10.0, metadata=key("control_rate_hz", "Hz", gt=0))
@@ -111,6 +121,24 @@ class IBParams:
     step2_median: int = field(
         default=3, metadata=key("step2_median", None, integer=True, ge=1)
     )
+    law: str = field(
+        default="polar", metadata=key("law", None, choices=("polar", "sliding_mode"))
+    )
+    polar_k_v: float = field(default=0.25, metadata=key("polar_k_v_mps", "m/s", gt=0))
+    polar_rho_s: float = field(default=0.3, metadata=key("polar_rho_s", None, gt=0))
+    polar_k_alpha: float = field(
+        default=2.5, metadata=key("polar_k_alpha", "1/s", gt=0)
+    )
+    polar_h: float = field(default=6.0, metadata=key("polar_h", None, gt=0))
+    polar_L: float = field(default=1.5, metadata=key("polar_L_m", "m", gt=0))
+    polar_end: float = field(default=0.05, metadata=key("polar_end", None, gt=0))
+    polar_end_undetermined: float = field(
+        default=0.1, metadata=key("polar_end_undetermined", None, gt=0)
+    )
+    polar_layer: float = field(default=0.02, metadata=key("polar_layer", None, gt=0))
+    polar_min_tensors: int = field(
+        default=10, metadata=key("polar_min_tensors", None, integer=True, ge=5)
+    )
 
     def __post_init__(self) -> None:
         check_fields(self, "ib.")
@@ -134,6 +162,7 @@ class Phase:
     ALIGN = (
         4  #: turning towards the target first (optional, tt1d_ctrl.control.alignment)
     )
+    POLAR = 5  #: the polar law (tt1d_ctrl.control.polar, theory §13)
 
 
 @dataclass(frozen=True, slots=True)

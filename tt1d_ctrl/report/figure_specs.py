@@ -98,6 +98,7 @@ FIGURES = (
         "the commutation threshold and instant.",
         ("ib",),
         "stability",
+        "V_band",  # the sliding-mode law's (not the polar law's)
     ),
     FigureSpec(
         "stability.png",
@@ -106,6 +107,7 @@ FIGURES = (
         "the designed exponential decay.",
         ("ib",),
         "stability",
+        "V_band",
     ),
     FigureSpec(
         "error_dynamics.png",

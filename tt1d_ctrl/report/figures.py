@@ -216,7 +216,11 @@ def fig_outputs(a: Analysis) -> Figure:
     t = rec.get("t")[: rec.n]
     out, refs = rec.get("outputs"), rec.get("refs")
     fig, axes = new_figure(2, sharex=True)
-    if rec.scheme == "ib":
+    if rec.scheme == "ib" and "polar_true" in a.series:  # the polar law, theory §13
+        names = ("ρ = |C2| / |C1|, from the tensor", "α, bearing of the target")
+        true = a.series["polar_true"][:, :2]
+        units = ("ρ [-]", "α [rad]")
+    elif rec.scheme == "ib":
         names = ("ξ1 = T112 + T121, measured", "ξ2 = T212 + T221, measured")
         true = a.series["xi_true"]
         units = ("ξ1 [-]", "ξ2 [-]")

@@ -15,7 +15,16 @@ import numpy as np
 from tt1d_ctrl.report.figure_style import COLORS, add_legend, new_figure, save_figure
 from tt1d_ctrl.sim.scenario import Tolerances
 
-__all__ = ["write_campaign_figures"]
+__all__ = ["basin_figure", "write_campaign_figures"]
+
+#: Colour of each outcome of the basin figure (tt1d_ctrl.campaigns.summary.CAUSES).
+OUTCOME_COLORS = {
+    "converged": "#4daf4a",
+    "T121 crossed zero": "#e41a1c",
+    "stopped": "#ff7f00",
+    "position off": "#984ea3",
+    "heading off": "#377eb8",
+}
 
 #: Marker of each camera mode.
 MARKERS = {"ideal": "o", "rendered": "^"}
@@ -42,8 +51,57 @@ def _scatter(ax: Any, x: np.ndarray, y: np.ndarray, ok: list[dict]) -> None:
                            label=f"{what}{name}")  # fmt: skip
 
 
-def write_campaign_figures(summary: dict, tol: Tolerances, out: Path) -> list[str]:
-    """Write ``starts.png``, ``noise.png`` and, if swept, ``calibration.png``.
+def basin_figure(results: list[dict], title: str) -> Any:
+    """The basin of attraction: starts coloured by outcome, a panel per heading.
+
+    Parameters
+    ----------
+    results : list of dict
+        Campaign results with ``x0_m_m_deg`` and ``outcome``
+        (:func:`~tt1d_ctrl.campaigns.summary.outcome`).
+    title : str
+        The figure's title (the share that converges is appended).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    x0 = np.array([r["x0_m_m_deg"] for r in results])
+    heads = np.unique(np.round(x0[:, 2], 6))
+    fig, axes = new_figure(1, len(heads), height=3.4, width=3.0 * len(heads) + 1.2)
+    share = np.mean([r["outcome"] == "converged" for r in results])
+    seen: set[str] = set()
+    for ax, head in zip(axes[0], heads, strict=True):
+        sel = np.flatnonzero(np.isclose(x0[:, 2], head, atol=1e-6))
+        for i in sel:
+            cause = results[i]["outcome"]
+            ax.scatter(x0[i, 0], x0[i, 1], s=70, marker="s",
+                       c=OUTCOME_COLORS[cause],
+                       label=None if cause in seen else cause)  # fmt: skip
+            seen.add(cause)
+        h = np.radians(head)
+        ax.quiver(x0[sel, 0], x0[sel, 1], -np.sin(h), np.cos(h), color="white",
+                  scale=30, width=0.006)  # fmt: skip
+        ax.plot(0, 0, "*", color="black", ms=12)
+        ok = np.mean([results[i]["outcome"] == "converged" for i in sel])
+        ax.set_title(f"heading {head:+.0f} deg: {100 * ok:.0f} %")
+        ax.set_xlabel("start x [m]")
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.grid(alpha=0.3)
+    axes[0, 0].set_ylabel("start y [m]")
+    add_legend(axes[0, -1], loc="lower right")
+    fig.suptitle(f"{title}: {100 * share:.1f} % of {len(results)} starts converge")
+    return fig
+
+
+def write_campaign_figures(
+    summary: dict, tol: Tolerances, out: Path, *, grid: bool = False
+) -> list[str]:
+    """Write ``starts.png``, ``noise.png``, ``calibration.png`` and ``basin.png``.
+
+    ``calibration.png`` when calibration errors were swept; ``basin.png``
+    (:func:`basin_figure`) for a grid over the start position whose results carry
+    their outcome.
 
     Parameters
     ----------
@@ -53,6 +111,8 @@ def write_campaign_figures(summary: dict, tol: Tolerances, out: Path) -> list[st
         The scenario's tolerances (m, rad, s), drawn on every panel.
     out : Path
         The campaign's folder.
+    grid : bool
+        Whether the campaign is a grid (``sweep.mode = "grid"``).
 
     Returns
     -------
@@ -121,4 +181,8 @@ def write_campaign_figures(summary: dict, tol: Tolerances, out: Path) -> list[st
         fig.suptitle(f"Worst error {window} against calibration errors")
         save_figure(fig, out / "calibration.png")
         files.append("calibration.png")
+    every = summary["results"]
+    if grid and all("outcome" in r and "x_m" in r and "y_m" in r for r in every):
+        save_figure(basin_figure(every, "Basin of attraction"), out / "basin.png")
+        files.append("basin.png")
     return files

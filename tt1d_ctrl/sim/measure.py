@@ -62,6 +62,9 @@ class Measure:
         with_cov = sc.scheme == "pb" and sc.pb.measurement_noise == "estimated"
         self.meter = TensorMeter(sc.sensor, camera1, seed=sc.seed, covariance=with_cov)
         self.analytic = sc.sensor.mode == "analytic"
+        #: The bearing triplets (rad) of the last measurement (None: analytic), for
+        #: cheirality (:mod:`tt1d_ctrl.control.polar`).
+        self.bearings: tuple[NDArray[np.float64], ...] | None = None
         rendered = sc.camera.mode == "rendered"
         self.cov_scale = float(sc.camera.redetect_every) if rendered else 1.0
         # Every landmark in every view: views 1 and 3 are contracted once.
@@ -86,8 +89,11 @@ class Measure:
             return self.meter.analytic(pose)
         if self.fixed:
             assert isinstance(self.sensor, BearingSensor)
-            return self.meter.estimate_current(self.sensor.current(pose))
+            theta2 = self.sensor.current(pose)
+            self.bearings = (self.sensor.theta1, theta2, self.sensor.theta3)
+            return self.meter.estimate_current(theta2)
         th1, th2, th3, _ = self.sensor.measure(pose)
+        self.bearings = (th1, th2, th3)
         m = self.meter.estimate(th1, th2, th3)
         if m.determined and not getattr(self.sensor, "determined", True):
             # the rendered sensor also checks s[-2] against its noise floor: at

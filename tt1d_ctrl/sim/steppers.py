@@ -36,6 +36,7 @@ from numpy.typing import NDArray
 from tt1d_ctrl.control.alignment import target_bearing_after_straight_motion
 from tt1d_ctrl.control.camera1_heading import Camera1Heading
 from tt1d_ctrl.control.io_linearizing import IOLinearizingController, PBParams
+from tt1d_ctrl.control.polar import PolarController
 from tt1d_ctrl.control.sliding_mode import IBParams, Phase, SlidingModeController
 from tt1d_ctrl.conventions import MEASURED_ELEMENTS
 from tt1d_ctrl.errors import DegenerateGeometryError
@@ -60,6 +61,66 @@ _MEASURED_BLOCK = np.ix_(MEASURED, MEASURED)
 
 
 def _ib_stepper(
+    ib: IBParams,
+    ell: float,
+    res: SimulationResult,
+    odometry: Odometry,
+    period: float,
+    measure: Measure,
+):
+    """The IB step of ``ib.law``: the polar law, or the paper's sliding mode."""
+    if ib.law == "polar":
+        return _ib_polar_stepper(ib, res, odometry, period, measure)
+    return _ib_sliding_stepper(ib, ell, res, odometry, period, measure)
+
+
+def _ib_polar_stepper(
+    ib: IBParams,
+    res: SimulationResult,
+    odometry: Odometry,
+    period: float,
+    measure: Measure,
+):
+    """The polar law's step: straight bootstrap until ``phi1`` is known, then §13."""
+    ctrl = PolarController(ib, period)
+    heading = Camera1Heading()
+    res.events.update(loop_closed_s=None)
+    nan2 = np.full(2, np.nan)
+
+    def step(k: int, t: float, pose: NDArray[np.float64]) -> NDArray[np.float64]:
+        m = measure(pose)
+        res.N[k], res.determined[k] = m.N, m.determined
+        if k > 0:
+            ctrl.rotate(float(odometry()[1]))
+        ctrl.track(m.N, m.determined)
+        if m.determined and not heading.complete:
+            heading.add(m.N)  # camera 1's heading, from the tensor alone
+        if not ctrl.started:
+            if heading.value is not None and m.determined and measure.bearings:
+                ctrl.vote(heading.value, measure.bearings)
+            if heading.value is None or heading.used < ib.polar_min_tensors:
+                if t >= ib.tau:
+                    raise DegenerateGeometryError(
+                        f"the tensor is still undetermined after {ib.tau:g} s "
+                        "(ib.tau_s): camera 2 never left a degenerate configuration "
+                        "(theory §8: camera 2 at camera 1, or camera 1 at the target)"
+                    )
+                res.phase[k] = Phase.BOOTSTRAP
+                return np.array([ib.bootstrap_v, 0.0])
+            ctrl.start()
+            res.events["loop_closed_s"] = t
+        assert heading.value is not None
+        res.events["phi1_deg"] = math.degrees(heading.value)
+        u, st = ctrl(t, heading.value, m.determined)
+        res.outputs[k], res.refs[k] = (st.rho, st.alpha), nan2
+        res.s[k], res.det[k], res.phase[k] = (st.phi2, st.gamma), np.nan, st.phase
+        res.events["step2_start_s"] = ctrl.settle_time
+        return u
+
+    return step
+
+
+def _ib_sliding_stepper(
     ib: IBParams,
     ell: float,
     res: SimulationResult,

@@ -1,0 +1,161 @@
+"""The polar image-based law (theory §13): its terms, its verdict, its basin."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from tt1d_ctrl.analysis.stability_polar import polar_stability
+from tt1d_ctrl.campaigns.campaign import (
+    SweepSpec,
+    grid_size,
+    plan_runs,
+    run_campaign,
+)
+from tt1d_ctrl.campaigns.summary import outcome, summarize_campaign
+from tt1d_ctrl.conventions import wrap_angle
+from tt1d_ctrl.functions import evaluate
+from tt1d_ctrl.sim.run_record import RunRecord
+from tt1d_ctrl.sim.scenario_io import load_scenario
+from tt1d_ctrl.sim.simulation import simulate
+
+
+def _translation(pose):
+    x, y, phi = pose
+    c, s = math.cos(phi), math.sin(phi)
+    return np.array([-x * c - y * s, x * s - y * c])
+
+
+def test_polar_terms_against_the_poses():
+    """rho, psi and u from a tensor of any scale and sign equal their definitions."""
+    rng = np.random.default_rng(3)
+    for _ in range(200):
+        c1 = np.array([*rng.uniform(-3, 3, 2), rng.uniform(-np.pi, np.pi)])
+        c2 = np.array([*rng.uniform(-3, 3, 2), rng.uniform(-np.pi, np.pi)])
+        (T,) = evaluate("tensor_from_poses", c1, c2)
+        scale = rng.choice([-1.0, 1.0]) * rng.uniform(0.1, 10.0)
+        rho, psi, u, h = evaluate("ib_polar_terms", scale * T, c1[2])
+        r1 = math.hypot(*c1[:2])
+        assert rho[0] == pytest.approx(math.hypot(*c2[:2]) / r1, rel=1e-9)
+        assert abs(float(wrap_angle(psi[0] - 2 * c2[2]))) < 1e-9
+        t2 = _translation(c2) / r1
+        assert min(np.abs(u - t2).max(), np.abs(u + t2).max()) < 1e-9
+        assert np.hypot(*h) == pytest.approx(1.0)
+
+
+def test_polar_law_is_the_derived_formula():
+    """The generated law against its formula (theory §13), saturated and not."""
+    k_v, rho_s, k_a, h, L = 0.25, 0.3, 2.5, 6.0, 1.5
+    for rho, a, g in ((0.8, 0.4, -0.3), (0.1, -2.0, 0.2), (0.05, 1e-6, 0.01)):
+        (u,) = evaluate("ib_polar_law", rho, a, g, k_v, rho_s, k_a, h, L)
+        c = k_v / max(rho, rho_s)
+        sinc = math.sin(a) / a
+        w = k_a * a + c / L * math.cos(a) * sinc * (a + h * g)
+        np.testing.assert_allclose(u, [c * rho * math.cos(a), w], rtol=1e-12)
+
+
+@pytest.fixture(scope="module")
+def paper_start():
+    return load_scenario("sims/ib_polar.toml")
+
+
+def test_polar_paper_start_precision(paper_start):
+    """The paper's start keeps the verification issue's precision: 2 cm / 1 deg.
+
+    Measured over seeds 0-99: 100/100, median 0.46 cm, worst 1.28 cm (the
+    sliding-mode settling law: median 1.04, worst 1.99 cm); 10 seeds here.
+    """
+    for seed in range(10):
+        res = simulate(paper_start.with_overrides(seed=seed))
+        assert res.summary["converged"], (seed, res.summary["envelope_position_m"])
+        assert res.summary["envelope_position_m"] < 0.02
+
+
+def test_polar_lyapunov_verdict_passes_and_fails_for_its_reason(paper_start):
+    good = RunRecord.from_result(simulate(paper_start))
+    (v,), _, series = polar_stability(good)
+    assert v.passed, v.numbers
+    assert v.numbers["margin"] > 2.0  # 2.5 - 0.83 |1/1.46 - 1/1.5|
+    assert (
+        np.nanmax(series["polar_V"])
+        <= series["polar_V"][np.flatnonzero(np.isfinite(series["polar_V"]))[0]] * 1.05
+    )
+    # A stand-in L of 0.1 m for |C1| = 1.46 m: (k_v / rho_s) |1/1.46 - 10| = 7.8 >
+    # k_alpha, so the condition no longer guarantees V' <= 0 and the verdict fails.
+    bad = RunRecord.from_result(simulate(paper_start.with_overrides(ib__polar_L=0.1)))
+    (v,), _, _ = polar_stability(bad)
+    assert not v.passed and v.numbers["margin"] < 0
+    assert "condition fails" in v.detail
+
+
+def test_outcomes_name_the_cause():
+    base = {"converged": False, "envelope_position_m": 0.01}
+    assert outcome({**base, "converged": True}, 0.03, 2.0) == "converged"
+    stop = "stopped at t = 4 s: the normalising element T121 changed sign"
+    assert outcome({**base, "stopped": stop}, 0.03, 2.0) == "T121 crossed zero"
+    assert outcome({**base, "error": "ValueError: x"}, 0.03, 2.0) == "stopped"
+    assert outcome({**base, "envelope_position_m": 0.05}, 0.03, 2.0) == "position off"
+    assert outcome(base, 0.03, 2.0) == "heading off"
+
+
+#: A seeded grid over the wide box of the basin issue (ideal sensor, 0.2 deg):
+#: 3 x 3 starts for 3 headings. Measured: the polar law 25 of 27 (the two misses are
+#: the far corner x = 1.5 m, heading -60 deg, y = -2.5 and -1.75 m; the open issue's
+#: note); the paper's sliding-mode law with the package's settling 11 of 27 (the T121
+#: crossings of its spiral). sims/basin_ib.toml is the 125-start grid of basin.png.
+GRID = SweepSpec(
+    "grid",
+    {"x_m": (-1.5, 1.5), "y_m": (-2.5, -1.0), "phi_deg": (-60.0, 60.0)},
+    grid_points=3,
+)
+
+
+@pytest.fixture(scope="module")
+def basin():
+    sc = load_scenario("sims/basin_ib.toml")
+    planned = plan_runs(sc, GRID, grid_size(GRID), 0)
+    tol = (sc.tolerances.position, math.degrees(sc.tolerances.orientation))
+    out = {}
+    for law in ("polar", "sliding_mode"):
+        one = sc.with_overrides(ib__law=law)
+        results = run_campaign(one, planned, workers=2)
+        out[law] = summarize_campaign(results, "sims/basin_ib.toml", tol)
+    return out
+
+
+def test_basin_grid_of_the_polar_law(basin):
+    s = basin["polar"]
+    assert s["runs"] == 27
+    assert s["success_rate"] >= 25 / 27, s["failures"]
+    assert s["outcomes"]["T121 crossed zero"] == 0
+    assert all(r["rerun"].startswith("tt1d simulate") for r in s["results"])
+
+
+def test_polar_law_brings_the_wide_box_in():
+    """The goal: >= 99 % of random starts in the wide box within 3 cm / 2 deg.
+
+    x in [-1.5, 1.5] m, y in [-2.5, -1] m, phi in [-90, 90] deg, noise 0-0.5 deg,
+    20 s, package defaults. Measured: 199 of these 200 (seeds 0-199), 992 of 1000 on
+    seeds 1000-1999; the printed-law file's sliding mode with the settling 36.5 %.
+    """
+    sc = load_scenario("sims/basin_ib.toml")
+    spec = SweepSpec(
+        "random",
+        {
+            "x_m": (-1.5, 1.5),
+            "y_m": (-2.5, -1.0),
+            "phi_deg": (-90.0, 90.0),
+            "noise_deg": (0.0, 0.5),
+        },
+    )
+    results = run_campaign(sc, plan_runs(sc, spec, 200, 0), workers=2)
+    share = sum(r["converged"] for r in results) / len(results)
+    assert share >= 0.99, [r for r in results if not r["converged"]]
+
+
+def test_basin_of_the_paper_law_is_its_documented_limitation(basin):
+    s = basin["sliding_mode"]
+    assert s["success_rate"] < 0.75, s["success_rate"]
+    assert s["outcomes"]["T121 crossed zero"] >= 5, s["outcomes"]

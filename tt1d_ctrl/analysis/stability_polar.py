@@ -1,0 +1,101 @@
+"""The stability verdict of the polar image-based law (theory §13).
+
+The law's Lyapunov function ``V = rho^2/2 + alpha^2/2 + h (|C1|/L) gamma^2/2``
+decreases whenever ``k_alpha > (k_v / rho_s) |1/|C1| - 1/L|`` (proven in
+``derivations/polar.py``). The verdict reads the run: the condition with the run's
+true ``|C1|`` (camera 1's distance to the target, which the law does not know), and
+``V`` evaluated on the true path (generated ``ib_polar_lyapunov``) over the steps of
+the polar law.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from tt1d_ctrl.control.sliding_mode import Phase
+from tt1d_ctrl.functions import casadi_function
+from tt1d_ctrl.sim.run_record import RunRecord, Verdict
+
+__all__ = ["V_END", "V_GROWTH", "polar_stability"]
+
+#: V may exceed its value at the start of the polar law by this fraction (the
+#: sampled law at 10 Hz and the noise of the estimated terms).
+V_GROWTH = 0.05
+#: ... and must end the polar law below this fraction of it.
+V_END = 0.1
+
+
+def polar_stability(rec: RunRecord) -> tuple[list[Verdict], dict[str, Any], dict]:
+    """``ib.polar_lyapunov``: the stability condition and V along the true path.
+
+    Parameters
+    ----------
+    rec : RunRecord
+        An IB run of the polar law.
+
+    Returns
+    -------
+    verdicts : list of Verdict
+        ``[ib.polar_lyapunov]``.
+    details : dict
+        The condition's numbers.
+    series : dict
+        ``polar_true`` (n, 3) true (rho, alpha, gamma), ``polar_V`` (n,) V on the
+        true path (nan outside the polar law's steps).
+    """
+    p = rec.scenario.ib
+    n = rec.n
+    rho1 = float(np.hypot(*rec.camera1[:2]))
+    bound = p.polar_k_v / p.polar_rho_s * abs(1.0 / rho1 - 1.0 / p.polar_L)
+    margin = p.polar_k_alpha - bound
+    x = rec.get("x")[:n]
+    f = casadi_function("ib_polar_lyapunov").map(n)  # the run's steps as columns
+    state, V = f(x.T, rho1, p.polar_h, p.polar_L)
+    state, V = np.asarray(state).T, np.ravel(np.asarray(V))
+    polar = rec.get("phase")[:n] == Phase.POLAR
+    V_run = np.where(polar, V, np.nan)
+    steps = np.flatnonzero(polar)
+    if steps.size:
+        v0 = float(V[steps[0]])
+        growth = float(V[steps].max() / v0 - 1.0) if v0 > 0 else 0.0
+        end = float(V[steps[-1]] / v0) if v0 > 0 else 0.0
+    else:
+        v0 = growth = end = math.nan
+    ok = bool(steps.size) and margin > 0 and growth <= V_GROWTH and end <= V_END
+    numbers = {
+        "C1_distance_m": rho1,
+        "k_alpha": p.polar_k_alpha,
+        "condition_bound": bound,
+        "margin": margin,
+        "polar_steps": int(steps.size),
+        "V_start": v0,
+        "V_growth": growth,
+        "V_end_over_start": end,
+    }
+    if ok:
+        why = (
+            "V never rose above its start by more than the allowance and fell below it"
+        )
+    elif not steps.size:
+        why = "the polar law never ran"
+    elif margin <= 0:
+        why = (
+            "the condition fails: with this |C1| the stand-in L is too far from it "
+            "for k_alpha (V' may be positive)"
+        )
+    else:
+        why = "V grew or did not fall along the true path: the law did not converge"
+    verdict = Verdict(
+        "ib.polar_lyapunov",
+        "Polar law: stability condition and V decreasing (theory §13)",
+        ok,
+        f"k_alpha > (k_v/rho_s)|1/|C1| - 1/L| with the true |C1| = {rho1:.3g} m, and "
+        f"on the true path V stays within {V_GROWTH:.0%} of its start and ends the "
+        f"polar law below {V_END:.0%} of it",
+        numbers,
+        why,
+    )
+    return [verdict], numbers, {"polar_true": state, "polar_V": V_run}
