@@ -100,11 +100,11 @@ def test_outcomes_name_the_cause():
     assert outcome(base, 0.03, 2.0) == "heading off"
 
 
-#: A seeded grid over the wide box of the basin issue (ideal sensor, 0.2 deg):
-#: 3 x 3 starts for 3 headings. Measured: the polar law 25 of 27 (the two misses are
-#: the far corner x = 1.5 m, heading -60 deg, y = -2.5 and -1.75 m; the open issue's
-#: note); the paper's sliding-mode law with the package's settling 11 of 27 (the T121
-#: crossings of its spiral). sims/basin_ib.toml is the 125-start grid of basin.png.
+#: A seeded grid over the wide box of the basin issue (ideal sensor, 0.2 deg, 25 s):
+#: 3 x 3 starts for 3 headings. Measured: the polar law 27 of 27; the paper's
+#: sliding-mode law with the package's settling 11 of 27 (11 stop where its spiral
+#: crosses T121 = 0). sims/basin_ib.toml is the 125-start grid of basin.png (polar
+#: 125 of 125, sliding mode 41 of 125).
 GRID = SweepSpec(
     "grid",
     {"x_m": (-1.5, 1.5), "y_m": (-2.5, -1.0), "phi_deg": (-60.0, 60.0)},
@@ -125,10 +125,10 @@ def basin():
     return out
 
 
-def test_basin_grid_of_the_polar_law(basin):
+def test_basin_of_the_polar_law_reaches_the_goal(basin):
     s = basin["polar"]
     assert s["runs"] == 27
-    assert s["success_rate"] >= 25 / 27, s["failures"]
+    assert s["success_rate"] >= 0.99, s["failures"]
     assert s["outcomes"]["T121 crossed zero"] == 0
     assert all(r["rerun"].startswith("tt1d simulate") for r in s["results"])
 
@@ -137,8 +137,8 @@ def test_polar_law_brings_the_wide_box_in():
     """The goal: >= 99 % of random starts in the wide box within 3 cm / 2 deg.
 
     x in [-1.5, 1.5] m, y in [-2.5, -1] m, phi in [-90, 90] deg, noise 0-0.5 deg,
-    20 s, package defaults. Measured: 199 of these 200 (seeds 0-199), 992 of 1000 on
-    seeds 1000-1999; the printed-law file's sliding mode with the settling 36.5 %.
+    25 s, package defaults. Measured: 200 of these 200 (seeds 0-199), 997 of 1000 on
+    seeds 1000-1999 (996 in 20 s); the sliding-mode law with its settling 36.5 %.
     """
     sc = load_scenario("sims/basin_ib.toml")
     spec = SweepSpec(
@@ -157,5 +157,5 @@ def test_polar_law_brings_the_wide_box_in():
 
 def test_basin_of_the_paper_law_is_its_documented_limitation(basin):
     s = basin["sliding_mode"]
-    assert s["success_rate"] < 0.75, s["success_rate"]
+    assert s["success_rate"] < 0.6, s["success_rate"]
     assert s["outcomes"]["T121 crossed zero"] >= 5, s["outcomes"]

@@ -105,7 +105,7 @@ class PolarController:
             self._law.inputs[i][...] = value
         self.turn = 0.0  # rotation since the start (rad), from odometry
         self.flip = 0.0  # pi when cheirality puts camera 1's heading beyond ±90°
-        self._votes: list[bool] = []
+        self._votes: list[float] = []  # cheirality's headings of camera 1
         self._phi1: float | None = None  # camera 1's heading as last used
         self.started = False
         self.settle_time: float | None = None
@@ -151,18 +151,17 @@ class PolarController:
                 self._boot = unit
         self._unit = unit
 
-    def vote(self, phi1: float, bearings: tuple[NDArray[np.float64], ...]) -> None:
-        """Cheirality's vote on camera 1's heading beyond the representative.
+    def vote(self, bearings: tuple[NDArray[np.float64], ...]) -> None:
+        """Record cheirality's camera-1 heading for this step's tensor.
 
         ``phi1`` is known modulo ``pi``; the tensor and its odometry cannot tell it
         from ``phi1 + pi`` (with ``phi2 + pi`` and the sign of T: the target's view
         turned round, the same 1D projections). Cheirality can: the candidate of pose
         recovery that puts the points in front of the three cameras (theory §9).
+        :meth:`start` compares these headings with the representative.
 
         Parameters
         ----------
-        phi1 : float
-            Camera 1's heading, the representative in ``[-pi/2, pi/2)`` (rad).
         bearings : tuple of ndarray
             The bearing triplets (rad) this step's tensor was estimated from.
         """
@@ -172,20 +171,24 @@ class PolarController:
         if self._unit is None:
             return
         try:
-            rec = recover_poses(self._unit, *bearings)
+            self._votes.append(recover_poses(self._unit, *bearings).phi1)
         except DegenerateGeometryError:
             return
-        self._votes.append(abs(float(wrap_angle(rec.phi1 - phi1))) > math.pi / 2)
 
-    def start(self) -> None:
+    def start(self, phi1: float) -> None:
         """Close the loop (after the straight bootstrap, with a determined tensor).
 
-        Camera 1's heading is ``phi1 + pi`` from now on when most of the
-        :meth:`vote` calls said so.
+        Parameters
+        ----------
+        phi1 : float
+            Camera 1's heading now (rad), the representative in ``[-pi/2, pi/2)``;
+            it is ``phi1 + pi`` from now on when most of the headings of
+            :meth:`vote` lie more than 90° from it.
         """
         if self._boot is None:
             raise RuntimeError("PolarController.start() needs a determined tensor")
-        if self._votes and 2 * sum(self._votes) > len(self._votes):
+        away = [abs(float(wrap_angle(v - phi1))) > math.pi / 2 for v in self._votes]
+        if away and 2 * sum(away) > len(away):
             self.flip = math.pi
         self.started = True
 
@@ -220,7 +223,8 @@ class PolarController:
         self._phi1 = phi1
         rho, psi, u, h = self._polar_terms(unit, phi1)
         half = 0.5 * psi
-        phi2 = half + math.pi * round((phi1 + self.turn - half) / math.pi)
+        branch = half + math.pi * round((phi1 + self.turn - half) / math.pi)
+        phi2 = float(wrap_angle(branch))  # the settling turns the short way
         sign = self._boot_sign(self._boot, phi1)  # of the aligned sequence
         t2 = sign * u
         alpha = math.atan2(-t2[0], t2[1])

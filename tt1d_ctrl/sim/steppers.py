@@ -96,8 +96,8 @@ def _ib_polar_stepper(
         if m.determined and not heading.complete:
             heading.add(m.N)  # camera 1's heading, from the tensor alone
         if not ctrl.started:
-            if heading.value is not None and m.determined and measure.bearings:
-                ctrl.vote(heading.value, measure.bearings)
+            if m.determined and measure.bearings is not None:
+                ctrl.vote(measure.bearings)
             if heading.value is None or heading.used < ib.polar_min_tensors:
                 if t >= ib.tau:
                     raise DegenerateGeometryError(
@@ -107,7 +107,7 @@ def _ib_polar_stepper(
                     )
                 res.phase[k] = Phase.BOOTSTRAP
                 return np.array([ib.bootstrap_v, 0.0])
-            ctrl.start()
+            ctrl.start(heading.value)
             res.events["loop_closed_s"] = t
         assert heading.value is not None
         res.events["phi1_deg"] = math.degrees(heading.value)
