@@ -159,3 +159,15 @@ def test_basin_of_the_paper_law_is_its_documented_limitation(basin):
     s = basin["sliding_mode"]
     assert s["success_rate"] < 0.6, s["success_rate"]
     assert s["outcomes"]["T121 crossed zero"] >= 5, s["outcomes"]
+
+
+def test_basin_of_the_position_based_scheme():
+    """The PB scheme on the same seeded grid (its paper file, ideal sensor, 40 s).
+
+    Measured: 26 of 27 (the miss ends 3.9 cm away, start (-1.5, -2.5, 60 deg)); on
+    the reports' 125-start grid 119 (6 miss by 3.1-7.4 cm, all at ±90 deg). The
+    basin issue's goal is the image-based scheme's; this keeps the PB figure honest.
+    """
+    sc = load_scenario("sims/paper_pb.toml").with_overrides(camera__mode="ideal")
+    results = run_campaign(sc, plan_runs(sc, GRID, grid_size(GRID), 0), workers=2)
+    assert sum(r["converged"] for r in results) >= 26

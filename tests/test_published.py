@@ -27,7 +27,7 @@ def _flat(d: dict, prefix: str = "") -> dict:
     return out
 
 
-@pytest.mark.parametrize("name", ["paper_ib", "paper_pb"])
+@pytest.mark.parametrize("name", ["paper_ib", "ib_polar", "paper_pb"])
 def test_published_run_is_fresh(name):
     # Runs are deterministic (seeded), so a fresh run's summary must equal the
     # published one; if not, regenerate with `tt1d report --publish`. Floats agree to

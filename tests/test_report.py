@@ -25,6 +25,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 EXPECTED_FIGURES = {
     "ib": {
+        "basin.png",
         "paths.png",
         "monte_carlo.png",
         "velocities.png",
@@ -37,6 +38,7 @@ EXPECTED_FIGURES = {
         "counterexample.png",
     },
     "pb": {
+        "basin.png",
         "paths.png",
         "monte_carlo.png",
         "velocities.png",
@@ -239,6 +241,37 @@ def test_bad_monte_carlo_options(tmp_path, capsys, option, value, says):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and says in err[0], err
     assert not out.exists()
+
+
+def test_report_of_the_polar_law_shows_its_basin(tmp_path):
+    """The default IB law's report: its own verdicts, and the basin of both laws.
+
+    Measured on the 125-start grid (ideal sensor, 25 s, the scenario's 2 cm / 1 deg):
+    the polar law 125, the sliding-mode law 38.
+    """
+    out = tmp_path / "polar"
+    args = ["report", str(ROOT / "sims/ib_polar.toml"), "--out", str(out)]
+    assert main([*args, "--quiet", "--mc-runs", "0", "--no-variants"]) == 0
+    data = json.loads((out / "analysis.json").read_text())
+    assert {v["key"] for v in data["verdicts"]} == {
+        "run.regulation",
+        "ib.polar_lyapunov",
+        "counterexample.E2",
+    }
+    assert data["passed"] is True
+    assert "basin.png" in {f["file"] for f in data["figures"]}
+    assert "surfaces.png" not in {f["file"] for f in data["figures"]}
+    polar, sliding = data["basin"]
+    assert (polar["law"], sliding["law"]) == ("polar", "sliding_mode")
+    assert polar["runs"] == 125 and polar["share"] >= 0.99
+    assert sliding["share"] < 0.5 and sliding["outcomes"]["T121 crossed zero"] > 0
+    cell = polar["results"][0]
+    assert (
+        cell["rerun"].startswith("tt1d simulate")
+        and "--set ib.law=polar" in (cell["rerun"])
+    )
+    md = (out / "report.md").read_text()
+    assert "## Basin of attraction" in md and "| polar law | 100.0 % (125)" in md
 
 
 def test_figure_specs_cover_both_schemes():

@@ -48,6 +48,7 @@ from tt1d_ctrl.analysis.stability_ib import ib_stability
 from tt1d_ctrl.analysis.stability_pb import (
     pb_stability,
 )
+from tt1d_ctrl.campaigns.basin import BasinConfig, basin_campaigns
 from tt1d_ctrl.campaigns.monte_carlo import (
     MonteCarloConfig,
     is_random,
@@ -260,6 +261,8 @@ def analyze(
     monte_carlo: MonteCarloConfig | None = None,
     monte_carlo_progress: Callable[[int], None] | None = None,
     progress: Callable[[str], None] | None = None,
+    basin: BasinConfig | None = None,
+    basin_progress: Callable[[int], None] | None = None,
 ) -> Analysis:
     """Every verdict of the report for one run.
 
@@ -278,6 +281,11 @@ def analyze(
         Called with 1 after each Monte Carlo run.
     progress : callable, optional
         Called with a line saying each long stage as it starts (and how to skip it).
+    basin : BasinConfig, optional
+        Also run the basin grid of the scheme (:mod:`tt1d_ctrl.campaigns.basin`;
+        ``details["basin"]``, drawn as ``basin.png``).
+    basin_progress : callable, optional
+        Called with 1 after each run of the basin grid.
 
     Returns
     -------
@@ -300,6 +308,15 @@ def analyze(
         keep = ("seed", "converged", "stopped", "error", "final_pose_m_m_deg")
         details["monte_carlo"] = [{k: r[k] for k in keep if k in r} for r in results]
         series["monte_carlo"] = results
+    if basin is not None:
+        laws = 2 if rec.scheme == "ib" else 1
+        say(
+            f"basin of attraction: {basin.grid_points**3} starts x {laws} law(s), "
+            "ideal sensor (--no-basin skips it)"
+        )
+        rows = basin_campaigns(rec.scenario, basin, basin_progress)
+        details["basin"] = rows
+        series["basin"] = rows
     if rec.scheme == "ib":
         v, d, s = ib_stability(rec, N_true)
     else:

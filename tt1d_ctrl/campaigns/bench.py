@@ -6,10 +6,12 @@ resolution does not matter), on one thread. Figures (keys of :func:`run_benchmar
 * ``tensor_estimate_us``: calibrated 5-point estimate from 20 bearing triplets;
 * ``ransac_estimate_us``: RANSAC estimate from 20 triplets, 30 % of them outliers;
 * ``ib_step_us``: one image-based control step (sliding-mode law on a tensor);
+  ``ib_polar_step_us`` one step of the polar law (the default, theory §13);
 * ``pb_step_us``: one position-based step (EKF predict + update and law (13)), with
   the fused EKF (:mod:`tt1d_ctrl.filters.fused_ekf`); ``pb_step_filterpy_us`` the same
   with the filterpy EKF it is tested against;
-* ``ib_loop_400_ms``, ``pb_loop_400_ms``: 400-step ideal-sensor closed loops, 20
+* ``ib_loop_400_ms``, ``ib_polar_loop_400_ms``, ``pb_loop_400_ms``: 400-step
+  ideal-sensor closed loops (IB: sliding mode, polar), 20
   landmarks, bearing noise, tensor (and for PB its covariance) estimated every step,
   the PB loop with the fused EKF, i.e. the fused step of :mod:`tt1d_ctrl.sim.pb_step`;
 * ``render_frame_ms``, ``track_frame_ms``: one 800x600 rendered omnidirectional
@@ -101,6 +103,7 @@ def run_benchmark(*, quick: bool = False, seed: int = 0) -> dict[str, float | No
         re-detection cycles ``track_frame_ms`` and ``render_track_frame_ms``.
     """
     from tt1d_ctrl.control.io_linearizing import IOLinearizingController
+    from tt1d_ctrl.control.polar import PolarController
     from tt1d_ctrl.control.sliding_mode import SlidingModeController
     from tt1d_ctrl.geometry.estimation import estimate_tensor
     from tt1d_ctrl.geometry.tensor import tensor_from_poses
@@ -124,6 +127,12 @@ def run_benchmark(*, quick: bool = False, seed: int = 0) -> dict[str, float | No
     ctrl = SlidingModeController(sc_ib.ib, 0.0)
     ctrl.start(0.0, N)
     out["ib_step_us"] = 1e6 * _median_time(lambda: ctrl(1.0, N), number, reps)
+    polar = PolarController(sc_ib.ib, 0.1)
+    polar.track(N, True)
+    polar.start(c1[2])
+    out["ib_polar_step_us"] = 1e6 * _median_time(
+        lambda: polar(1.0, c1[2], True), number, reps
+    )
     sc_pb = _scenario("pb", 400)
     p = sc_pb.pb
     x0 = np.array(sc_pb.robot.x0)
@@ -143,7 +152,8 @@ def run_benchmark(*, quick: bool = False, seed: int = 0) -> dict[str, float | No
 
         out[key] = 1e6 * _median_time(pb_step, number, reps)
     loop_reps = 3 if quick else 7
-    for sc in (sc_ib, sc_pb):  # a loop that stops early would time fewer steps
+    sc_polar = sc_ib.with_overrides(ib__law="polar")
+    for sc in (sc_ib, sc_polar, sc_pb):  # a loop that stops early would time less
         res = simulate(sc)
         if res.stopped is not None or res.u.shape[0] != 400:
             raise RuntimeError(
@@ -151,6 +161,9 @@ def run_benchmark(*, quick: bool = False, seed: int = 0) -> dict[str, float | No
                 f"({res.stopped})"
             )
     out["ib_loop_400_ms"] = 1e3 * _median_time(lambda: simulate(sc_ib), 1, loop_reps)
+    out["ib_polar_loop_400_ms"] = 1e3 * _median_time(
+        lambda: simulate(sc_polar), 1, loop_reps
+    )
     out["pb_loop_400_ms"] = 1e3 * _median_time(lambda: simulate(sc_pb), 1, loop_reps)
     out.update(_rendering(quick))
     return out

@@ -50,7 +50,7 @@ def percentiles(values: list[float]) -> dict[str, float] | None:
     }
 
 
-def rerun_command(run: dict, scenario_path: str) -> str:
+def rerun_command(run: dict, scenario_path: str, extra: str = "") -> str:
     """The ``tt1d simulate`` command that repeats one run of a campaign alone.
 
     Parameters
@@ -59,6 +59,9 @@ def rerun_command(run: dict, scenario_path: str) -> str:
         A result of :func:`run_campaign` (its seed, start, noise and swept values).
     scenario_path : str
         The scenario file, as written in the command.
+    extra : str, optional
+        Options appended before ``--out`` (the basin grid's ``--duration``, ``--set
+        ib.law=...``).
 
     Returns
     -------
@@ -80,7 +83,7 @@ def rerun_command(run: dict, scenario_path: str) -> str:
         cmd += f" --set camera.center_error_px=[{du:.17g},{dv:.17g}]"
     if "camera" in run:
         cmd += f" --camera {run['camera']}"
-    return cmd + f" --out runs/{stem}_seed{run['seed']}"
+    return cmd + extra + f" --out runs/{stem}_seed{run['seed']}"
 
 
 def outcome(run: dict, position: float, orientation_deg: float) -> str:
@@ -118,6 +121,7 @@ def summarize_campaign(
     results: list[dict],
     scenario_path: str,
     tolerances: tuple[float, float] | None = None,
+    extra: str = "",
 ) -> dict:
     """The statistics of ``campaign.json``, with each failure's rerun command.
 
@@ -130,6 +134,8 @@ def summarize_campaign(
     tolerances : (float, float), optional
         Position (m) and orientation (deg) tolerances: each result then gets its
         ``outcome`` (:func:`outcome`) and the summary counts them (``outcomes``).
+    extra : str, optional
+        Appended to every rerun command (:func:`rerun_command`).
 
     Returns
     -------
@@ -141,7 +147,7 @@ def summarize_campaign(
         convergence time (s) and chattering figures, the
         ``failures``, and all ``results``, each with its ``rerun`` command.
     """
-    results = [{**r, "rerun": rerun_command(r, scenario_path)} for r in results]
+    results = [{**r, "rerun": rerun_command(r, scenario_path, extra)} for r in results]
     outcomes: dict[str, int] = {}
     if tolerances is not None:
         results = [{**r, "outcome": outcome(r, *tolerances)} for r in results]

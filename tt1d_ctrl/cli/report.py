@@ -43,6 +43,7 @@ examples:
 #: The published reports: scenario file -> report folder (relative to the repo root).
 PUBLISHED = {
     "sims/paper_ib.toml": "reports/paper_ib",
+    "sims/ib_polar.toml": "reports/ib_polar",
     "sims/paper_pb.toml": "reports/paper_pb",
 }
 _OWN_FILES = ("report.md", "report.html", "analysis.json")
@@ -73,6 +74,12 @@ def add_parser(sub: argparse._SubParsersAction, name: str, help_text: str) -> No
         "--no-variants",
         action="store_true",
         help="skip the comparison of switching functions (IB; 12 short runs)",
+    )
+    p.add_argument(
+        "--no-basin",
+        action="store_true",
+        help="skip the basin of attraction (a grid of 125 starts per law, ideal "
+        "sensor; about 10 s per law on 2 workers)",
     )
     p.add_argument(
         "--mc-runs",
@@ -142,6 +149,7 @@ def _simulate(args: argparse.Namespace, scenario: Path, out: Path):
 
 
 def _one(args: argparse.Namespace, source: Path, out: Path | None) -> int:
+    from tt1d_ctrl.campaigns.basin import BasinConfig
     from tt1d_ctrl.report.build import build_report
     from tt1d_ctrl.sim.run_record import RunRecord
 
@@ -177,6 +185,9 @@ def _one(args: argparse.Namespace, source: Path, out: Path | None) -> int:
             monte_carlo=mc,
             monte_carlo_progress=count_run if bar is not None else None,
             progress=lambda m: _say(args, m),
+            basin=None
+            if args.no_basin
+            else BasinConfig(workers=args.workers, scenario_path=_rerun_path(source)),
         )
     finally:
         if bar is not None:
@@ -191,6 +202,11 @@ def _one(args: argparse.Namespace, source: Path, out: Path | None) -> int:
         print(f"tt1d report: the run {stopped}", file=sys.stderr)
         return 1
     return 0
+
+
+def _rerun_path(source: Path) -> str:
+    """The scenario file the basin's rerun commands name (a run folder has none)."""
+    return source.as_posix() if source.suffix == ".toml" else "SCENARIO.toml"
 
 
 def _monte_carlo(args: argparse.Namespace, rec, source: Path):

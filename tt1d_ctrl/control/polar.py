@@ -9,7 +9,7 @@ in its frame ``u = t2 / |t1|`` up to the estimate's sign. No normalisation by
 ``T121`` (which crosses zero on wide starts, theory §2), no metric information, no
 prior pose, no ``ell``: a scale-free law.
 
-Two binary ambiguities remain, resolved without ground truth:
+Three binary ambiguities remain, resolved without ground truth:
 
 * ``phi2`` is known modulo ``pi``: the branch nearest ``phi1`` plus the rotation
   since the start (odometry of the executed ``omega``; at the start camera 2 has
@@ -17,8 +17,7 @@ Two binary ambiguities remain, resolved without ground truth:
 * the sign of the estimate: consecutive estimates are aligned (their dot product is
   positive, the pose moves little in a step), and the sign of the aligned sequence is
   fixed on the last tensor of the straight bootstrap, where camera 2 lies ahead of
-  camera 1 along ``phi1`` (odometry).
-
+  camera 1 along ``phi1`` (odometry);
 * ``phi1`` (recovered modulo ``pi``) cannot be told from ``phi1 + pi`` by the tensor
   and odometry (the target's view turned round gives the same 1D projections):
   cheirality does, the pose-recovery candidate that puts the points in front of the
@@ -48,7 +47,9 @@ from numpy.typing import NDArray
 
 from tt1d_ctrl.control.sliding_mode import IBParams, Phase, _median
 from tt1d_ctrl.conventions import rotation, wrap_angle
+from tt1d_ctrl.errors import DegenerateGeometryError
 from tt1d_ctrl.functions import Evaluator
+from tt1d_ctrl.geometry.recovery import recover_poses
 
 __all__ = ["PolarController", "PolarState"]
 
@@ -107,6 +108,7 @@ class PolarController:
         self.flip = 0.0  # pi when cheirality puts camera 1's heading beyond ±90°
         self._votes: list[float] = []  # cheirality's headings of camera 1
         self._phi1: float | None = None  # camera 1's heading as last used
+        self._sign: tuple[float, float] | None = None  # (phi1, sign) of the sequence
         self.started = False
         self.settle_time: float | None = None
         self._prev: NDArray[np.float64] | None = None  # last determined unit T
@@ -165,9 +167,6 @@ class PolarController:
         bearings : tuple of ndarray
             The bearing triplets (rad) this step's tensor was estimated from.
         """
-        from tt1d_ctrl.errors import DegenerateGeometryError
-        from tt1d_ctrl.geometry.recovery import recover_poses
-
         if self._unit is None:
             return
         try:
@@ -225,7 +224,9 @@ class PolarController:
         half = 0.5 * psi
         branch = half + math.pi * round((phi1 + self.turn - half) / math.pi)
         phi2 = float(wrap_angle(branch))  # the settling turns the short way
-        sign = self._boot_sign(self._boot, phi1)  # of the aligned sequence
+        if self._sign is None or self._sign[0] != phi1:  # of the aligned sequence
+            self._sign = (phi1, self._boot_sign(self._boot, phi1))
+        sign = self._sign[1]
         t2 = sign * u
         alpha = math.atan2(-t2[0], t2[1])
         gamma = float(wrap_angle(alpha + phi2))

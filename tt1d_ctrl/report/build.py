@@ -20,12 +20,14 @@ from collections.abc import Callable
 from pathlib import Path
 
 from tt1d_ctrl.analysis.verdicts import Analysis, analyze
+from tt1d_ctrl.campaigns.basin import BasinConfig
 from tt1d_ctrl.campaigns.monte_carlo import MonteCarloConfig
 from tt1d_ctrl.report.content import (
     ERRATA,
     FIGURES,
     SECTIONS,
     FigureSpec,
+    basin_blocks,
     chattering_blocks,
     fmt,
     observability_blocks,
@@ -86,6 +88,12 @@ def _document(a: Analysis, figs: dict[str, FigureSpec], source: str) -> list[Blo
     blocks += [Image(f.file, f.caption) for f in figs.values() if f.section == "run"]
     for key, title in SECTIONS:
         vs = [v for v in a.verdicts if section_of(v) == key]
+        if key == "basin":
+            if a.details.get("basin"):
+                blocks += [Heading(2, title), *basin_blocks(a)]
+                blocks += [Image(f.file, f.caption) for f in figs.values()
+                           if f.section == key]  # fmt: skip
+            continue
         if not vs and key != "chattering":
             continue
         blocks.append(Heading(2, title))
@@ -126,6 +134,7 @@ def build_report(
     monte_carlo: MonteCarloConfig | None = None,
     monte_carlo_progress: Callable[[int], None] | None = None,
     progress: Callable[[str], None] | None = None,
+    basin: BasinConfig | None = None,
 ) -> Analysis:
     """Analyse ``rec`` and write its report into the folder ``out``.
 
@@ -147,6 +156,8 @@ def build_report(
         Called with 1 after each Monte Carlo run.
     progress : callable, optional
         Called with a short message before each stage.
+    basin : BasinConfig, optional
+        Passed to :func:`~tt1d_ctrl.analysis.verdicts.analyze` (the basin grid).
 
     Returns
     -------
@@ -165,6 +176,7 @@ def build_report(
             monte_carlo=monte_carlo,
             monte_carlo_progress=monte_carlo_progress,
             progress=say,
+            basin=basin,
         )
     figs = {
         f.file: f

@@ -24,6 +24,7 @@ __all__ = [
     "FIGURES",
     "SECTIONS",
     "FigureSpec",
+    "basin_blocks",
     "chattering_blocks",
     "fmt",
     "mark",
@@ -33,6 +34,7 @@ __all__ = [
 ]
 
 SECTIONS = (
+    ("basin", "Basin of attraction"),
     ("stability", "Stability"),
     ("estimation", "Estimation"),
     ("observability", "Observability"),
@@ -137,6 +139,47 @@ def verdict_blocks(v: Verdict) -> list[Block]:
     if v.detail:
         out.append(Text(v.detail))
     return out
+
+
+def basin_blocks(a: Analysis) -> list[Block]:
+    """The basin table: per law, the share of the grid's starts that converge.
+
+    Parameters
+    ----------
+    a : Analysis
+        The analysed run; uses ``details['basin']``
+        (:func:`~tt1d_ctrl.campaigns.basin.basin_campaigns`), absent when not run.
+
+    Returns
+    -------
+    list of Block
+        A text (the grid, the sensor, where the rerun commands are) and the table of
+        outcomes; nothing without a basin.
+    """
+    from tt1d_ctrl.campaigns.summary import CAUSES
+
+    rows = a.details.get("basin")
+    if not rows:
+        return []
+    text = Text(
+        f"{rows[0]['runs']} starts on a grid (x in [-1.5, 1.5] m, y in [-2.5, -1] m, "
+        f"five headings in [-90, 90] deg), ideal sensor, {rows[0]['duration_s']:g} s "
+        "each, judged like the run (the envelope over the last second). "
+        "`analysis.json` keeps each start's outcome and the `tt1d simulate` command "
+        "that reruns it."
+    )
+    table = Table(
+        ("law", "converged", *CAUSES[1:]),
+        tuple(
+            (
+                r["label"],
+                f"{100 * r['share']:.1f} % ({r['outcomes']['converged']})",
+                *(str(r["outcomes"][c]) for c in CAUSES[1:]),
+            )
+            for r in rows
+        ),
+    )
+    return [text, table]
 
 
 def chattering_blocks(a: Analysis) -> list[Block]:

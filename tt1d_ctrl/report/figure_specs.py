@@ -37,6 +37,16 @@ class FigureSpec:
 
 FIGURES = (
     FigureSpec(
+        "basin.png",
+        fa.fig_basin,
+        "Basin of attraction over a grid of starts (x in [-1.5, 1.5] m, y in [-2.5, "
+        "-1] m, five headings), ideal sensor: each start coloured by its outcome; "
+        "image-based: the polar law (theory §13) and the paper's sliding mode.",
+        ("ib", "pb"),
+        "basin",
+        needs="basin",
+    ),
+    FigureSpec(
         "paths.png",
         fr.fig_paths,
         "Path of the camera, true (black), with the robot drawn at nine instants "

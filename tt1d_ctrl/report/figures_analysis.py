@@ -15,6 +15,7 @@ from tt1d_ctrl.analysis.verdicts import Analysis
 from tt1d_ctrl.report.figure_style import add_legend, new_figure
 
 __all__ = [
+    "fig_basin",
     "fig_chattering",
     "fig_monte_carlo",
 ]
@@ -132,3 +133,21 @@ def fig_chattering(a: Analysis) -> Figure:
     add_legend(psd, loc="upper right")
     fig.suptitle(f"{rec.name}: chattering of ω by switching function (10 Hz)")
     return fig
+
+
+def fig_basin(a: Analysis) -> Figure:
+    """The basin of attraction of the scheme's law(s) over the report's grid.
+
+    Parameters
+    ----------
+    a : Analysis
+        With ``series['basin']`` (:func:`~tt1d_ctrl.campaigns.basin.basin_campaigns`).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        A row of panels per law, a panel per start heading; cells coloured by outcome.
+    """
+    from tt1d_ctrl.report.figures_campaign import basin_figure
+
+    return basin_figure([(row["label"], row["results"]) for row in a.series["basin"]])

@@ -51,46 +51,51 @@ def _scatter(ax: Any, x: np.ndarray, y: np.ndarray, ok: list[dict]) -> None:
                            label=f"{what}{name}")  # fmt: skip
 
 
-def basin_figure(results: list[dict], title: str) -> Any:
+def basin_figure(rows: list[tuple[str, list[dict]]]) -> Any:
     """The basin of attraction: starts coloured by outcome, a panel per heading.
 
     Parameters
     ----------
-    results : list of dict
-        Campaign results with ``x0_m_m_deg`` and ``outcome``
-        (:func:`~tt1d_ctrl.campaigns.summary.outcome`).
-    title : str
-        The figure's title (the share that converges is appended).
+    rows : list of (str, list of dict)
+        Per law (a row of panels): its label and its results, each with
+        ``x0_m_m_deg`` and ``outcome`` (:func:`~tt1d_ctrl.campaigns.summary.outcome`).
 
     Returns
     -------
     matplotlib.figure.Figure
     """
-    x0 = np.array([r["x0_m_m_deg"] for r in results])
-    heads = np.unique(np.round(x0[:, 2], 6))
-    fig, axes = new_figure(1, len(heads), height=3.4, width=3.0 * len(heads) + 1.2)
-    share = np.mean([r["outcome"] == "converged" for r in results])
-    seen: set[str] = set()
-    for ax, head in zip(axes[0], heads, strict=True):
-        sel = np.flatnonzero(np.isclose(x0[:, 2], head, atol=1e-6))
-        for i in sel:
-            cause = results[i]["outcome"]
-            ax.scatter(x0[i, 0], x0[i, 1], s=70, marker="s",
-                       c=OUTCOME_COLORS[cause],
-                       label=None if cause in seen else cause)  # fmt: skip
-            seen.add(cause)
-        h = np.radians(head)
-        ax.quiver(x0[sel, 0], x0[sel, 1], -np.sin(h), np.cos(h), color="white",
-                  scale=30, width=0.006)  # fmt: skip
-        ax.plot(0, 0, "*", color="black", ms=12)
-        ok = np.mean([results[i]["outcome"] == "converged" for i in sel])
-        ax.set_title(f"heading {head:+.0f} deg: {100 * ok:.0f} %")
+    heads = np.unique(np.round([r["x0_m_m_deg"][2] for _, res in rows for r in res], 6))
+    fig, axes = new_figure(len(rows), len(heads), height=3.2,
+                           width=3.0 * len(heads) + 1.2)  # fmt: skip
+    for row, (label, results) in enumerate(rows):
+        x0 = np.array([r["x0_m_m_deg"] for r in results])
+        causes = np.array([r["outcome"] for r in results])
+        for col, head in enumerate(heads):
+            ax = axes[row, col]
+            sel = np.isclose(x0[:, 2], head, atol=1e-6)
+            for cause, color in OUTCOME_COLORS.items():
+                m = sel & (causes == cause)
+                ax.scatter(x0[m, 0], x0[m, 1], s=70, marker="s", c=color,
+                           label=cause)  # fmt: skip
+            h = np.radians(head)
+            ax.quiver(x0[sel, 0], x0[sel, 1], -np.sin(h), np.cos(h), color="white",
+                      scale=30, width=0.006)  # fmt: skip
+            ax.plot(0, 0, "*", color="black", ms=12)
+            ok = 100 * np.mean(causes[sel] == "converged")
+            name = f"{label}, heading" if label else "heading"
+            ax.set_title(f"{name} {head:+.0f} deg: {ok:.0f} %", fontsize=9)
+            ax.set_aspect("equal", adjustable="datalim")
+            ax.grid(alpha=0.3)
+        axes[row, 0].set_ylabel("start y [m]")
+    for ax in axes[-1]:
         ax.set_xlabel("start x [m]")
-        ax.set_aspect("equal", adjustable="datalim")
-        ax.grid(alpha=0.3)
-    axes[0, 0].set_ylabel("start y [m]")
-    add_legend(axes[0, -1], loc="lower right")
-    fig.suptitle(f"{title}: {100 * share:.1f} % of {len(results)} starts converge")
+    handles, names = axes[0, 0].get_legend_handles_labels()
+    fig.legend(handles, names, loc="outside lower center", ncol=len(names), fontsize=8)
+    shares = ", ".join(
+        f"{label} {100 * np.mean([r['outcome'] == 'converged' for r in res]):.1f} %"
+        for label, res in rows
+    ).strip()
+    fig.suptitle(f"Basin of attraction ({len(rows[0][1])} starts): {shares} converge")
     return fig
 
 
@@ -183,6 +188,6 @@ def write_campaign_figures(
         files.append("calibration.png")
     every = summary["results"]
     if grid and all("outcome" in r and "x_m" in r and "y_m" in r for r in every):
-        save_figure(basin_figure(every, "Basin of attraction"), out / "basin.png")
+        save_figure(basin_figure([("", every)]), out / "basin.png")
         files.append("basin.png")
     return files
