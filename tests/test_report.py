@@ -260,7 +260,8 @@ def test_report_of_the_polar_law_shows_its_basin(tmp_path):
     }
     assert data["passed"] is True
     assert "basin.png" in {f["file"] for f in data["figures"]}
-    assert "surfaces.png" not in {f["file"] for f in data["figures"]}
+    figures = {f["file"] for f in data["figures"]}
+    assert "surfaces.png" not in figures and POLAR_FIGURES <= figures
     polar, sliding = data["basin"]
     assert (polar["law"], sliding["law"]) == ("polar", "sliding_mode")
     assert polar["runs"] == 125 and polar["share"] >= 0.99
@@ -274,11 +275,16 @@ def test_report_of_the_polar_law_shows_its_basin(tmp_path):
     assert "## Basin of attraction" in md and "| polar law | 100.0 % (125)" in md
 
 
+#: The polar law's figure (its report has no sliding surfaces or sliding-mode V).
+POLAR_FIGURES = {"polar.png"}
+
+
 def test_figure_specs_cover_both_schemes():
     names = [f.file for f in FIGURES]
     assert len(names) == len(set(names))
     for scheme, expected in EXPECTED_FIGURES.items():
-        assert {f.file for f in FIGURES if scheme in f.schemes} == expected
+        extra = POLAR_FIGURES if scheme == "ib" else set()
+        assert {f.file for f in FIGURES if scheme in f.schemes} == expected | extra
 
 
 def test_unstable_run_is_reported_as_failing(tmp_path):

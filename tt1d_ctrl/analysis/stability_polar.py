@@ -43,8 +43,8 @@ def polar_stability(rec: RunRecord) -> tuple[list[Verdict], dict[str, Any], dict
     details : dict
         The condition's numbers.
     series : dict
-        ``polar_true`` (n, 3) true (rho, alpha, gamma), ``polar_V`` (n,) V on the
-        true path (nan outside the polar law's steps).
+        ``polar_law`` True, ``polar_true`` (n, 3) true (rho, alpha, gamma) and
+        ``polar_V`` (n,) V on the true path (nan outside the polar law's steps).
     """
     p = rec.scenario.ib
     n = rec.n
@@ -98,4 +98,5 @@ def polar_stability(rec: RunRecord) -> tuple[list[Verdict], dict[str, Any], dict
         numbers,
         why,
     )
-    return [verdict], numbers, {"polar_true": state, "polar_V": V_run}
+    series = {"polar_law": True, "polar_true": state, "polar_V": V_run}
+    return [verdict], numbers, series

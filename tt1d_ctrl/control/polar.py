@@ -21,8 +21,9 @@ Three binary ambiguities remain, resolved without ground truth:
 * ``phi1`` (recovered modulo ``pi``) cannot be told from ``phi1 + pi`` by the tensor
   and odometry (the target's view turned round gives the same 1D projections):
   cheirality does, the pose-recovery candidate that puts the points in front of the
-  cameras (theory §9), a vote over the bootstrap's determined tensors. Without
-  bearings (the analytic sensor) the representative in ``[-pi/2, pi/2)`` is kept.
+  cameras (theory §9), a vote of the last :data:`VOTES` determined tensors of the
+  bootstrap. Without bearings (the analytic sensor) the representative in
+  ``[-pi/2, pi/2)`` is kept.
 
 Law (generated ``ib_polar_law``): ``v = k_v sat(rho / rho_s) cos(alpha)``, ``omega =
 k_alpha alpha + (c / L) cos(alpha) sinc(alpha) (alpha + h gamma)``, ``c = k_v /
@@ -46,12 +47,20 @@ import numpy as np
 from numpy.typing import NDArray
 
 from tt1d_ctrl.control.sliding_mode import IBParams, Phase, _median
-from tt1d_ctrl.conventions import rotation, wrap_angle
+from tt1d_ctrl.conventions import rotation
 from tt1d_ctrl.errors import DegenerateGeometryError
 from tt1d_ctrl.functions import Evaluator
 from tt1d_ctrl.geometry.recovery import recover_poses
 
-__all__ = ["PolarController", "PolarState"]
+__all__ = ["VOTES", "PolarController", "PolarState"]
+
+#: Bootstrap steps whose cheirality decides camera 1's heading beyond ±90°.
+VOTES = 3
+
+
+def _wrap(a: float) -> float:
+    """An angle (rad) in [-pi, pi] (scalar; the control step's)."""
+    return math.remainder(a, math.tau)
 
 
 @dataclass(frozen=True, slots=True)
@@ -106,7 +115,7 @@ class PolarController:
             self._law.inputs[i][...] = value
         self.turn = 0.0  # rotation since the start (rad), from odometry
         self.flip = 0.0  # pi when cheirality puts camera 1's heading beyond ±90°
-        self._votes: list[float] = []  # cheirality's headings of camera 1
+        self._votes: list[tuple] = []  # (unit T, bearings) of the last steps
         self._phi1: float | None = None  # camera 1's heading as last used
         self._sign: tuple[float, float] | None = None  # (phi1, sign) of the sequence
         self.started = False
@@ -114,7 +123,7 @@ class PolarController:
         self._prev: NDArray[np.float64] | None = None  # last determined unit T
         self._unit: NDArray[np.float64] | None = None  # this step's, aligned
         self._boot: NDArray[np.float64] | None = None  # the bootstrap's last
-        self._t1: NDArray[np.float64] | None = None  # direction of t1 when settling
+        self._t1: tuple[float, float] | None = None  # t1's direction when settling
         self._recent: list[tuple[float, float]] = []
 
     def rotate(self, omega: float) -> None:
@@ -154,25 +163,22 @@ class PolarController:
         self._unit = unit
 
     def vote(self, bearings: tuple[NDArray[np.float64], ...]) -> None:
-        """Record cheirality's camera-1 heading for this step's tensor.
+        """Keep this step's tensor and bearings for cheirality's vote at the start.
 
         ``phi1`` is known modulo ``pi``; the tensor and its odometry cannot tell it
         from ``phi1 + pi`` (with ``phi2 + pi`` and the sign of T: the target's view
         turned round, the same 1D projections). Cheirality can: the candidate of pose
         recovery that puts the points in front of the three cameras (theory §9).
-        :meth:`start` compares these headings with the representative.
+        The last :data:`VOTES` bootstrap steps vote in :meth:`start`.
 
         Parameters
         ----------
         bearings : tuple of ndarray
             The bearing triplets (rad) this step's tensor was estimated from.
         """
-        if self._unit is None:
-            return
-        try:
-            self._votes.append(recover_poses(self._unit, *bearings).phi1)
-        except DegenerateGeometryError:
-            return
+        if self._unit is not None:
+            self._votes.append((self._unit, tuple(np.array(b) for b in bearings)))
+            del self._votes[:-VOTES]
 
     def start(self, phi1: float) -> None:
         """Close the loop (after the straight bootstrap, with a determined tensor).
@@ -181,12 +187,18 @@ class PolarController:
         ----------
         phi1 : float
             Camera 1's heading now (rad), the representative in ``[-pi/2, pi/2)``;
-            it is ``phi1 + pi`` from now on when most of the headings of
-            :meth:`vote` lie more than 90° from it.
+            it is ``phi1 + pi`` from now on when cheirality puts camera 1's heading
+            more than 90° from it on most of the kept steps (:meth:`vote`).
         """
         if self._boot is None:
             raise RuntimeError("PolarController.start() needs a determined tensor")
-        away = [abs(float(wrap_angle(v - phi1))) > math.pi / 2 for v in self._votes]
+        away = []
+        for unit, bearings in self._votes:
+            try:
+                rec = recover_poses(unit, *bearings)
+            except DegenerateGeometryError:
+                continue
+            away.append(abs(_wrap(rec.phi1 - phi1)) > math.pi / 2)
         if away and 2 * sum(away) > len(away):
             self.flip = math.pi
         self.started = True
@@ -223,22 +235,25 @@ class PolarController:
         rho, psi, u, h = self._polar_terms(unit, phi1)
         half = 0.5 * psi
         branch = half + math.pi * round((phi1 + self.turn - half) / math.pi)
-        phi2 = float(wrap_angle(branch))  # the settling turns the short way
+        phi2 = _wrap(branch)  # the settling turns the short way
         if self._sign is None or self._sign[0] != phi1:  # of the aligned sequence
             self._sign = (phi1, self._boot_sign(self._boot, phi1))
         sign = self._sign[1]
         t2 = sign * u
         alpha = math.atan2(-t2[0], t2[1])
-        gamma = float(wrap_angle(alpha + phi2))
+        gamma = _wrap(alpha + phi2)
+        c2, s2 = math.cos(phi2), math.sin(phi2)
+        t1 = (c2 * h[0] + s2 * h[1], -s2 * h[0] + c2 * h[1])  # R(phi2)^T h
         if self.settle_time is None and (
             rho < p.polar_end or (not determined and rho < p.polar_end_undetermined)
         ):
             self.settle_time = t
-            self._t1 = sign * (rotation(phi2).T @ h)
+            self._t1 = (sign * t1[0], sign * t1[1])
         if self.settle_time is not None:
             assert self._t1 is not None
             # t1 is constant: its direction fixes the sign whatever the null space
-            s_t1 = 1.0 if float((rotation(phi2).T @ h) @ self._t1) > 0.0 else -1.0
+            dot = t1[0] * self._t1[0] + t1[1] * self._t1[1]
+            s_t1 = 1.0 if dot > 0.0 else -1.0
             self._recent.append((s_t1 * u[1], phi2))
             del self._recent[: -p.step2_median]
             q = _median([f for f, _ in self._recent])

@@ -120,6 +120,15 @@ FIGURES = (
         "V_band",
     ),
     FigureSpec(
+        "polar.png",
+        fs.fig_polar,
+        "The polar law's Lyapunov function V on the true path (log scale), and its "
+        "terms from the tensor against their true values: ρ, α and γ.",
+        ("ib",),
+        "stability",
+        "polar_law",
+    ),
+    FigureSpec(
         "error_dynamics.png",
         fs.fig_error_dynamics,
         "Discrete eigenvalues of the error dynamics (python-control) with the "

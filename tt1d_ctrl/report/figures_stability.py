@@ -26,6 +26,7 @@ from tt1d_ctrl.report.figure_style import (
 __all__ = [
     "fig_counterexample",
     "fig_error_dynamics",
+    "fig_polar",
     "fig_stability",
     "fig_surfaces",
 ]
@@ -302,4 +303,59 @@ def fig_counterexample(a: Analysis) -> Figure:
     fig.suptitle(
         f"{a.record.name}: law (7) with φ̂1 = φ1 = {phi1:.0f}°, D21 corrected vs printed"
     )
+    return fig
+
+
+def fig_polar(a: Analysis) -> Figure:
+    """IB polar law: V on the true path, and the polar terms against their truth.
+
+    Parameters
+    ----------
+    a : Analysis
+        A polar-law run: ``series['polar_V']`` (nan outside the law's steps) and
+        ``series['polar_true']`` (n, 3) true (rho, alpha, gamma); the measured ones
+        are the run's ``outputs`` (rho, alpha) and ``s`` (phi2, gamma).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Three rows against t in s: V (dimensionless, log scale), rho (units of
+        |C1|), alpha and gamma (deg).
+    """
+    rec = a.record
+    t = rec.get("t")[: rec.n]
+    V, true = a.series["polar_V"], a.series["polar_true"]
+    out, s = rec.get("outputs"), rec.get("s")
+    run = np.isfinite(V)
+    fig, axes = new_figure(3, sharex=True, height=2.2)
+    ax = axes[0, 0]
+    shade_phases(ax, rec)
+    mark_events(ax, rec, label=True)
+    ax.semilogy(t[run], np.maximum(V[run], 1e-9), color="black", lw=1.2,
+                label="V on the true path")  # fmt: skip
+    ax.set_ylabel("V [-]")
+    ax.grid(alpha=0.3, which="both")
+    rows = (
+        (axes[1, 0], ((out[:, 0], true[:, 0], "ρ = |C2| / |C1|", 1.0),), "ρ [-]"),
+        (
+            axes[2, 0],
+            (
+                (out[:, 1], true[:, 1], "α", math.degrees(1.0)),
+                (s[:, 1], true[:, 2], "γ", math.degrees(1.0)),
+            ),
+            "angle [deg]",
+        ),
+    )
+    for ax, curves, unit in rows:
+        shade_phases(ax, rec, label=False)
+        for i, (est, tru, name, scale) in enumerate(curves):
+            ax.plot(t[run], scale * est[run], ".", ms=3, color=COLORS[f"ch{i + 1}"],
+                    label=f"{name} from the tensor")  # fmt: skip
+            ax.plot(t[run], scale * tru[run], color=COLORS["true"], lw=0.8,
+                    alpha=0.7, label="true value" if i == 0 else None)  # fmt: skip
+        ax.set_ylabel(unit)
+        ax.grid(alpha=0.3)
+        add_legend(ax, loc="best")
+    axes[-1, 0].set_xlabel("t [s]")
+    axes[0, 0].set_title(f"{rec.name}: the polar law (theory §13)")
     return fig
