@@ -22,7 +22,7 @@ from tt1d_ctrl.control.references import path_reference
 from tt1d_ctrl.control.sliding_mode import Phase
 from tt1d_ctrl.conventions import bearings, wrap_angle
 from tt1d_ctrl.geometry.tensor import sign_condition
-from tt1d_ctrl.sim.meter import TensorMeter
+from tt1d_ctrl.runtime.meter import TensorMeter
 from tt1d_ctrl.sim.scenario import Scenario
 from tt1d_ctrl.sim.scenario_io import load_scenario
 from tt1d_ctrl.sim.simulation import SimulationResult, simulate
@@ -131,7 +131,7 @@ def test_paper_scenario_converges_with_bearing_noise(scheme):
 def test_paper_scenario_converges_with_outliers(scheme, outliers, share):
     """Wrong correspondences in every frame (a random current bearing), on top of the
     0.2 deg noise: RANSAC until a tensor is determined, then the triplets that tensor
-    accepts (tt1d_ctrl.sim.meter). No run may stop: a spurious "determined" RANSAC
+    accepts (tt1d_ctrl.runtime.meter). No run may stop: a spurious "determined" RANSAC
     estimate near camera 1 or the target used to flip the sign of T121.
 
     Measured over the last second of each run (the envelope): IB with 20 % outliers,
@@ -499,15 +499,15 @@ def test_ib_sign_law_chatters_more_than_boundary_layer():
 @pytest.mark.parametrize("scheme", ["ib", "pb"])
 def test_estimated_mode_never_computes_the_true_tensor(scheme, monkeypatch):
     # The only way from the true pose to a tensor, other than through bearings, is the
-    # analytic meter (ground truth, for analysis). Make it explode: the estimated
-    # mode must not notice, and must give the same run.
+    # analytic mode's exact tensor (ground truth, for analysis). Make it explode: the
+    # estimated mode must not notice, and must give the same run.
     sc = PAPER[scheme].with_overrides(seed=1)
     reference = run(sc)
 
-    def forbidden(self, pose):
+    def forbidden(self, T):
         raise AssertionError("ground truth tensor evaluated in the estimated mode")
 
-    monkeypatch.setattr(TensorMeter, "analytic", forbidden)
+    monkeypatch.setattr(TensorMeter, "exact", forbidden)
     res = simulate(sc)
     np.testing.assert_array_equal(res.u, reference.u)
     with pytest.raises(AssertionError, match="ground truth"):

@@ -11,7 +11,7 @@ from tt1d_ctrl.conventions import bearings
 from tt1d_ctrl.errors import DegenerateGeometryError
 from tt1d_ctrl.geometry.estimation import estimate_tensor
 from tt1d_ctrl.geometry.fixed_views import FixedViewsEstimator
-from tt1d_ctrl.sim.meter import TensorMeter
+from tt1d_ctrl.runtime.meter import TensorMeter
 from tt1d_ctrl.sim.scenario import SensorParams
 
 C1 = np.array([-0.55, -1.35, math.radians(-35.0)])
@@ -71,8 +71,8 @@ def test_fixed_views_reject_bad_bearings():
 def test_meter_estimate_current_equals_estimate():
     th1, th2, th3 = triplets(1)
     params = SensorParams()
-    general = TensorMeter(params, C1, covariance=True)
-    fixed = TensorMeter(params, C1, covariance=True)
+    general = TensorMeter(params, covariance=True)
+    fixed = TensorMeter(params, covariance=True)
     with pytest.raises(RuntimeError, match="fix_views"):
         fixed.estimate_current(th2)
     fixed.fix_views(th1, th3)

@@ -1,10 +1,10 @@
 """The true pose reaches only the plant and the sensor's projection.
 
-The loop hands each stepper the true pose only as the view its sensor projects
-(``measure(pose)``, or the fused PB step's view, ``measure.view_into``); a stepper
-knows the plant otherwise only by odometry (the command executed). Here the pose
-handed over is a guard that raises as soon as it is read anywhere but in the
-sensor's projection (the stepper itself, a controller, a filter included); the runs
+The loop hands the true pose only to the sensor (``measure(pose)``), which turns it
+into an observation for the runtime controller; the controller (its estimator,
+filter and law) knows the plant otherwise only by odometry (the command executed).
+Here the pose handed to the sensor is a guard that raises as soon as it is read
+anywhere but in the sensor's projection (the runtime controller included); the runs
 must be bit for bit those of the unguarded loop.
 """
 
@@ -26,7 +26,6 @@ ALLOWED = (
     "tt1d_ctrl.sim.measure",
     "tt1d_ctrl.sim.bearing_sensor",
     "tt1d_ctrl.sim.rendered_sensor",
-    "tt1d_ctrl.sim.meter",
     "tt1d_ctrl.vision",
     "tt1d_ctrl.geometry",
     "tt1d_ctrl.conventions",
@@ -73,19 +72,14 @@ class GuardedPose:
         return iter(self._pose)
 
 
-def _guard(monkeypatch, name: str) -> None:
-    factory = getattr(simulation, name)
+def _guard(monkeypatch) -> None:
+    """The simulator's sensor receives a guarded pose instead of the true one."""
 
-    def guarded(*args, **kwargs):
-        made = factory(*args, **kwargs)
-        step, belief = made if isinstance(made, tuple) else (made, None)
+    class GuardedMeasure(simulation.Measure):
+        def __call__(self, pose):
+            return super().__call__(GuardedPose(pose))
 
-        def step_guarded(k, t, pose):
-            return step(k, t, GuardedPose(pose))
-
-        return (step_guarded, belief) if isinstance(made, tuple) else step_guarded
-
-    monkeypatch.setattr(simulation, name, guarded)
+    monkeypatch.setattr(simulation, "Measure", GuardedMeasure)
 
 
 @pytest.mark.parametrize(
@@ -94,6 +88,8 @@ def _guard(monkeypatch, name: str) -> None:
         ("paper_ib", {}),
         ("paper_ib", {"ib__align": True}),
         ("paper_ib", {"sensor__outlier_fraction": 0.2}),
+        ("ib_polar", {}),
+        ("paper_ib", {"sensor__mode": "analytic"}),
         ("paper_pb", {}),
         ("paper_pb", {"pb__camera1_state": "known", "pb__filter": "ukf"}),
         (
@@ -109,8 +105,7 @@ def _guard(monkeypatch, name: str) -> None:
 def test_no_controller_or_filter_reads_the_true_pose(monkeypatch, name, overrides):
     sc = load_scenario(SIMS / f"{name}.toml").with_overrides(duration=6.0, **overrides)
     reference = simulation.simulate(sc)
-    for factory in ("_ib_stepper", "_pb_stepper", "_pb_fused_stepper"):
-        _guard(monkeypatch, factory)
+    _guard(monkeypatch)
     GuardedPose.reads = 0
     guarded = simulation.simulate(sc)
     assert GuardedPose.reads >= guarded.u.shape[0]  # the sensor read every view

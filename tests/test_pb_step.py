@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 
 from tt1d_ctrl.campaigns.bench import _scenario
+from tt1d_ctrl.runtime.steppers import _pb_step_applies
 from tt1d_ctrl.sim.measure import Measure
 from tt1d_ctrl.sim.scenario_io import load_scenario
 from tt1d_ctrl.sim.simulation import simulate
-from tt1d_ctrl.sim.steppers import _pb_step_applies
 
 SIMS = Path(__file__).resolve().parent.parent / "sims"
 # The fused step is law (13) with the 3-state EKF: camera 1 known, no orientation step.
@@ -27,6 +27,8 @@ CASES = {
     ),
     "noise-free": PB.with_overrides(sensor__noise=0.0),
     "offset error": PB.with_overrides(robot__ell_error=0.02, seed=3),
+    # the sensor's bearings carry the centre's error; the fused step takes them
+    "projection-centre error": PB.with_overrides(camera__center_error=(2.0, -1.0)),
 }
 
 
@@ -56,7 +58,6 @@ def test_fused_step_equals_the_step_by_step_loop(name):
         {"pb__filter": "ekf"},
         {"sensor__outlier_fraction": 0.1},
         {"sensor__dropout_fraction": 0.1},
-        {"camera__center_error": (1.0, 0.0)},
         {"sensor__mode": "analytic", "pb__measurement_noise": "fixed"},
         {"pb__orientation_gain": 1.0},
     ],
@@ -65,6 +66,6 @@ def test_fused_step_applies_only_where_it_is_the_same_step(overrides):
     sc = PB.with_overrides(**overrides)
     rng = np.random.default_rng(0)
     measure = Measure(sc, np.array(sc.robot.x0), rng, sc.pb.Ts)
-    assert not _pb_step_applies(sc.pb, sc.camera.center_error, measure)
+    assert not _pb_step_applies(sc.pb, measure.estimator.views is not None)
     measure = Measure(PB, np.array(PB.robot.x0), rng, PB.pb.Ts)
-    assert _pb_step_applies(PB.pb, PB.camera.center_error, measure)
+    assert _pb_step_applies(PB.pb, measure.estimator.views is not None)

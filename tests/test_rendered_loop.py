@@ -259,7 +259,7 @@ def test_distinct_auxiliary_view_is_matched_like_the_start():
     s = RenderedSensor(
         L, c1, CameraParams(mode="rendered"), SensorParams(), start=start
     )
-    _, th2, _, idx = s.measure(start)
+    _, th2, _, idx = s.tracker.step(s.observe(start).image)
     assert len(idx) >= 30 and s.determined
     ok = np.isfinite(s.points[idx]).all(1)
     err = np.abs(wrap_angle(th2[ok] - bearings(start, s.points[idx[ok]])))

@@ -14,7 +14,7 @@ import numpy as np
 from tt1d_ctrl.conventions import bearings
 from tt1d_ctrl.geometry.estimation import estimate_tensor, normalize_tensor
 from tt1d_ctrl.geometry.tensor import tensor_from_poses
-from tt1d_ctrl.sim.meter import TensorMeter, near_degenerate
+from tt1d_ctrl.runtime.meter import TensorMeter, near_degenerate
 from tt1d_ctrl.sim.scenario import SceneParams, SensorParams
 
 C1 = np.array([-0.55, -1.35, math.radians(-35.0)])
@@ -48,7 +48,7 @@ class _Views:
 
 def _meter() -> TensorMeter:
     params = SensorParams(noise=NOISE, outlier_fraction=OUTLIERS)
-    return TensorMeter(params, C1, seed=0)
+    return TensorMeter(params, seed=0)
 
 
 def test_ransac_alone_calls_camera_1_determined():

@@ -13,7 +13,8 @@ resolution does not matter), on one thread. Figures (keys of :func:`run_benchmar
 * ``ib_loop_400_ms``, ``ib_polar_loop_400_ms``, ``pb_loop_400_ms``: 400-step
   ideal-sensor closed loops (IB: sliding mode, polar), 20
   landmarks, bearing noise, tensor (and for PB its covariance) estimated every step,
-  the PB loop with the fused EKF, i.e. the fused step of :mod:`tt1d_ctrl.sim.pb_step`;
+  the PB loop with the fused EKF, i.e. the fused step of
+  :mod:`tt1d_ctrl.runtime.pb_step`;
 * ``render_frame_ms``, ``track_frame_ms``: one 800x600 rendered omnidirectional
   frame (median), and one tracked frame (LK, verification and re-detection; the
   mean over whole re-detection cycles in steady state, see :func:`_rendering`);

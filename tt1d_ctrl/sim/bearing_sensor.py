@@ -10,7 +10,6 @@ view as one CasADi function. Nothing here but the projection sees the true pose.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
 from functools import cache
 
 import casadi as ca
@@ -19,44 +18,10 @@ from numpy.typing import NDArray
 
 from tt1d_ctrl.conventions import bearings, wrap_angle
 from tt1d_ctrl.functions import Evaluator
-from tt1d_ctrl.params import DEG, check_fields, key
+from tt1d_ctrl.runtime.sensor_params import SensorParams
 from tt1d_ctrl.vision.camera_params import CameraParams
 
 __all__ = ["BearingSensor", "CentreError", "SensorParams", "view_function"]
-
-
-@dataclass(frozen=True, slots=True)
-class SensorParams:
-    """How bearings are measured and the tensor obtained from them.
-
-    ``mode``: ``"estimated"`` (bearings -> calibrated 5-point estimate at every step)
-    or ``"analytic"`` (the exact tensor of the true poses: ground truth, for analysis
-    only). ``noise`` bearing noise std (rad); ``outlier_fraction`` share of wrong
-    correspondences per frame (RANSAC is used when > 0); ``dropout_fraction`` share of
-    points missing per frame; ``ransac_threshold`` (rad); ``min_gap``: the estimate is
-    used only when its two smallest singular values differ by this factor (a 1-D null
-    space, theory §8: not at camera 1).
-    """
-
-    mode: str = field(
-        default="estimated",
-        metadata=key("mode", None, choices=("estimated", "analytic")),
-    )
-    noise: float = field(default=0.0, metadata=key("noise_deg", "deg", scale=DEG, ge=0))
-    outlier_fraction: float = field(
-        default=0.0, metadata=key("outlier_fraction", None, ge=0, lt=0.5)
-    )
-    dropout_fraction: float = field(
-        default=0.0, metadata=key("dropout_fraction", None, ge=0, lt=0.8)
-    )
-    ransac_threshold: float = field(
-        default=1.5 * DEG,
-        metadata=key("ransac_threshold_deg", "deg", scale=DEG, gt=0),
-    )
-    min_gap: float = field(default=2.5, metadata=key("min_gap", None, gt=1))
-
-    def __post_init__(self) -> None:
-        check_fields(self, "sensor.")
 
 
 _TARGET = np.zeros(3)

@@ -1,37 +1,53 @@
-"""The loop's measurement: the sensor the scenario asks for and the tensor meter.
+"""The loop's sensor: the current true pose to an observation for the controller.
 
-:class:`Measure` assembles, from a scenario, the bearing sensor (ideal, or rendered
-images tracked into bearings) and the :class:`~tt1d_ctrl.sim.meter.TensorMeter`, and
-maps the current true pose (seen only by the sensor's projection) to a tensor
-measurement.
+:class:`Measure` assembles, from a scenario, the sensor it asks for (ideal bearings,
+rendered images, or, for analysis, the exact tensor) and the runtime controller's
+:class:`~tt1d_ctrl.runtime.estimator.Estimator` matching it, and maps the current
+true pose (seen only by the sensor's projection) to an observation
+(:mod:`tt1d_ctrl.runtime.observation`).
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import replace
 
 import numpy as np
 from numpy.typing import NDArray
 
+from tt1d_ctrl.functions import Evaluator
+from tt1d_ctrl.runtime.estimator import Estimator
+from tt1d_ctrl.runtime.meter import TensorMeter
+from tt1d_ctrl.runtime.observation import Bearings, Observation, Tensor, Triplets
 from tt1d_ctrl.sim.bearing_sensor import BearingSensor
-from tt1d_ctrl.sim.meter import TensorMeasurement, TensorMeter
 from tt1d_ctrl.sim.scenario import Scenario
 
 __all__ = ["Measure"]
 
 
 class Measure:
-    """Sensor + tensor meter, in the mode the scenario asks for.
+    """The scenario's sensor, and the estimator the controller needs for it.
 
-    With the rendered camera the covariance of ``N`` (the PB filter's ``R``) is
-    multiplied by ``camera.redetect_every``: a tracked bearing carries the drift of
-    its track since the last re-anchoring, the same error for up to that many frames,
-    which the residuals of one frame cannot see. Counting those frames as independent
-    made the filter overconfident (paper_pb_rendered, seeds 0-11: mean NEES 1.5-11.3,
-    down to 64 % of the y errors within 3 sigma); as one measurement's worth of
-    information it is consistent or conservative (mean NEES 0.17-1.65, all within 3
-    sigma).
+    Parameters
+    ----------
+    sc : Scenario
+        Its ``[sensor]``, ``[camera]`` and scene tables, its seed and start.
+    camera1 : ndarray, shape (3,)
+        True pose of camera 1 (m, m, rad): the sensor's (the views it renders or
+        projects), never the estimator's.
+    rng : numpy.random.Generator
+        The ideal sensor's noise stream.
+    period : float
+        Control period (s) (the rendered occluder's clock).
+    frames : callable, optional
+        With rendered images: ``frames(step, image)`` for every annotated frame.
+
+    Attributes
+    ----------
+    estimator : Estimator
+        For the runtime controller: fixed views with the ideal sensor seeing every
+        landmark, bearing triplets otherwise, the tracker with rendered images (its
+        covariance of ``N`` times ``camera.redetect_every``, see
+        :class:`~tt1d_ctrl.runtime.estimator.Estimator`).
     """
 
     def __init__(
@@ -42,7 +58,10 @@ class Measure:
         period: float,
         frames: Callable[[int, NDArray[np.uint8]], None] | None = None,
     ) -> None:
-        if sc.camera.mode == "rendered":  # images -> features -> bearings
+        with_cov = sc.scheme == "pb" and sc.pb.measurement_noise == "estimated"
+        self.analytic = sc.sensor.mode == "analytic"
+        self.rendered = sc.camera.mode == "rendered"
+        if self.rendered:  # images, which the controller tracks into bearings
             from tt1d_ctrl.sim.rendered_sensor import RenderedSensor
 
             self.sensor: BearingSensor | RenderedSensor = RenderedSensor(
@@ -59,21 +78,25 @@ class Measure:
             self.sensor = BearingSensor(
                 sc.scene.landmarks(), camera1, sc.sensor, rng, camera=sc.camera
             )
-        with_cov = sc.scheme == "pb" and sc.pb.measurement_noise == "estimated"
-        self.meter = TensorMeter(sc.sensor, camera1, seed=sc.seed, covariance=with_cov)
-        self.analytic = sc.sensor.mode == "analytic"
-        #: The bearing triplets (rad) of the last measurement (None: analytic), for
-        #: cheirality (:mod:`tt1d_ctrl.control.polar`).
-        self.bearings: tuple[NDArray[np.float64], ...] | None = None
-        rendered = sc.camera.mode == "rendered"
-        self.cov_scale = float(sc.camera.redetect_every) if rendered else 1.0
         # Every landmark in every view: views 1 and 3 are contracted once.
         self.fixed = isinstance(self.sensor, BearingSensor) and self.sensor.complete
-        if self.fixed and not self.analytic:
-            self.meter.fix_views(self.sensor.theta1, self.sensor.theta3)
+        fixed = self.fixed and not self.analytic
+        self._truth: Evaluator | None = None  # the exact tensor (analysis mode)
+        if self.analytic:
+            self._truth = Evaluator("tensor_from_poses")
+            self._truth.inputs[0][...] = camera1
+            self._exact = TensorMeter(sc.sensor)
+        self.estimator = Estimator(
+            sc.sensor,
+            seed=sc.seed,
+            covariance=with_cov,
+            views=(self.sensor.theta1, self.sensor.theta3) if fixed else None,
+            tracker=getattr(self.sensor, "tracker", None),
+            cov_scale=float(sc.camera.redetect_every) if self.rendered else 1.0,
+        )
 
-    def __call__(self, pose: NDArray[np.float64]) -> TensorMeasurement:
-        """The tensor measured from the views at the current true ``pose``.
+    def __call__(self, pose: NDArray[np.float64]) -> Observation:
+        """The observation of the current view at the true ``pose``.
 
         Parameters
         ----------
@@ -82,39 +105,30 @@ class Measure:
 
         Returns
         -------
-        TensorMeasurement
-            The normalised estimate, whether it is determined, its covariance.
+        Observation
+            Bearings against the fixed views, bearing triplets, a rendered image, or
+            (analysis mode) the exact tensor.
         """
-        if self.analytic:
-            return self.meter.analytic(pose)
+        if self._truth is not None:
+            self._truth.inputs[1][...] = pose
+            (T,) = self._truth.run()
+            return Tensor(self._exact.exact(T))
         if self.fixed:
             assert isinstance(self.sensor, BearingSensor)
-            theta2 = self.sensor.current(pose)
-            self.bearings = (self.sensor.theta1, theta2, self.sensor.theta3)
-            return self.meter.estimate_current(theta2)
+            return Bearings(self.sensor.current(pose))
+        if self.rendered:
+            return self.sensor.observe(pose)  # type: ignore[union-attr]
+        assert isinstance(self.sensor, BearingSensor)
         th1, th2, th3, _ = self.sensor.measure(pose)
-        self.bearings = (th1, th2, th3)
-        m = self.meter.estimate(th1, th2, th3)
-        if m.determined and not getattr(self.sensor, "determined", True):
-            # the rendered sensor also checks s[-2] against its noise floor: at
-            # camera 1 its current image copies the initial one (theory §8, E13)
-            m = replace(m, determined=False)
-        if m.cov is not None and self.cov_scale != 1.0:
-            m = replace(m, cov=m.cov * self.cov_scale)
-        return m
+        return Triplets(th1, th2, th3)
 
-    def view_into(self, out: NDArray[np.float64], pose: NDArray[np.float64]) -> None:
-        """Hand the true pose to the fused PB step's projection (its view input).
-
-        Parameters
-        ----------
-        out : ndarray, shape (3,)
-            The pose input of the fused step's view function
-            (:func:`tt1d_ctrl.sim.pb_step.rows_from_pose_function`).
-        pose : ndarray, shape (3,)
-            The current true pose (m, m, rad): only the sensor's projection reads it.
-        """
-        out[...] = pose
+    def after_step(self) -> None:
+        """After the controller's step: the rendered sensor's figures and frames."""
+        if self.rendered:
+            b = self.estimator.bearings
+            self.sensor.after_step(  # type: ignore[union-attr]
+                None if b is None else b[1], self.estimator.index
+            )
 
     def figures(self) -> dict:
         """Tracking figures of a rendered camera; empty for the ideal sensor.

@@ -1,13 +1,12 @@
-"""Bearings measured from rendered images: render, match, track, verify.
+"""Rendered camera images for the runtime controller, and their ground truth.
 
-:class:`RenderedSensor` has the interface of
-:class:`~tt1d_ctrl.sim.bearing_sensor.BearingSensor` (``measure(pose) -> (theta1,
-theta2, theta3, index)`` and the bearings ``theta1``, ``theta3`` of the auxiliary
-and target views), but its bearings come from pixels: the three views are rendered
-(:mod:`tt1d_ctrl.vision.render`), the target and auxiliary images are matched and the
-current image tracked (:mod:`tt1d_ctrl.vision.tracking`), and every pixel is turned into
-a bearing with the projection centre only (:mod:`tt1d_ctrl.vision.camera`). ``index``
-numbers the correspondences, not landmarks.
+:class:`RenderedSensor` renders the three views (:mod:`tt1d_ctrl.vision.render`) and
+makes the :class:`~tt1d_ctrl.vision.tracking.FeatureTracker` of the target and
+auxiliary images (what a robot's user makes from its recorded reference images), which
+the runtime controller owns and steps on each rendered current image
+(:meth:`RenderedSensor.observe`); pixels become bearings with the camera the robot
+knows (:mod:`tt1d_ctrl.vision.camera`). ``index`` numbers the correspondences, not
+landmarks.
 
 Ground truth enters only the statistics: the world point of each correspondence is
 where the ray of its target-image keypoint meets the marker it lies on, and the
@@ -31,7 +30,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from tt1d_ctrl.conventions import bearings, wrap_angle
-from tt1d_ctrl.sim.bearing_sensor import SensorParams
+from tt1d_ctrl.runtime.observation import Image
+from tt1d_ctrl.runtime.sensor_params import SensorParams
 from tt1d_ctrl.vision.camera_params import CameraParams, known_camera, make_camera
 from tt1d_ctrl.vision.render import Renderer, RenderParams
 from tt1d_ctrl.vision.tracking import FeatureTracker, TrackerParams
@@ -137,10 +137,10 @@ class RenderedSensor:
         self.bearing_errors: list[NDArray[np.float64]] = []
         self.pixel_errors: list[NDArray[np.float64]] = []
 
-    def measure(
-        self, pose: NDArray[np.float64]
-    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray]:
-        """Render the current view, track it and return the verified triplets.
+    def observe(self, pose: NDArray[np.float64]) -> Image:
+        """Render the current view; the runtime controller tracks it.
+
+        Call :meth:`after_step` once the controller has stepped on it.
 
         Parameters
         ----------
@@ -149,27 +149,34 @@ class RenderedSensor:
 
         Returns
         -------
-        theta1, theta2, theta3 : ndarray, shape (m,)
-            Bearings (rad) in cameras 1, 2 and 3 of the verified correspondences.
-        index : ndarray of int, shape (m,)
-            Which correspondences they are.
-
-        Raises
-        ------
-        TrackingLostError
-            Too few verified tracks survive (the message says how many).
+        Image
+            The rendered image (grey, uint8).
         """
         t0 = time.perf_counter()
         frame = self.renderer.render(pose)
         self.render_time += time.perf_counter() - t0
-        try:
-            th1, th2, th3, idx = self.tracker.step(frame.image)
-        finally:
-            if self._frames is not None:
-                self._emit(frame.image)
-            self.steps += 1
-        self._record(np.asarray(pose, dtype=float), th2, idx)
-        return th1, th2, th3, idx
+        self._pending = (np.asarray(pose, dtype=float), frame.image)
+        return Image(frame.image)
+
+    def after_step(
+        self, theta2: NDArray[np.float64] | None, index: NDArray | None
+    ) -> None:
+        """Record the step's figures and emit the annotated frame.
+
+        Parameters
+        ----------
+        theta2 : ndarray or None
+            The current bearings (rad) the tracker returned, None if it lost the
+            tracks this step.
+        index : ndarray of int or None
+            Which correspondences they are.
+        """
+        pose, image = self._pending
+        if self._frames is not None:
+            self._emit(image)
+        self.steps += 1
+        if theta2 is not None and index is not None:
+            self._record(pose, theta2, index)
 
     @property
     def determined(self) -> bool:

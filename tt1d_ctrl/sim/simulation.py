@@ -9,11 +9,11 @@ and the analysis below; never a controller or the filter.
 
 This module holds the loop, the PB filter built from the scenario's tables
 (:func:`make_filter`) and the analysis of a run (:func:`summarize`). The record is
-:class:`~tt1d_ctrl.sim.result.SimulationResult` (re-exported here), the sensor and
-meter :class:`~tt1d_ctrl.sim.measure.Measure`; the step of each scheme, from the
-current view to a command (the IB bootstrap and alignment, the PB filter and its
-fused CasADi step, behaviour at camera 1 and near the target), is in
-:mod:`tt1d_ctrl.sim.steppers`, given the parameters of its law and filter.
+:class:`~tt1d_ctrl.sim.result.SimulationResult` (re-exported here), the sensor
+:class:`~tt1d_ctrl.sim.measure.Measure`. The control is the runtime controller a
+robot runs (:class:`~tt1d_ctrl.runtime.controller.RuntimeController`: tracking,
+tensor estimate, filter and law, :mod:`tt1d_ctrl.runtime.steppers`), given each
+step's time, observation and odometry; the simulator is one of its clients.
 """
 
 from __future__ import annotations
@@ -25,10 +25,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from tt1d_ctrl.conventions import wrap_angle
-from tt1d_ctrl.errors import DegenerateGeometryError, TrackingLostError
 from tt1d_ctrl.filters.augmented_ekf import AugmentedEKF
 from tt1d_ctrl.filters.ekf import FilterParams, TensorEKF
 from tt1d_ctrl.filters.fused_ekf import FusedEKF
+from tt1d_ctrl.runtime.controller import RuntimeController, SafetyParams
 
 # The "x as x" imports re-export names that lived here before the split.
 from tt1d_ctrl.sim.measure import Measure
@@ -36,12 +36,6 @@ from tt1d_ctrl.sim.metrics import chattering, envelope, pose_error
 from tt1d_ctrl.sim.result import SimulationResult, allocate
 from tt1d_ctrl.sim.robot import Robot
 from tt1d_ctrl.sim.scenario import Scenario
-from tt1d_ctrl.sim.steppers import (
-    _ib_stepper,
-    _pb_fused_stepper,
-    _pb_step_applies,
-    _pb_stepper,
-)
 from tt1d_ctrl.vision.camera_params import bearing_method
 
 __all__ = ["SimulationResult", "make_filter", "prior_of_start", "simulate"]
@@ -67,9 +61,10 @@ def simulate(
         current view (BGR, tracks drawn) for ``--save-frames`` and ``--video``.
     fused : bool, optional
         Run the PB step after the SVD as one CasADi function
-        (:mod:`tt1d_ctrl.sim.pb_step`) where it applies: ``pb.filter = "ekf_fused"``
-        with the ideal sensor seeing every landmark (default True). False runs the step
-        object by object; the results agree to round-off (tested).
+        (:mod:`tt1d_ctrl.runtime.pb_step`) where it applies: ``pb.filter =
+        "ekf_fused"`` with the ideal sensor seeing every landmark (default True).
+        False runs the step object by object; the results agree to round-off
+        (tested).
 
     Returns
     -------
@@ -85,37 +80,42 @@ def simulate(
     res = allocate(sc, n)
     res.x[0] = robot.x
     ell = sc.robot.ell_model  # the offset the law and the filter assume
-
-    def odometry() -> NDArray[np.float64]:
-        return robot.u_nominal  # the command executed: what the steppers know
-
-    if sc.scheme == "ib":
-        step, belief = _ib_stepper(sc.ib, ell, res, odometry, period, measure), None
-    else:
+    filter_args: dict = {}
+    if sc.scheme == "pb":
         ekf, prior = make_filter(sc, camera1)
-        if fused and _pb_step_applies(sc.pb, sc.camera.center_error, measure):
-            step, belief = _pb_fused_stepper(
-                sc.pb, ell, sc.sensor.min_gap, ekf, prior, res, odometry, measure
-            )
-        else:
-            step, belief = _pb_stepper(sc.pb, ell, ekf, prior, res, odometry, measure)
+        filter_args = {"pb_filter": ekf, "prior": prior}
+    ctrl = RuntimeController(
+        sc.scheme,
+        measure.estimator,
+        period,
+        res,
+        ib=sc.ib,
+        pb=sc.pb,
+        ell=ell,
+        min_gap=sc.sensor.min_gap,
+        fused=fused,
+        # the simulator's clock is exact and every frame arrives
+        safety=SafetyParams(hold_s=0.0, max_gap_s=2.0 * period),
+        **filter_args,
+    )
+    belief = ctrl.belief
     # PB: the filter's covariance at every step (NEES and sigma after the run)
     P_hat = np.zeros((n + 1, 3, 3) if belief is not None else (0, 3, 3))
     for k in range(n):
         t = k * period
-        try:
-            u = step(k, t, robot.x)
-        except (DegenerateGeometryError, TrackingLostError) as exc:
+        cmd = ctrl.step(t, measure(robot.x), robot.u_nominal)
+        measure.after_step()
+        if cmd.stopped:
             # A stop, not a crash: the loop cannot go on without driving on garbage.
-            if k == 0:
-                raise
-            res.stopped = f"stopped at t = {t:.2f} s: {exc}"
+            if k == 0 and cmd.error is not None:
+                raise cmd.error
+            res.stopped = f"stopped at t = {t:.2f} s: {cmd.error or cmd.status}"
             res.truncate(k)
             n = k
             break
         if belief is not None:
             res.x_hat[k], P_hat[k] = belief(False)  # type: ignore[index]
-        robot.command(u)
+        robot.command(np.array([cmd.v, cmd.omega]))
         res.u[k] = robot.u
         robot.advance(period)
         res.t[k + 1] = robot.t
@@ -123,7 +123,7 @@ def simulate(
         if progress is not None:
             progress(k + 1, n)
     if belief is not None:
-        res.x_hat[n], P_hat[n] = belief(True)  # type: ignore[index]
+        res.x_hat[n], P_hat[n] = ctrl.finish(robot.u_nominal)  # type: ignore[index,misc]
         _belief_statistics(res, P_hat[: n + 1])
     res.tracking = measure.figures()
     res.summary = summarize(res, period)

@@ -1,16 +1,17 @@
 """The per-step control logic of both schemes: from the current view to a command.
 
-One concept: the step of the closed loop of :func:`tt1d_ctrl.sim.simulation.simulate`.
-Each stepper returns ``step(k, t, pose)``, which takes the current view through the
-simulation's sensor wrapper, maps the measurement to a command (IB: the sliding-mode
-law (9), with its bootstrap and alignment; PB: the filter and law (13)) and logs the
-step into the result record. Each is given its own parameters (the law's table,
-the offset ``ell`` the model assumes, the PB filter built by
-:func:`tt1d_ctrl.sim.simulation.make_filter`), never the scenario.
+One concept: the step of :class:`~tt1d_ctrl.runtime.controller.RuntimeController`,
+which the simulator drives like any other client. Each stepper returns ``step(k, t,
+obs)``, which turns the observation of the current view into a tensor measurement
+(:class:`~tt1d_ctrl.runtime.estimator.Estimator`), maps it to a command (IB: the
+polar law or the sliding-mode laws (7)-(9), with the bootstrap and alignment; PB: the
+filter and law (13)) and logs the step into a record (:class:`StepLog`). Each is
+given its own parameters (the law's table, the offset ``ell`` the model assumes, the
+PB filter), never a scenario, and knows the plant only by odometry.
 
-With ``pb.filter = "ekf_fused"`` and the ideal sensor seeing every landmark, the PB
-step after the tensor's SVD is one CasADi function (:mod:`tt1d_ctrl.sim.pb_step`, the
-same functions composed; ``simulate(..., fused=False)`` runs them one by one).
+With ``pb.filter = "ekf_fused"`` and bearings against fixed views, the PB step after
+the tensor's SVD is one CasADi function (:mod:`tt1d_ctrl.runtime.pb_step`, the same
+functions composed; ``fused=False`` runs them one by one).
 
 Start at camera 1 (``scene.camera1 = "initial"``, as in the paper): the tensor is not
 determined while camera 2 is at camera 1 (theory E13). The IB scheme then drives
@@ -29,6 +30,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from typing import Any, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -40,16 +42,34 @@ from tt1d_ctrl.control.polar import PolarController
 from tt1d_ctrl.control.sliding_mode import IBParams, Phase, SlidingModeController
 from tt1d_ctrl.conventions import MEASURED_ELEMENTS
 from tt1d_ctrl.errors import DegenerateGeometryError
-from tt1d_ctrl.sim.bearing_sensor import BearingSensor
-from tt1d_ctrl.sim.measure import Measure
-from tt1d_ctrl.sim.meter import T121_ZERO
-from tt1d_ctrl.sim.result import SimulationResult
+from tt1d_ctrl.runtime.estimator import Estimator
+from tt1d_ctrl.runtime.meter import T121_ZERO
+from tt1d_ctrl.runtime.observation import Bearings, Observation
 
-__all__ = ["ALIGNED", "MEASURED"]
+__all__ = ["ALIGNED", "MEASURED", "StepLog"]
+
+
+class StepLog(Protocol):
+    """Where a stepper logs each step: time-major arrays, one row per step ``k``.
+
+    :class:`~tt1d_ctrl.sim.result.SimulationResult` is one; ``N`` (n, 8),
+    ``determined`` (n,), ``outputs``, ``refs``, ``s`` (n, 2), ``det`` (n,), ``phase``
+    (n,), ``nis`` (n,) or None, and the ``events`` dictionary.
+    """
+
+    N: NDArray[np.float64]
+    determined: NDArray[np.bool_]
+    outputs: NDArray[np.float64]
+    refs: NDArray[np.float64]
+    s: NDArray[np.float64]
+    det: NDArray[np.float64]
+    phase: NDArray[np.int_]
+    nis: Any
+    events: dict
+
 
 #: The command the robot last executed (m/s, rad/s): odometry, all a stepper knows
-#: of the plant. The true pose reaches a stepper only as the view it hands to the
-#: sensor (``measure(pose)``, or the fused step's projection).
+#: of the plant. A stepper never sees a pose, only observations of the current view.
 Odometry = Callable[[], NDArray[np.float64]]
 
 #: The turn towards the target ends within this bearing (rad).
@@ -63,23 +83,23 @@ _MEASURED_BLOCK = np.ix_(MEASURED, MEASURED)
 def _ib_stepper(
     ib: IBParams,
     ell: float,
-    res: SimulationResult,
+    res: StepLog,
     odometry: Odometry,
     period: float,
-    measure: Measure,
+    estimate: Estimator,
 ):
     """The IB step of ``ib.law``: the polar law, or the paper's sliding mode."""
     if ib.law == "polar":
-        return _ib_polar_stepper(ib, res, odometry, period, measure)
-    return _ib_sliding_stepper(ib, ell, res, odometry, period, measure)
+        return _ib_polar_stepper(ib, res, odometry, period, estimate)
+    return _ib_sliding_stepper(ib, ell, res, odometry, period, estimate)
 
 
 def _ib_polar_stepper(
     ib: IBParams,
-    res: SimulationResult,
+    res: StepLog,
     odometry: Odometry,
     period: float,
-    measure: Measure,
+    estimate: Estimator,
 ):
     """The polar law's step: straight bootstrap until ``phi1`` is known, then §13."""
     ctrl = PolarController(ib, period)
@@ -87,8 +107,8 @@ def _ib_polar_stepper(
     res.events.update(loop_closed_s=None)
     nan2 = np.full(2, np.nan)
 
-    def step(k: int, t: float, pose: NDArray[np.float64]) -> NDArray[np.float64]:
-        m = measure(pose)
+    def step(k: int, t: float, obs: Observation) -> NDArray[np.float64]:
+        m = estimate(obs)
         res.N[k], res.determined[k] = m.N, m.determined
         if k > 0:
             ctrl.rotate(float(odometry()[1]))
@@ -96,8 +116,8 @@ def _ib_polar_stepper(
         if m.determined and not heading.complete:
             heading.add(m.N)  # camera 1's heading, from the tensor alone
         if not ctrl.started:
-            if m.determined and measure.bearings is not None:
-                ctrl.vote(measure.bearings)
+            if m.determined and estimate.bearings is not None:
+                ctrl.vote(estimate.bearings)
             if heading.value is None or heading.used < ib.polar_min_tensors:
                 if t >= ib.tau:
                     raise DegenerateGeometryError(
@@ -123,10 +143,10 @@ def _ib_polar_stepper(
 def _ib_sliding_stepper(
     ib: IBParams,
     ell: float,
-    res: SimulationResult,
+    res: StepLog,
     odometry: Odometry,
     period: float,
-    measure: Measure,
+    estimate: Estimator,
 ):
     """The IB step: bootstrap, optional turn, then laws (7)-(9) with offset ``ell``."""
     ctrl = SlidingModeController(ib, ell)
@@ -134,8 +154,8 @@ def _ib_sliding_stepper(
     res.events.update(loop_closed_s=None)
     remaining: list[float] = []  # the bearing still to turn, once measured
 
-    def step(k: int, t: float, pose: NDArray[np.float64]) -> NDArray[np.float64]:
-        m = measure(pose)
+    def step(k: int, t: float, obs: Observation) -> NDArray[np.float64]:
+        m = estimate(obs)
         res.N[k], res.determined[k] = m.N, m.determined
         if m.t121_crossed:
             raise DegenerateGeometryError(
@@ -201,16 +221,16 @@ def _pb_stepper(
     ell: float,
     ekf,
     prior: NDArray[np.float64],
-    res: SimulationResult,
+    res: StepLog,
     odometry: Odometry,
-    measure: Measure,
+    estimate: Estimator,
 ):
     """The PB step: filter update on the measured elements, then law (13)."""
     ctrl, belief = _pb_parts(pb, ell, ekf, prior, odometry)
     floor = np.eye(3) * pb.measurement_sigma**2
 
-    def step(k: int, t: float, pose: NDArray[np.float64]) -> NDArray[np.float64]:
-        m = measure(pose)
+    def step(k: int, t: float, obs: Observation) -> NDArray[np.float64]:
+        m = estimate(obs)
         res.N[k], res.determined[k] = m.N, m.determined
         z = R = None
         if m.determined:
@@ -231,15 +251,14 @@ def _pb_stepper(
     return step, belief
 
 
-def _pb_step_applies(
-    pb: PBParams, center_error: tuple[float, float], measure: Measure
-) -> bool:
-    """The fused step (:mod:`tt1d_ctrl.sim.pb_step`) covers this PB run."""
+def _pb_step_applies(pb: PBParams, fixed_views: bool) -> bool:
+    """The fused step (:mod:`tt1d_ctrl.runtime.pb_step`) covers this PB run.
+
+    ``fixed_views``: the observations are :class:`Bearings` against fixed views.
+    """
     return (
         pb.filter == "ekf_fused"
-        and measure.fixed
-        and not measure.analytic
-        and not any(center_error)  # not a CasADi function (the model's)
+        and fixed_views
         and pb.orientation_gain == 0  # the fused step is law (13) alone
         and pb.measurement_noise in ("estimated", "fixed")
     )
@@ -251,29 +270,25 @@ def _pb_fused_stepper(
     min_gap: float,
     ekf,
     prior: NDArray[np.float64],
-    res: SimulationResult,
+    res: StepLog,
     odometry: Odometry,
-    measure: Measure,
+    estimate: Estimator,
 ):
     """:func:`_pb_stepper` with everything after the SVD in one CasADi call."""
     from tt1d_ctrl.filters.fused_ekf import FusedEKF
     from tt1d_ctrl.functions import Evaluator
     from tt1d_ctrl.geometry._linear_fit import _null_vectors
-    from tt1d_ctrl.sim.pb_step import INPUTS, pb_step_function, rows_from_pose_function
+    from tt1d_ctrl.geometry.fixed_views import rows_function
+    from tt1d_ctrl.runtime.pb_step import INPUTS, pb_step_function
 
     p = pb
     ctrl, belief = _pb_parts(pb, ell, ekf, prior, odometry)
     assert isinstance(ekf, FusedEKF)
-    fixed = measure.meter.fixed_views
-    assert isinstance(measure.sensor, BearingSensor) and fixed is not None
-    sensor = measure.sensor
-    pre = Evaluator(rows_from_pose_function(fixed.n))  # the view and its rows
-    pose_arg, z_arg = pre.inputs[0], pre.inputs[3]
-    pre.inputs[1][...], pre.inputs[2][...] = (
-        sensor.landmarks[:, :2],
-        sensor.params.noise,
-    )
-    pre.inputs[5][...], pre.inputs[6][...] = fixed.contractions
+    fixed = estimate.meter.fixed_views
+    assert fixed is not None
+    pre = Evaluator(rows_function(fixed.n, 6))  # the current bearings' rows
+    theta_arg = pre.inputs[0]
+    pre.inputs[1][...], pre.inputs[2][...] = fixed.contractions
     ev = Evaluator(pb_step_function())
     arg = {name: ev.inputs[i] for i, name in enumerate(INPUTS)}
     fp = ekf.params
@@ -288,12 +303,10 @@ def _pb_fused_stepper(
         arg[name][...] = value
     x_arg, P_arg, u_arg, predict = arg["x"], arg["P"], arg["u"], arg["predict"]
     ref_arg, rate_arg, vt_arg, s_arg = arg["ref"], arg["rate"], arg["vt"], arg["s"]
-    assert res.nis is not None
-    nis_log = res.nis
 
-    def step(k: int, t: float, pose: NDArray[np.float64]) -> NDArray[np.float64]:
-        measure.view_into(pose_arg, pose)  # the fused step's projection input
-        sensor.draw(z_arg)
+    def step(k: int, t: float, obs: Observation) -> NDArray[np.float64]:
+        assert isinstance(obs, Bearings)
+        theta_arg[...] = obs.theta2
         s, vt = _null_vectors(pre.run()[0])
         vt_arg[...], s_arg[...] = vt, s
         x_arg[...], P_arg[...] = ekf.mean, ekf.covariance
@@ -303,7 +316,7 @@ def _pb_fused_stepper(
         if determined[0]:
             if degenerate[0]:
                 raise DegenerateGeometryError(T121_ZERO)
-            nis_log[k] = nis[0]
+            res.nis[k] = nis[0]
         ekf.set_state(x, P)
         res.N[k], res.determined[k] = N, determined[0]
         res.outputs[k], res.refs[k], res.s[k] = x[:2], ref_arg, err

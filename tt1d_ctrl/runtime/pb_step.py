@@ -5,7 +5,8 @@ scheme is: the SVD of the tensor's system (LAPACK), then
 
 1. the null vector and the first-order covariance of ``N``
    (:func:`tt1d_ctrl.geometry._linear_fit._statistics`),
-2. the meter's determination rule (:func:`tt1d_ctrl.sim.meter.determination_function`),
+2. the meter's determination rule
+   (:func:`tt1d_ctrl.runtime.meter.determination_function`),
 3. the EKF's predict (with the command executed) and update with ``z = (N122, N211,
    N111)`` and ``R`` the covariance block plus the floor (or a fixed ``R``), gated
    (:func:`tt1d_ctrl.filters.fused_ekf.fused_functions`), kept only if determined,
@@ -13,8 +14,8 @@ scheme is: the SVD of the tensor's system (LAPACK), then
 
 :func:`pb_step_function` composes those very functions into one, so that the control
 loop pays one SVD and one evaluation a step instead of a dozen calls with their
-Python glue. :mod:`tt1d_ctrl.sim.simulation` uses it where it applies and checks it
-against the step-by-step objects in the tests (equal to round-off).
+Python glue. :mod:`tt1d_ctrl.runtime.steppers` uses it where it applies; the tests
+check it against the step-by-step objects (equal to round-off).
 """
 
 from __future__ import annotations
@@ -27,11 +28,9 @@ from tt1d_ctrl.control.io_linearizing import io_law
 from tt1d_ctrl.conventions import MEASURED_ELEMENTS
 from tt1d_ctrl.filters.fused_ekf import fused_functions
 from tt1d_ctrl.geometry._linear_fit import _statistics
-from tt1d_ctrl.geometry.fixed_views import rows_function
-from tt1d_ctrl.sim.bearing_sensor import view_function
-from tt1d_ctrl.sim.meter import determination_function
+from tt1d_ctrl.runtime.meter import determination_function
 
-__all__ = ["INPUTS", "OUTPUTS", "pb_step_function", "rows_from_pose_function"]
+__all__ = ["INPUTS", "OUTPUTS", "pb_step_function"]
 
 #: Names of the inputs of :func:`pb_step_function`, in order.
 INPUTS = (
@@ -45,25 +44,6 @@ OUTPUTS = (
 )  # fmt: skip
 
 _MEASURED = list(MEASURED_ELEMENTS)
-
-
-@cache
-def rows_from_pose_function(n: int) -> ca.Function:
-    """``rows_from_pose(pose, xy, sigma, z, offset, C1, C2) -> M``: view, then rows.
-
-    :func:`tt1d_ctrl.sim.bearing_sensor.view_function` (the ideal sensor's n noisy
-    bearings from ``pose``) composed with
-    :func:`tt1d_ctrl.geometry.fixed_views.rows_function` (the calibrated system's rows,
-    views 1 and 3 contracted in ``C1``, ``C2``).
-    """
-    view, rows = view_function(n), rows_function(n, 6)
-    ins = [ca.SX.sym(view.name_in(i), view.sparsity_in(i)) for i in range(5)]
-    ins += [ca.SX.sym(rows.name_in(i), rows.sparsity_in(i)) for i in (1, 2)]
-    M = rows(view(*ins[:5]), *ins[5:])
-    return ca.Function(
-        "rows_from_pose", ins, [M], [view.name_in(i) for i in range(5)] + ["C1", "C2"],
-        ["M"],
-    )  # fmt: skip
 
 
 @cache

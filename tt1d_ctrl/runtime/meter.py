@@ -1,13 +1,14 @@
 """The measurement path: the tensor estimated from bearing triplets, every step.
 
-The bearings come from :mod:`tt1d_ctrl.sim.bearing_sensor` (ideal) or
-:mod:`tt1d_ctrl.sim.rendered_sensor` (images). :class:`TensorMeter` turns bearing
+Part of the runtime controller (:mod:`tt1d_ctrl.runtime.estimator`): its bearings come
+from a robot's camera, or in simulation from the ideal sensor or rendered images.
+:class:`TensorMeter` turns bearing
 triplets into the normalised tensor ``N = T / T121`` at every step (calibrated
 5-point method; RANSAC when outliers are configured) and says whether the estimate
 is *determined*: its null space must be one-dimensional, i.e. the two smallest
 singular values must differ by the factor ``min_gap``. It is not when camera 2 is at
 camera 1 (theory §8, E13), which is where the run starts when camera 1 is the initial
-view. Nothing here sees the true pose (the analytic mode, for analysis only, aside).
+view. Nothing here sees a pose.
 
 With outliers (``params.outlier_fraction > 0``) RANSAC alone is not enough where the
 geometry is degenerate: at camera 1 and near the target every member of a 2-D family
@@ -39,7 +40,7 @@ from tt1d_ctrl.geometry.estimation import (
     transfer_errors,
 )
 from tt1d_ctrl.geometry.fixed_views import FixedViewsEstimator
-from tt1d_ctrl.sim.bearing_sensor import SensorParams
+from tt1d_ctrl.runtime.sensor_params import SensorParams
 
 __all__ = [
     "AGREEMENT",
@@ -142,9 +143,6 @@ class TensorMeter:
     ----------
     params : SensorParams
         Mode ("estimated" or "analytic"), RANSAC threshold, ``min_gap``.
-    camera1 : ndarray, shape (3,)
-        True pose of camera 1: used **only** in the analytic mode (ground truth, for
-        analysis), never by the estimated mode.
     seed : int
         Seed of the RANSAC sampling.
     covariance : bool
@@ -154,15 +152,12 @@ class TensorMeter:
     def __init__(
         self,
         params: SensorParams,
-        camera1: NDArray[np.float64],
         seed: int = 0,
         covariance: bool = False,
     ) -> None:
         self.params = params
         self.covariance = covariance
         self._rng = np.random.default_rng(seed)
-        self._analytic = Evaluator("tensor_from_poses")
-        self._analytic.inputs[0][...] = camera1
         self._fixed: FixedViewsEstimator | None = None
         self._decide = Evaluator(determination_function(6))
         self._decide.inputs[2][...] = params.min_gap
@@ -186,19 +181,18 @@ class TensorMeter:
         t121 = float(unit[I121])
         return t121 * self._sign < 0
 
-    def analytic(self, pose: NDArray[np.float64]) -> TensorMeasurement:
-        """The exact normalised tensor of the true ``pose`` (analysis only).
+    def exact(self, T: NDArray[np.float64]) -> TensorMeasurement:
+        """The measurement of an exact tensor (the simulator's analysis mode).
 
         Parameters
         ----------
-        pose : ndarray, shape (3,)
-            True pose of the current view, camera 2 (m, m, rad).
+        T : ndarray, shape (8,)
+            A tensor of exact (noise-free) views, any scale.
 
         Returns
         -------
         TensorMeasurement
-            ``N = T / T121`` of the generated ``tensor_from_poses`` (camera 1 from
-            the constructor), ``determined`` True, ``gap`` infinite, ``n_used`` 0;
+            ``N = T / T121``, ``determined`` True, ``gap`` infinite, ``n_used`` 0;
             ``t121_crossed`` tracked along the calls.
 
         Raises
@@ -206,8 +200,6 @@ class TensorMeter:
         DegenerateGeometryError
             If ``T121`` vanishes (the normalisation is undefined).
         """
-        self._analytic.inputs[1][...] = pose
-        (T,) = self._analytic.run()
         if abs(T[I121]) < 1e-12 * max(1.0, float(np.abs(T).max())):
             raise DegenerateGeometryError("T121 = 0: the normalisation is undefined")
         crossed = self._crossed(T / np.sqrt(T @ T))

@@ -1,0 +1,252 @@
+"""The runtime controller: the simulator's commands from its observations alone, and
+its behaviour on missing, unusable and late frames."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tt1d_ctrl.runtime.controller import RuntimeController, SafetyParams
+from tt1d_ctrl.runtime.estimator import Estimator
+from tt1d_ctrl.runtime.log import StepRecord
+from tt1d_ctrl.runtime.observation import Bearings, Image, Triplets
+from tt1d_ctrl.sim import simulation
+from tt1d_ctrl.sim.scenario_io import load_scenario
+
+SIMS = Path(__file__).resolve().parent.parent / "sims"
+
+
+def _recorded(monkeypatch, sc):
+    """Simulate ``sc``, keeping every observation handed to the controller."""
+    seen: list = []
+
+    class Recording(simulation.Measure):
+        def __call__(self, pose):
+            obs = super().__call__(pose)
+            seen.append(obs)
+            return obs
+
+    monkeypatch.setattr(simulation, "Measure", Recording)
+    res = simulation.simulate(sc)
+    monkeypatch.undo()
+    return res, seen
+
+
+def _controller(sc, views, log=None):
+    """A controller built from the scenario's tables, as a robot's user would."""
+    period = 1.0 / sc.ib.rate if sc.scheme == "ib" else sc.pb.Ts
+    est = Estimator(
+        sc.sensor,
+        seed=sc.seed,
+        covariance=sc.scheme == "pb" and sc.pb.measurement_noise == "estimated",
+        views=views,
+    )
+    extra = {}
+    if sc.scheme == "pb":
+        ekf, prior = simulation.make_filter(sc, sc.camera1())
+        extra = {"pb_filter": ekf, "prior": prior}
+    return RuntimeController(
+        sc.scheme, est, period, log, ib=sc.ib, pb=sc.pb, ell=sc.robot.ell_model,
+        min_gap=sc.sensor.min_gap, **extra,
+    )  # fmt: skip
+
+
+@pytest.mark.parametrize("name", ["ib_polar", "paper_ib", "paper_pb"])
+def test_a_fresh_controller_on_the_observations_gives_the_simulated_commands(
+    monkeypatch, name
+):
+    """The simulator is one client: the same observations and odometry, the same
+    commands (to 1e-12; the same code path, so in fact exactly)."""
+    sc = load_scenario(SIMS / f"{name}.toml")
+    res, seen = _recorded(monkeypatch, sc)
+    m = simulation.Measure(sc, sc.camera1(), np.random.default_rng(0), 0.1)
+    views = (m.sensor.theta1, m.sensor.theta3)
+    ctrl = _controller(sc, views)
+    period = 1.0 / sc.ib.rate if sc.scheme == "ib" else sc.pb.Ts
+    for k, obs in enumerate(seen):
+        odo = res.u[k - 1] if k > 0 else np.zeros(2)
+        cmd = ctrl.step(k * period, obs, odo)
+        assert cmd.status == "ok"
+        # the plant clips to its limits; the command before clipping is the law's
+        np.testing.assert_allclose(
+            np.clip([cmd.v, cmd.omega], [-sc.robot.v_max, -sc.robot.omega_max],
+                    [sc.robot.v_max, sc.robot.omega_max]), res.u[k], atol=1e-12,
+        )  # fmt: skip
+    assert ctrl.k == res.u.shape[0]
+    assert isinstance(ctrl.log, StepRecord)
+    np.testing.assert_array_equal(ctrl.log.determined[: ctrl.k], res.determined)
+
+
+@pytest.fixture
+def running():
+    """A polar-law controller after 30 good steps of the paper's start."""
+    sc = load_scenario(SIMS / "ib_polar.toml")
+    m = simulation.Measure(sc, sc.camera1(), np.random.default_rng(0), 0.1)
+    ctrl = _controller(sc, (m.sensor.theta1, m.sensor.theta3))
+    pose = np.array(sc.robot.x0)
+    for k in range(30):
+        cmd = ctrl.step(0.1 * k, m(pose), np.zeros(2))
+        pose = pose + 0.1 * np.array([-math.sin(pose[2]), math.cos(pose[2]), 0.0]) * (
+            cmd.v
+        )
+    return ctrl, m, pose, cmd
+
+
+def test_a_missing_frame_holds_then_stops(running):
+    ctrl, m, pose, last = running
+    held = ctrl.step(3.0, None, np.zeros(2))
+    assert (held.v, held.omega) == (last.v, last.omega)
+    assert held.status == "holding: frame missing" and not held.stopped
+    ctrl.step(3.1, None, np.zeros(2))
+    stop = ctrl.step(3.3, None, np.zeros(2))  # 0.4 s > hold_s = 0.25 s
+    assert stop.stopped and (stop.v, stop.omega) == (0.0, 0.0)
+    assert stop.status.startswith("stopped: frame missing, for 0.4 s")
+    # stopped for good: a good frame later does not restart it
+    again = ctrl.step(3.4, m(pose), np.zeros(2))
+    assert again.stopped and again.v == 0.0
+
+
+def test_unusable_frames_are_held_and_named(running):
+    ctrl, m, pose, last = running
+    # the last good step was at 2.9 s; hold_s = 0.25 s
+    bad = ctrl.step(2.95, Image(np.zeros((4, 4))), np.zeros(2))  # float, not uint8
+    assert bad.status.startswith("holding: undecodable image")
+    bad = ctrl.step(3.0, Bearings(np.full(60, np.nan)), np.zeros(2))
+    assert bad.status == "holding: bearings not finite"
+    short = Triplets(np.zeros(5), np.zeros(4), np.zeros(5))
+    bad = ctrl.step(3.05, short, np.zeros(2))
+    assert bad.status.startswith("holding: bearings of unequal")
+    assert (bad.v, bad.omega) == (last.v, last.omega)
+    ok = ctrl.step(3.1, m(pose), np.zeros(2))
+    assert ok.status == "ok"
+
+
+def test_the_clock_jumping_stops_the_robot(running):
+    ctrl, m, pose, _ = running
+    back = ctrl.step(2.5, m(pose), np.zeros(2))  # before the last step, 2.9 s
+    assert back.stopped and "the clock went from 2.9" in back.status
+
+
+def test_a_late_step_stops_the_robot(running):
+    ctrl, m, pose, _ = running
+    late = ctrl.step(5.0, m(pose), np.zeros(2))
+    assert late.stopped and "no step for 2.1 s" in late.status
+
+
+def test_waiting_for_the_first_frame():
+    sc = load_scenario(SIMS / "ib_polar.toml")
+    ctrl = _controller(sc, None, StepRecord(2))
+    cmd = ctrl.step(0.0, None, np.zeros(2))
+    assert cmd.status == "waiting: frame missing" and not cmd.stopped
+
+
+def test_bad_construction_is_refused():
+    sc = load_scenario(SIMS / "ib_polar.toml")
+    est = Estimator(sc.sensor)
+    with pytest.raises(ValueError, match="scheme"):
+        RuntimeController("xx", est, 0.1)
+    with pytest.raises(ValueError, match="period"):
+        RuntimeController("ib", est, 0.0, ib=sc.ib)
+    with pytest.raises(ValueError, match="IBParams"):
+        RuntimeController("ib", est, 0.1)
+    with pytest.raises(ValueError, match="pb_filter"):
+        RuntimeController("pb", est, 0.5, pb=sc.pb)
+    with pytest.raises(ValueError, match="hold_s"):
+        SafetyParams(hold_s=-1.0)
+
+
+def test_the_record_grows():
+    rec = StepRecord(2)
+    rec.reserve(5)
+    assert rec.capacity == 8 and rec.N.shape == (8, 8) and np.isnan(rec.nis).all()
+
+
+def test_the_readme_ros2_recipe_runs_with_stand_ins_for_ros(tmp_path, monkeypatch):
+    """The README's rclpy node, with stand-ins for rclpy and the message packages
+    (not installable here), on rendered images: it publishes the controller's
+    commands at each timer tick and names a missing frame."""
+    import sys
+    import types
+
+    from tt1d_ctrl.sim.rendered_sensor import RenderedSensor
+    from tt1d_ctrl.vision.camera_params import CameraParams
+
+    text = (Path(__file__).resolve().parent.parent / "README.md").read_text()
+    start = text.index("## On a robot (ROS 2)")
+    start = text.index("```python", start) + len("```python")
+    recipe = text[start : text.index("```", start)]
+
+    class Stamp:
+        def __init__(self, ns):
+            self.nanoseconds = ns
+
+        def to_msg(self):
+            return self.nanoseconds
+
+    class Node:
+        clock_ns = 0
+
+        def __init__(self, name):
+            self.timer, self.published, self.warnings = None, [], []
+
+        def create_subscription(self, *args):
+            return None
+
+        def create_publisher(self, *args):
+            return types.SimpleNamespace(publish=self.published.append)
+
+        def create_timer(self, period, fn):
+            self.timer = fn
+
+        def get_clock(self):
+            return types.SimpleNamespace(now=lambda: Stamp(Node.clock_ns))
+
+        def get_logger(self):
+            return types.SimpleNamespace(warn=self.warnings.append)
+
+    def msg():
+        ns = types.SimpleNamespace
+        return ns(header=ns(stamp=None, frame_id=""), twist=ns(
+            linear=ns(x=0.0), angular=ns(z=0.0)))  # fmt: skip
+
+    stubs = {
+        "rclpy": types.ModuleType("rclpy"),
+        "rclpy.node": types.SimpleNamespace(Node=Node),
+        "cv_bridge": types.SimpleNamespace(
+            CvBridge=lambda: types.SimpleNamespace(imgmsg_to_cv2=lambda m, enc: m)
+        ),
+        "geometry_msgs.msg": types.SimpleNamespace(TwistStamped=msg),
+        "nav_msgs.msg": types.SimpleNamespace(Odometry=object),
+        "sensor_msgs.msg": types.SimpleNamespace(Image=object),
+    }
+    for name, module in stubs.items():
+        monkeypatch.setitem(sys.modules, name, module)
+    sc = load_scenario(SIMS / "paper_ib_rendered.toml")
+    camera = CameraParams(mode="rendered")
+    x0 = np.array(sc.robot.x0)
+    sensor = RenderedSensor(sc.scene.landmarks(), x0, camera, sc.sensor)
+    cam = sensor.camera
+    calib = tmp_path / "omnidir.npz"
+    np.savez(calib, K=cam.K, xi=np.array([[cam.xi]]), D=cam.D[None, :],
+             image_size=np.array(cam.image_size))  # fmt: skip
+    target = sensor.renderer.render(np.zeros(3)).image
+    first = sensor.renderer.render(x0).image
+    scope: dict = {}
+    exec(compile(recipe, "README.md", "exec"), scope)
+    node = scope["Tt1dNode"](target, first, calibration=str(calib))
+    for k in range(12):  # the straight bootstrap, then the polar law
+        Node.clock_ns = int(k * 1e8)
+        pose = x0 + np.array([0.0, 0.01 * k, 0.0])
+        node.on_image(sensor.renderer.render(pose).image)
+        ns = types.SimpleNamespace
+        twist = ns(linear=ns(x=0.1), angular=ns(z=0.0))
+        node.on_odom(ns(twist=ns(twist=twist)))
+        node.timer()
+    assert len(node.published) == 12
+    assert node.published[0].twist.linear.x == pytest.approx(0.1)  # bootstrap
+    Node.clock_ns = int(1.2e9)
+    node.timer()  # no new frame since the last tick
+    assert node.warnings[-1] == "holding: frame missing"

@@ -1,0 +1,272 @@
+"""The runtime controller: timestamped observations and odometry in, commands out.
+
+:class:`RuntimeController` is what a robot runs: at each control period it takes the
+time, an observation of the current view (:mod:`tt1d_ctrl.runtime.observation`:
+bearings, bearing triplets or a camera image, which it tracks itself) and the
+odometry (the command the robot executed over the last period), and returns a
+timestamped :class:`Command`. It owns the tracking, the tensor estimate
+(:class:`~tt1d_ctrl.runtime.estimator.Estimator`), the PB filter and the law
+(:mod:`tt1d_ctrl.runtime.steppers`); it knows nothing of a simulator, which is one of
+its clients (:func:`tt1d_ctrl.sim.simulation.simulate`).
+
+Faults are handled, and said, in the command's ``status``:
+
+* a missing frame (``None``) or one it cannot use (wrong type, shape or values):
+  the last command is held for up to ``hold_s``, then the robot is stopped (before
+  the first frame it waits, standing still);
+* the clock going backwards or not finite, or a step later than ``max_gap_s`` after
+  the last one (a jump, or a stalled loop): the robot is stopped, for good;
+* geometry the law cannot go on with (T121 crossing zero for the sliding mode, too
+  few tracks): stopped, for good, with the reason.
+
+A held or refused step is not given to the filter or the law.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from tt1d_ctrl.control.io_linearizing import PBParams
+from tt1d_ctrl.control.sliding_mode import IBParams
+from tt1d_ctrl.errors import DegenerateGeometryError, TrackingLostError
+from tt1d_ctrl.params import check_fields, key
+from tt1d_ctrl.runtime.estimator import Estimator
+from tt1d_ctrl.runtime.log import StepRecord
+from tt1d_ctrl.runtime.observation import Bearings, Image, Observation, Tensor, Triplets
+from tt1d_ctrl.runtime.steppers import (
+    StepLog,
+    _ib_stepper,
+    _pb_fused_stepper,
+    _pb_step_applies,
+    _pb_stepper,
+)
+
+__all__ = ["Command", "RuntimeController", "SafetyParams"]
+
+
+@dataclass(frozen=True, slots=True)
+class SafetyParams:
+    """How the runtime controller meets missing frames and clock jumps.
+
+    ``hold_s``: a missing or unusable frame holds the last command this long (s),
+    then stops the robot; ``max_gap_s``: a step later than this after the last one
+    (s) stops it for good.
+    """
+
+    hold_s: float = field(default=0.25, metadata=key("hold_s", "s", ge=0))
+    max_gap_s: float = field(default=1.0, metadata=key("max_gap_s", "s", gt=0))
+
+    def __post_init__(self) -> None:
+        check_fields(self, "safety.")
+
+
+@dataclass(frozen=True, slots=True)
+class Command:
+    """A timestamped command: ``v`` (m/s), ``omega`` (rad/s) at ``t`` (s).
+
+    ``status``: "ok", "holding: ..." or "stopped: ..." (why); ``stopped`` is True
+    once the controller has stopped the robot for good; ``error`` the exception that
+    stopped it, if any.
+    """
+
+    t: float
+    v: float
+    omega: float
+    status: str = "ok"
+    stopped: bool = False
+    error: Exception | None = None
+
+
+class RuntimeController:
+    """The control loop of one scheme, driven by timestamped observations.
+
+    Parameters
+    ----------
+    scheme : {"ib", "pb"}
+        Image-based or position-based.
+    estimator : Estimator
+        The measurement path (views, tracker, RANSAC, covariance).
+    period : float
+        Control period (s): ``1 / ib.rate`` or ``pb.Ts``.
+    log : StepLog, optional
+        Where each step is logged: row ``k`` of time-major arrays (default a growing
+        :class:`~tt1d_ctrl.runtime.log.StepRecord`; the simulator passes its
+        preallocated :class:`~tt1d_ctrl.sim.result.SimulationResult`).
+    ib : IBParams, optional
+        The IB law (``scheme = "ib"``).
+    pb : PBParams, optional
+        The PB law and filter settings (``scheme = "pb"``).
+    ell : float
+        The camera offset the law and the filter assume (m).
+    pb_filter : object, optional
+        The PB filter, initialised at its prior (``scheme = "pb"``).
+    prior : ndarray, shape (3,), optional
+        The PB prior mean of the start (m, m, rad), where law (13) starts.
+    min_gap : float
+        The determination ratio (the fused PB step's).
+    fused : bool
+        Use the fused PB step where it applies (:mod:`tt1d_ctrl.runtime.pb_step`).
+    safety : SafetyParams
+        Hold and clock-jump limits.
+    """
+
+    def __init__(
+        self,
+        scheme: str,
+        estimator: Estimator,
+        period: float,
+        log: StepLog | None = None,
+        *,
+        ib: IBParams | None = None,
+        pb: PBParams | None = None,
+        ell: float = 0.0,
+        pb_filter: object | None = None,
+        prior: NDArray[np.float64] | None = None,
+        min_gap: float = 2.5,
+        fused: bool = True,
+        safety: SafetyParams | None = None,
+    ) -> None:
+        if scheme not in ("ib", "pb"):
+            raise ValueError(f"scheme = {scheme!r}: expected 'ib' or 'pb'")
+        if not (period > 0 and math.isfinite(period)):
+            raise ValueError(f"period = {period!r}: expected a positive time (s)")
+        self.scheme = scheme
+        self.estimator = estimator
+        self.log: StepLog = StepRecord() if log is None else log
+        log = self.log
+        self._reserve = getattr(log, "reserve", None)
+        self.period = period
+        self.safety = safety or SafetyParams()
+        self._u_exec = np.zeros(2)
+
+        def odometry() -> NDArray[np.float64]:
+            return self._u_exec
+
+        self.belief: Callable[[bool], tuple] | None = None
+        if scheme == "ib":
+            if ib is None:
+                raise ValueError("the image-based controller needs its IBParams (ib=)")
+            self._step = _ib_stepper(ib, ell, log, odometry, period, estimator)
+        else:
+            if pb is None or pb_filter is None or prior is None:
+                raise ValueError(
+                    "the position-based controller needs pb=, pb_filter= and prior="
+                )
+            fixed = estimator.views is not None
+            if fused and _pb_step_applies(pb, fixed):
+                self._step, self.belief = _pb_fused_stepper(
+                    pb, ell, min_gap, pb_filter, prior, log, odometry, estimator
+                )
+            else:
+                self._step, self.belief = _pb_stepper(
+                    pb, ell, pb_filter, prior, log, odometry, estimator
+                )
+        self.k = 0  #: steps given to the law so far
+        self._t_last: float | None = None  # time of the last step given to the law
+        self._last = Command(0.0, 0.0, 0.0, "stopped: no step yet")
+        self._stop: Command | None = None
+
+    def step(
+        self, t: float, obs: Observation | None, odometry: NDArray[np.float64]
+    ) -> Command:
+        """The command for the current view at time ``t``.
+
+        Parameters
+        ----------
+        t : float
+            Time of the observation (s), on the controller's clock.
+        obs : Bearings, Triplets, Image, Tensor or None
+            The current view; None when the frame is missing.
+        odometry : ndarray, shape (2,)
+            The command the robot executed over the last period (m/s, rad/s).
+
+        Returns
+        -------
+        Command
+            ``(v, omega)`` at ``t`` with its status.
+        """
+        if self._stop is not None:
+            return Command(t, 0.0, 0.0, self._stop.status, True, self._stop.error)
+        if not math.isfinite(t) or (self._t_last is not None and t <= self._t_last):
+            return self._halt(t, f"the clock went from {self._t_last} s to {t} s")
+        if self._t_last is not None and t - self._t_last > self.safety.max_gap_s:
+            gap = t - self._t_last
+            return self._halt(
+                t,
+                f"no step for {gap:.3g} s (more than max_gap_s = "
+                f"{self.safety.max_gap_s:g} s: the clock jumped or the loop stalled)",
+            )
+        fault = _fault(obs)
+        if fault is not None:
+            if self._t_last is None:  # nothing to hold yet: stand still and wait
+                return Command(t, 0.0, 0.0, f"waiting: {fault}")
+            since = t - self._t_last
+            if since <= self.safety.hold_s:
+                last = self._last
+                return Command(t, last.v, last.omega, f"holding: {fault}")
+            return self._halt(t, f"{fault}, for {since:.3g} s")
+        self._u_exec = np.asarray(odometry, dtype=float)
+        assert obs is not None
+        if self._reserve is not None:
+            self._reserve(self.k)
+        try:
+            u = self._step(self.k, t, obs)
+        except (DegenerateGeometryError, TrackingLostError) as exc:
+            return self._halt(t, str(exc), exc)
+        self.k += 1
+        self._t_last = t
+        self._last = Command(t, float(u[0]), float(u[1]))
+        return self._last
+
+    def finish(self, odometry: NDArray[np.float64]) -> tuple | None:
+        """The PB filter's belief predicted over the last executed command.
+
+        Parameters
+        ----------
+        odometry : ndarray, shape (2,)
+            The command executed over the last period (m/s, rad/s).
+
+        Returns
+        -------
+        tuple or None
+            ``(mean, covariance)`` of the PB filter; None for IB.
+        """
+        if self.belief is None:
+            return None
+        self._u_exec = np.asarray(odometry, dtype=float)
+        return self.belief(True)
+
+    def _halt(self, t: float, why: str, exc: Exception | None = None) -> Command:
+        self._stop = Command(t, 0.0, 0.0, f"stopped: {why}", True, exc)
+        return self._stop
+
+
+def _fault(obs: Observation | None) -> str | None:
+    """Why an observation cannot be used (one line), or None."""
+    if obs is None:
+        return "frame missing"
+    if isinstance(obs, Image):
+        im = obs.image
+        ok = isinstance(im, np.ndarray) and im.dtype == np.uint8
+        if not ok or im.ndim not in (2, 3) or im.size == 0:
+            return "undecodable image (expected a non-empty uint8 grey or BGR array)"
+        return None
+    arrays: tuple[NDArray[np.float64], ...]
+    if isinstance(obs, Bearings):
+        arrays = (obs.theta2,)
+    elif isinstance(obs, Triplets):
+        arrays = (obs.theta1, obs.theta2, obs.theta3)
+    elif isinstance(obs, Tensor):
+        return None
+    else:
+        return f"unknown observation {type(obs).__name__}"
+    if any(a.ndim != 1 for a in arrays) or len({a.shape for a in arrays}) != 1:
+        return "bearings of unequal or wrong shape (expected 1-D arrays of one length)"
+    if not all(np.isfinite(a).all() for a in arrays):
+        return "bearings not finite"
+    return None

@@ -1,0 +1,56 @@
+"""What the runtime controller observes of the current view, one per control step.
+
+:class:`~tt1d_ctrl.runtime.controller.RuntimeController` takes one of these with
+each timestamped step: the current view's bearings against fixed views 1 and 3
+(:class:`Bearings`), bearing triplets of matched points (:class:`Triplets`), a camera
+image it tracks itself (:class:`Image`), or, in simulation analysis only, the exact
+tensor (:class:`Tensor`). ``None`` is a missing frame.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from tt1d_ctrl.runtime.meter import TensorMeasurement
+
+__all__ = ["Bearings", "Image", "Observation", "Tensor", "Triplets"]
+
+
+@dataclass(frozen=True, slots=True)
+class Bearings:
+    """The current view's bearings (rad), shape (n,), in the order of views 1 and 3.
+
+    For a sensor that sees every landmark of the fixed views in every frame.
+    """
+
+    theta2: NDArray[np.float64]
+
+
+@dataclass(frozen=True, slots=True)
+class Triplets:
+    """Bearings (rad) of matched points in views 1, 2 (current) and 3, each (m,)."""
+
+    theta1: NDArray[np.float64]
+    theta2: NDArray[np.float64]
+    theta3: NDArray[np.float64]
+
+
+@dataclass(frozen=True, slots=True)
+class Image:
+    """A camera image of the current view (uint8, grey (h, w) or BGR (h, w, 3))."""
+
+    image: NDArray[np.uint8]
+
+
+@dataclass(frozen=True, slots=True)
+class Tensor:
+    """An exact tensor measurement (simulation analysis: ``sensor.mode = analytic``)."""
+
+    measurement: TensorMeasurement
+
+
+#: Any one observation.
+Observation = Bearings | Triplets | Image | Tensor
