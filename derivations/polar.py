@@ -99,11 +99,11 @@ def verify() -> dict[str, str]:
         [r_dot, gamma_dot, gamma_dot - w]
     )
     check(moved - xdot, "polar kinematics: r' = -v cos a, gamma' = v sin a / r")
-    # The Lyapunov identity, with v = c rho cos(alpha) (c = k_v / max(rho, rho_s)).
-    law_v = c * rho * sp.cos(alpha)
-    law_w = k_alpha * alpha + c / L * sp.cos(alpha) * sp.sin(alpha) / alpha * (
-        alpha + h_gain * gamma
-    )
+    # The Lyapunov identity, for the generated law itself: c = k_v / max(rho, rho_s)
+    # (a positive symbol; the max is where the speed saturates) and sinc written out.
+    law = polar_law().subs(sp.Max(rho, rho_s), k_v / c)
+    law = law.replace(sp.sinc, lambda z: sp.sin(z) / z)
+    law_v, law_w = law
     rates = {
         "rho": -law_v * sp.cos(alpha) / rho1,
         "gamma": law_v * sp.sin(alpha) / (rho * rho1),

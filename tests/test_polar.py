@@ -73,21 +73,40 @@ def test_polar_paper_start_precision(paper_start):
         assert res.summary["envelope_position_m"] < 0.02
 
 
-def test_polar_lyapunov_verdict_passes_and_fails_for_its_reason(paper_start):
+def test_polar_verdicts_pass_and_fail_for_their_reasons(paper_start):
     good = RunRecord.from_result(simulate(paper_start))
-    (v,), _, series = polar_stability(good)
-    assert v.passed, v.numbers
-    assert v.numbers["margin"] > 2.0  # 2.5 - 0.83 |1/1.46 - 1/1.5|
-    assert (
-        np.nanmax(series["polar_V"])
-        <= series["polar_V"][np.flatnonzero(np.isfinite(series["polar_V"]))[0]] * 1.05
-    )
+    (cond, lyap), _, series = polar_stability(good)
+    assert cond.passed and lyap.passed, (cond.numbers, lyap.numbers)
+    assert cond.numbers["margin"] > 2.0  # 2.5 - 0.83 |1/1.46 - 1/1.5|
+    V = series["polar_V"]
+    assert np.nanmax(V) <= V[np.flatnonzero(np.isfinite(V))[0]] * 1.05
     # A stand-in L of 0.1 m for |C1| = 1.46 m: (k_v / rho_s) |1/1.46 - 10| = 7.8 >
-    # k_alpha, so the condition no longer guarantees V' <= 0 and the verdict fails.
+    # k_alpha: the condition no longer guarantees V' <= 0 (the run itself converges).
     bad = RunRecord.from_result(simulate(paper_start.with_overrides(ib__polar_L=0.1)))
-    (v,), _, _ = polar_stability(bad)
-    assert not v.passed and v.numbers["margin"] < 0
-    assert "condition fails" in v.detail
+    (cond, _), _, _ = polar_stability(bad)
+    assert not cond.passed and cond.numbers["margin"] < 0
+    assert "condition fails" in cond.detail
+    # The camera 0.2 m ahead of the axle, which the law does not model (the proof
+    # assumes ell = 0): the condition holds, V does not fall as designed (measured
+    # V_end / V_start 0.30 > 0.1).
+    off = RunRecord.from_result(simulate(paper_start.with_overrides(robot__ell=0.2)))
+    (cond, lyap), _, _ = polar_stability(off)
+    assert cond.passed and not lyap.passed
+    assert lyap.numbers["V_end_over_start"] > 0.1
+
+
+@pytest.mark.parametrize("heading_deg", [135.0, 180.0, -150.0])
+def test_polar_law_from_headings_beyond_the_representative(heading_deg):
+    """Camera 1's heading beyond ±90 deg: cheirality turns the representative round
+    (measured: all three within 1 cm; the analytic sensor, without bearings, cannot)."""
+    sc = load_scenario("sims/basin_ib.toml").with_overrides(
+        robot__x0=(-0.55, -1.35, math.radians(heading_deg))
+    )
+    res = simulate(sc)
+    assert res.summary["converged"], res.summary["envelope_position_m"]
+    assert abs(
+        float(wrap_angle(math.radians(res.events["phi1_deg"] - heading_deg)))
+    ) < (math.radians(3.0))
 
 
 def test_outcomes_name_the_cause():
@@ -128,7 +147,7 @@ def basin():
 def test_basin_of_the_polar_law_reaches_the_goal(basin):
     s = basin["polar"]
     assert s["runs"] == 27
-    assert s["success_rate"] >= 0.99, s["failures"]
+    assert s["success_rate"] == 1.0, s["failures"]  # 27 of 27: >= 99 % of 27
     assert s["outcomes"]["T121 crossed zero"] == 0
     assert all(r["rerun"].startswith("tt1d simulate") for r in s["results"])
 
@@ -138,7 +157,7 @@ def test_polar_law_brings_the_wide_box_in():
 
     x in [-1.5, 1.5] m, y in [-2.5, -1] m, phi in [-90, 90] deg, noise 0-0.5 deg,
     25 s, package defaults. Measured: 200 of these 200 (seeds 0-199), 997 of 1000 on
-    seeds 1000-1999 (996 in 20 s); the sliding-mode law with its settling 36.5 %.
+    seeds 1000-1999 (996 in 20 s); the sliding-mode law with its settling 36.1 % (20 s).
     """
     sc = load_scenario("sims/basin_ib.toml")
     spec = SweepSpec(

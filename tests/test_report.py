@@ -255,6 +255,7 @@ def test_report_of_the_polar_law_shows_its_basin(tmp_path):
     data = json.loads((out / "analysis.json").read_text())
     assert {v["key"] for v in data["verdicts"]} == {
         "run.regulation",
+        "ib.polar_condition",
         "ib.polar_lyapunov",
         "counterexample.E2",
     }

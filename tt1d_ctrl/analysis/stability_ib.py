@@ -121,7 +121,8 @@ def ib_stability(
     -------
     verdicts : list of Verdict
         ``ib.reaching``, ``ib.lyapunov``, ``ib.commutation``, ``ib.orientation_decay``
-        (the polar law, ``ib.law = "polar"``: ``ib.polar_lyapunov`` of
+        (the polar law, ``ib.law = "polar"``: ``ib.polar_condition`` and
+        ``ib.polar_lyapunov`` of
         :mod:`tt1d_ctrl.analysis.stability_polar`).
     details : dict
         JSON-ready figures (band, noise, fit).

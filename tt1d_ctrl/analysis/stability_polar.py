@@ -2,10 +2,11 @@
 
 The law's Lyapunov function ``V = rho^2/2 + alpha^2/2 + h (|C1|/L) gamma^2/2``
 decreases whenever ``k_alpha > (k_v / rho_s) |1/|C1| - 1/L|`` (proven in
-``derivations/polar.py``). The verdict reads the run: the condition with the run's
-true ``|C1|`` (camera 1's distance to the target, which the law does not know), and
-``V`` evaluated on the true path (generated ``ib_polar_lyapunov``) over the steps of
-the polar law.
+``derivations/polar.py``, for the camera on the axle, ``ell = 0``, and commands within
+the robot's limits). Two verdicts read the run: ``ib.polar_condition``, the condition
+with the run's true ``|C1|`` (camera 1's distance to the target, which the law does
+not know); ``ib.polar_lyapunov``, ``V`` evaluated on the true path (generated
+``ib_polar_lyapunov``) over the steps of the polar law.
 """
 
 from __future__ import annotations
@@ -29,7 +30,7 @@ V_END = 0.1
 
 
 def polar_stability(rec: RunRecord) -> tuple[list[Verdict], dict[str, Any], dict]:
-    """``ib.polar_lyapunov``: the stability condition and V along the true path.
+    """``ib.polar_condition`` and ``ib.polar_lyapunov``: the condition, and V.
 
     Parameters
     ----------
@@ -39,9 +40,10 @@ def polar_stability(rec: RunRecord) -> tuple[list[Verdict], dict[str, Any], dict
     Returns
     -------
     verdicts : list of Verdict
-        ``[ib.polar_lyapunov]``.
+        ``[ib.polar_condition, ib.polar_lyapunov]``: the sufficient condition with
+        the true ``|C1|``; ``V`` on the true path.
     details : dict
-        The condition's numbers.
+        The numbers of both.
     series : dict
         ``polar_law`` True, ``polar_true`` (n, 3) true (rho, alpha, gamma) and
         ``polar_V`` (n,) V on the true path (nan outside the polar law's steps).
@@ -64,39 +66,48 @@ def polar_stability(rec: RunRecord) -> tuple[list[Verdict], dict[str, Any], dict
         end = float(V[steps[-1]] / v0) if v0 > 0 else 0.0
     else:
         v0 = growth = end = math.nan
-    ok = bool(steps.size) and margin > 0 and growth <= V_GROWTH and end <= V_END
+    cond = Verdict(
+        "ib.polar_condition",
+        "Polar law: the stability condition of theory §13 for this run",
+        margin > 0,
+        f"k_alpha > (k_v/rho_s)|1/|C1| - 1/L| with the run's true |C1| = {rho1:.3g} m "
+        "(sufficient for V' <= 0 with ell = 0 and unsaturated commands)",
+        {
+            "C1_distance_m": rho1,
+            "k_alpha": p.polar_k_alpha,
+            "condition_bound": bound,
+            "margin": margin,
+        },
+        "the gains guarantee V' <= 0 at this distance"
+        if margin > 0
+        else "the condition fails: with this |C1| the stand-in L is too far from it "
+        "for k_alpha, so V' <= 0 is no longer guaranteed (the run may still converge)",
+    )
+    ok = bool(steps.size) and growth <= V_GROWTH and end <= V_END
     numbers = {
-        "C1_distance_m": rho1,
-        "k_alpha": p.polar_k_alpha,
-        "condition_bound": bound,
-        "margin": margin,
         "polar_steps": int(steps.size),
         "V_start": v0,
         "V_growth": growth,
         "V_end_over_start": end,
     }
     if ok:
-        why = (
-            "V never rose above its start by more than the allowance and fell below it"
-        )
+        why = "V never rose above its start beyond the allowance, and fell below it"
     elif not steps.size:
         why = "the polar law never ran"
-    elif margin <= 0:
-        why = (
-            "the condition fails: with this |C1| the stand-in L is too far from it "
-            "for k_alpha (V' may be positive)"
-        )
     else:
-        why = "V grew or did not fall along the true path: the law did not converge"
-    verdict = Verdict(
+        why = (
+            "V grew or did not fall along the true path: the law did not converge "
+            "as designed (an offset ell or saturated commands break the proof's "
+            "assumptions)"
+        )
+    lyap = Verdict(
         "ib.polar_lyapunov",
-        "Polar law: stability condition and V decreasing (theory §13)",
+        "Polar law: V decreasing along the true path (theory §13)",
         ok,
-        f"k_alpha > (k_v/rho_s)|1/|C1| - 1/L| with the true |C1| = {rho1:.3g} m, and "
         f"on the true path V stays within {V_GROWTH:.0%} of its start and ends the "
         f"polar law below {V_END:.0%} of it",
         numbers,
         why,
     )
     series = {"polar_law": True, "polar_true": state, "polar_V": V_run}
-    return [verdict], numbers, series
+    return [cond, lyap], {**cond.numbers, **numbers}, series

@@ -15,6 +15,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 from tt1d_ctrl.campaigns.campaign import SweepSpec, grid_size, plan_runs, run_campaign
@@ -94,6 +95,12 @@ def basin_campaigns(
             extra += f" --set ib.law={law}"
         results = run_campaign(one, planned, workers=cfg.workers, progress=progress)
         summary = summarize_campaign(results, cfg.scenario_path, tol, extra=extra)
+        if law is not None:  # each law's reruns in their own folders
+            stem = Path(cfg.scenario_path).stem
+            for r in summary["results"]:
+                r["rerun"] = r["rerun"].replace(
+                    f"--out runs/{stem}_seed", f"--out runs/{stem}_{law}_seed"
+                )
         keep = ("x0_m_m_deg", "seed", "outcome", "rerun", "envelope_position_m",
                 "envelope_orientation_deg")  # fmt: skip
         out.append(

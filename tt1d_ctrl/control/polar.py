@@ -126,6 +126,11 @@ class PolarController:
         self._t1: tuple[float, float] | None = None  # t1's direction when settling
         self._recent: list[tuple[float, float]] = []
 
+    @property
+    def phi1(self) -> float | None:
+        """Camera 1's heading (rad) the law used last (with cheirality's turn)."""
+        return self._phi1
+
     def rotate(self, omega: float) -> None:
         """Add one period of the executed angular velocity to the rotation.
 
@@ -213,8 +218,9 @@ class PolarController:
         t : float
             Time since the run's start (s).
         phi1 : float
-            Camera 1's heading (rad), in ``[-pi/2, pi/2)`` (plus the flip that
-            :meth:`vote` decided).
+            Camera 1's heading (rad), the representative in ``[-pi/2, pi/2)``
+            (turned by ``pi`` when :meth:`start`'s cheirality vote said so, and kept
+            on its branch as the estimate is refined).
         determined : bool
             Whether the tensor of this step (given to :meth:`track`) is determined.
 

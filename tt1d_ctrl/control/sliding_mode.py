@@ -77,7 +77,8 @@ class IBParams:
     the target); it settles the last centimetres below ``polar_end`` (or an
     undetermined tensor below ``polar_end_undetermined``) with ``k_v sat(q /
     polar_layer)``, ``lambda_omega`` and ``step2_median``; it closes the loop after
-    ``polar_min_tensors`` determined tensors of the straight bootstrap.
+    ``polar_min_tensors`` (5 to 40) determined tensors of the straight bootstrap, and
+    gives up if that has not happened by ``tau``.
     """
 
     rate: float = field(default=10.0, metadata=key("control_rate_hz", "Hz", gt=0))
@@ -137,7 +138,8 @@ class IBParams:
     )
     polar_layer: float = field(default=0.02, metadata=key("polar_layer", None, gt=0))
     polar_min_tensors: int = field(
-        default=10, metadata=key("polar_min_tensors", None, integer=True, ge=5)
+        default=10,
+        metadata=key("polar_min_tensors", None, integer=True, ge=5, lt=41),
     )
 
     def __post_init__(self) -> None:

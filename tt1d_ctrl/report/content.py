@@ -156,15 +156,18 @@ def basin_blocks(a: Analysis) -> list[Block]:
         A text (the grid, the sensor, where the rerun commands are) and the table of
         outcomes; nothing without a basin.
     """
+    from tt1d_ctrl.campaigns.basin import BASIN_BOX
     from tt1d_ctrl.campaigns.summary import CAUSES
 
     rows = a.details.get("basin")
     if not rows:
         return []
+    (x0, x1), (y0, y1), (h0, h1) = (BASIN_BOX[k] for k in ("x_m", "y_m", "phi_deg"))
     text = Text(
-        f"{rows[0]['runs']} starts on a grid (x in [-1.5, 1.5] m, y in [-2.5, -1] m, "
-        f"five headings in [-90, 90] deg), ideal sensor, {rows[0]['duration_s']:g} s "
-        "each, judged like the run (the envelope over the last second). "
+        f"{rows[0]['runs']} starts on a grid (x in [{x0:g}, {x1:g}] m, y in [{y0:g}, "
+        f"{y1:g}] m, headings in [{h0:g}, {h1:g}] deg), ideal sensor, "
+        f"{rows[0]['duration_s']:g} s each, judged like the run (the envelope over "
+        "the last second). "
         "`analysis.json` keeps each start's outcome and the `tt1d simulate` command "
         "that reruns it."
     )

@@ -351,8 +351,8 @@ def fig_polar(a: Analysis) -> Figure:
         for i, (est, tru, name, scale) in enumerate(curves):
             ax.plot(t[run], scale * est[run], ".", ms=3, color=COLORS[f"ch{i + 1}"],
                     label=f"{name} from the tensor")  # fmt: skip
-            ax.plot(t[run], scale * tru[run], color=COLORS["true"], lw=0.8,
-                    alpha=0.7, label="true value" if i == 0 else None)  # fmt: skip
+            ax.plot(t[run], scale * tru[run], color=COLORS[f"ch{i + 1}"], lw=0.9,
+                    alpha=0.6, label=f"{name} true")  # fmt: skip
         ax.set_ylabel(unit)
         ax.grid(alpha=0.3)
         add_legend(ax, loc="best")

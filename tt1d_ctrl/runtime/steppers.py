@@ -130,8 +130,9 @@ def _ib_polar_stepper(
             ctrl.start(heading.value)
             res.events["loop_closed_s"] = t
         assert heading.value is not None
-        res.events["phi1_deg"] = math.degrees(heading.value)
         u, st = ctrl(t, heading.value, m.determined)
+        assert ctrl.phi1 is not None
+        res.events["phi1_deg"] = math.degrees(ctrl.phi1)  # the heading the law used
         res.outputs[k], res.refs[k] = (st.rho, st.alpha), nan2
         res.s[k], res.det[k], res.phase[k] = (st.phi2, st.gamma), np.nan, st.phase
         res.events["step2_start_s"] = ctrl.settle_time

@@ -192,6 +192,12 @@ def validate(sc: Scenario) -> Scenario:
             "pb: the start (pb.prior_pose, or robot.x0) has y = 0, abeam of the "
             "target: the reference path x = x0 (y / y0)^p needs y0 != 0"
         )
+    if sc.scheme == "ib" and sc.ib.law == "polar" and sc.scene.camera1 != "initial":
+        raise ValueError(
+            "ib.law = 'polar' needs scene.camera1 = 'initial' (it resolves the "
+            "tensor's sign and camera 2's heading from the straight start at camera 1, "
+            "theory §13); use ib.law = 'sliding_mode' with a stated camera 1"
+        )
     if sc.scene.camera1 == "pose" and sc.scene.camera1_pose is None:
         raise ValueError(
             "scene.camera1 = 'pose' needs scene.camera1_pose = [x_m, y_m, phi_deg]"
