@@ -22,6 +22,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "simulate": ("simulate", "run a closed-loop scenario and write its results"),
     "sweep": ("sweep", "run a Monte Carlo campaign over a scenario's [sweep] table"),
     "report": ("report", "build the report (verdicts, figures) of a run or scenario"),
+    "replay": ("replay", "run the controller over a recorded ROS bag"),
     "bench": ("bench", "time the per-step control path and closed loops"),
 }
 

@@ -70,6 +70,14 @@ def add_parser(sub: argparse._SubParsersAction, name: str, help_text: str) -> No
         metavar="FILE",
         help="write them as a video (.webm plays in browsers; .mp4/.avi)",
     )
+    p.add_argument(
+        "--bag",
+        type=Path,
+        metavar="FILE.mcap",
+        help="also write the run as a ROS 2 bag (MCAP): camera images (or bearings), "
+        "/cmd_vel, /odom, the true pose, /tf, the estimated tensor and state "
+        "(needs the [ros] extra)",
+    )
     p.add_argument("--duration", type=float, help="simulated time (s)")
     p.add_argument(
         "--set",
@@ -163,6 +171,14 @@ def run(args: argparse.Namespace) -> int:
         from tt1d_ctrl.sim.rendered_sensor import check_video
 
         check_video(args.video)
+    if args.bag is not None:  # refused before anything runs
+        from tt1d_ctrl.bags.messages import typestore
+
+        if args.bag.suffix != ".mcap":
+            raise ValueError(f"--bag {args.bag}: expected a .mcap file")
+        if args.bag.exists() and not args.force:
+            raise ValueError(f"--bag {args.bag} exists; pass --force to overwrite")
+        typestore()
     prepare_out(args.out, args.force)
     _warn_outside_design(sc)
     writer = None
@@ -177,13 +193,29 @@ def run(args: argparse.Namespace) -> int:
     from tt1d_ctrl.sim.simulation import simulate
 
     progress, close = step_progress(f"{sc.scheme} closed loop", args.quiet)
+    seen: list = []
+    refs: dict = {}
     try:
-        res = simulate(sc, progress=progress, frames=writer)
+        res = simulate(
+            sc,
+            progress=progress,
+            frames=writer,
+            observations=None if args.bag is None else lambda k, obs: seen.append(obs),
+            references=None if args.bag is None else refs.update,
+        )
     finally:
         close()
         if writer is not None:
             writer.close()
     write_run(res, args.out)
+    if args.bag is not None:
+        from tt1d_ctrl.bags.writer import write_run_bag
+        from tt1d_ctrl.vision.camera_params import make_camera
+
+        camera = make_camera(sc.camera) if sc.camera.mode == "rendered" else None
+        write_run_bag(
+            res, args.bag, seen, camera=camera, references=refs, force=args.force
+        )
     if res.stopped is not None:
         print(f"tt1d simulate: {res.stopped}; wrote {args.out}/", file=sys.stderr)
         return 1

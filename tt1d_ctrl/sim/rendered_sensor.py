@@ -112,6 +112,10 @@ class RenderedSensor:
         if start is not None and not np.allclose(start, c1, rtol=0, atol=1e-9):
             fs = self.renderer.render(np.asarray(start, dtype=float))
         self.renderer.frames_rendered = 0  # the occluder's clock starts at step 0
+        #: The reference images the tracker was made from (for a bag of the run).
+        self.references = {"target": f3.image, "initial": f1.image}
+        if fs is not None:
+            self.references["start"] = fs.image
         rng = np.random.default_rng([seed, 3])
         self.tracker = FeatureTracker(
             known_camera(camera),  # bearings from the centre the robot knows

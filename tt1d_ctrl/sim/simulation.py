@@ -29,6 +29,7 @@ from tt1d_ctrl.filters.augmented_ekf import AugmentedEKF
 from tt1d_ctrl.filters.ekf import FilterParams, TensorEKF
 from tt1d_ctrl.filters.fused_ekf import FusedEKF
 from tt1d_ctrl.runtime.controller import RuntimeController, SafetyParams
+from tt1d_ctrl.runtime.observation import Observation
 
 # The "x as x" imports re-export names that lived here before the split.
 from tt1d_ctrl.sim.measure import Measure
@@ -47,6 +48,8 @@ def simulate(
     progress: Callable[[int, int], None] | None = None,
     frames: Callable[[int, NDArray[np.uint8]], None] | None = None,
     fused: bool = True,
+    observations: Callable[[int, Observation], None] | None = None,
+    references: Callable[[dict[str, NDArray[np.uint8]]], None] | None = None,
 ) -> SimulationResult:
     """Run the closed loop of a scenario.
 
@@ -65,6 +68,14 @@ def simulate(
         "ekf_fused"`` with the ideal sensor seeing every landmark (default True).
         False runs the step object by object; the results agree to round-off
         (tested).
+    observations : callable, optional
+        Called as ``observations(step, obs)`` with each observation the controller
+        is given (bearings, triplets, a rendered image, or the exact tensor), e.g. to
+        record the run as a ROS 2 bag (:mod:`tt1d_ctrl.bags`).
+    references : callable, optional
+        With rendered images: called once with the reference images the tracker is
+        made from (``"target"``, ``"initial"`` and, when camera 1 is not the start,
+        ``"start"``; grey uint8).
 
     Returns
     -------
@@ -77,6 +88,8 @@ def simulate(
     robot = Robot(sc.robot, rng)
     camera1 = sc.camera1()
     measure = Measure(sc, camera1, rng, period, frames)
+    if references is not None and hasattr(measure.sensor, "references"):
+        references(measure.sensor.references)
     res = allocate(sc, n)
     res.x[0] = robot.x
     ell = sc.robot.ell_model  # the offset the law and the filter assume
@@ -103,7 +116,10 @@ def simulate(
     P_hat = np.zeros((n + 1, 3, 3) if belief is not None else (0, 3, 3))
     for k in range(n):
         t = k * period
-        cmd = ctrl.step(t, measure(robot.x), robot.u_nominal)
+        obs = measure(robot.x)
+        if observations is not None:
+            observations(k, obs)
+        cmd = ctrl.step(t, obs, robot.u_nominal)
         measure.after_step()
         if cmd.stopped:
             # A stop, not a crash: the loop cannot go on without driving on garbage.

@@ -1,0 +1,198 @@
+"""ROS 2 bags: a simulated run out (tt1d simulate --bag) and back in (tt1d replay)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from rosbags.highlevel import AnyReader  # the [ros] extra, which [test] includes
+
+from tt1d_ctrl.cli.main import main
+
+SIMS = Path(__file__).resolve().parent.parent / "sims"
+
+
+def _topics(bag: Path) -> dict[str, tuple[str, int]]:
+    with AnyReader([bag]) as r:
+        return {c.topic: (c.msgtype, c.msgcount) for c in r.connections}
+
+
+@pytest.fixture(scope="module")
+def rendered(tmp_path_factory):
+    """A 3 s rendered IB run (30 frames) with its bag."""
+    base = tmp_path_factory.mktemp("bags")
+    bag = base / "ib.mcap"
+    args = ["simulate", str(SIMS / "paper_ib_rendered.toml"), "--duration", "3"]
+    assert main([*args, "--out", str(base / "run"), "--bag", str(bag), "--quiet"]) == 0
+    return base, bag
+
+
+def test_the_bag_holds_every_topic(rendered):
+    base, bag = rendered
+    topics = _topics(bag)
+    steps = 30
+    expected = {
+        "/camera/image_raw": ("sensor_msgs/msg/Image", steps),
+        "/camera/camera_info": ("sensor_msgs/msg/CameraInfo", steps),
+        "/cmd_vel": ("geometry_msgs/msg/TwistStamped", steps),
+        "/odom": ("nav_msgs/msg/Odometry", steps + 1),
+        "/tt1d/true_pose": ("geometry_msgs/msg/PoseStamped", steps + 1),
+        "/tf": ("tf2_msgs/msg/TFMessage", steps + 1),
+        "/tf_static": ("tf2_msgs/msg/TFMessage", 1),
+        "/tt1d/tensor": ("std_msgs/msg/Float64MultiArray", steps),
+        "/tt1d/outputs": ("std_msgs/msg/Float64MultiArray", steps),
+        "/tt1d/scenario": ("std_msgs/msg/String", 1),
+        "/tt1d/reference/target": ("sensor_msgs/msg/Image", 1),
+        "/tt1d/reference/initial": ("sensor_msgs/msg/Image", 1),
+    }
+    assert topics == expected
+    u = np.load(base / "run" / "arrays.npz")["u"]
+    x = np.load(base / "run" / "arrays.npz")["x"]
+    with AnyReader([bag]) as r:
+        conns = {c.topic: c for c in r.connections}
+        cmds = [r.deserialize(raw, c.msgtype) for c, _, raw in
+                r.messages(connections=[conns["/cmd_vel"]])]  # fmt: skip
+        poses = [r.deserialize(raw, c.msgtype) for c, _, raw in
+                 r.messages(connections=[conns["/tt1d/true_pose"]])]  # fmt: skip
+        info = next(
+            r.deserialize(raw, c.msgtype)
+            for c, _, raw in r.messages(connections=[conns["/camera/camera_info"]])
+        )
+    np.testing.assert_array_equal([[m.twist.linear.x, m.twist.angular.z]
+                                   for m in cmds], u)  # fmt: skip
+    # the package's heading phi (CCW from +y) is ROS yaw phi + pi/2 (x forward)
+    yaw = [2 * np.arctan2(m.pose.orientation.z, m.pose.orientation.w) for m in poses]
+    np.testing.assert_allclose(np.unwrap(yaw) - np.pi / 2, np.unwrap(x[:, 2]),
+                               atol=1e-12)  # fmt: skip
+    assert info.distortion_model == "omnidir_mei" and len(info.d) == 5
+
+
+def test_a_replayed_rendered_run_gives_the_simulated_commands(rendered, tmp_path):
+    base, bag = rendered
+    out = tmp_path / "replay"
+    assert main(["replay", str(bag), "--out", str(out)]) == 0
+    rows = np.genfromtxt(out / "commands.csv", delimiter=",", names=True, dtype=None,
+                         encoding=None)  # fmt: skip
+    u = np.load(base / "run" / "arrays.npz")["u"]
+    v = np.clip(rows["v_mps"], -0.5, 0.5)  # the robot's limits (paper_ib_rendered)
+    w = np.clip(rows["omega_radps"], -1.0, 1.0)
+    np.testing.assert_allclose(np.column_stack((v, w)), u, atol=1e-9)
+    assert set(rows["status"]) == {"ok"}
+    assert {p.name for p in out.iterdir()} == {
+        "commands.csv", "tensor.csv", "replay.mcap", "report.md"}  # fmt: skip
+    assert _topics(out / "replay.mcap")["/cmd_vel"] == (
+        "geometry_msgs/msg/TwistStamped", 30)  # fmt: skip
+    assert "max 0 m/s" in (out / "report.md").read_text()
+
+
+def test_a_pb_run_with_the_ideal_sensor_carries_bearings_and_the_estimate(tmp_path):
+    bag = tmp_path / "pb.mcap"
+    args = ["simulate", str(SIMS / "paper_pb.toml"), "--duration", "5"]
+    assert main([*args, "--out", str(tmp_path / "run"), "--bag", str(bag)]) == 0
+    topics = _topics(bag)
+    assert topics["/tt1d/bearings"] == ("std_msgs/msg/Float64MultiArray", 10)
+    assert topics["/tt1d/estimate"] == (
+        "geometry_msgs/msg/PoseWithCovarianceStamped",
+        11,
+    )
+    assert "/camera/image_raw" not in topics
+    with AnyReader([bag]) as r:
+        (c,) = [c for c in r.connections if c.topic == "/tt1d/scenario"]
+        ((_, _, raw),) = list(r.messages(connections=[c]))
+        assert json.loads(r.deserialize(raw, c.msgtype).data)["scheme"] == "pb"
+
+
+def _write_bag(path: Path, encoding: str) -> None:
+    from rosbags.rosbag2 import StoragePlugin, Writer
+
+    from tt1d_ctrl.bags import messages as msg
+
+    ts = msg.typestore()
+    with Writer(path, version=9, storage_plugin=StoragePlugin.MCAP) as w:
+        img = msg.image(ts, 0.0, np.zeros((4, 4), np.uint8))
+        img.encoding = encoding
+        c = w.add_connection("/camera/image_raw", msg.TYPES["image"], typestore=ts)
+        w.write(c, 0, ts.serialize_cdr(img, msg.TYPES["image"]))
+        o = w.add_connection("/odom", msg.TYPES["odom"], typestore=ts)
+        w.write(o, 0, ts.serialize_cdr(msg.odometry(ts, 0.0, np.zeros(3), 0, 0),
+                                       msg.TYPES["odom"]))  # fmt: skip
+        ref = w.add_connection(
+            "/tt1d/reference/target", msg.TYPES["image"], typestore=ts
+        )
+        w.write(ref, 0, ts.serialize_cdr(img, msg.TYPES["image"]))
+
+
+def test_bad_bags_are_refused_in_one_line(rendered, tmp_path, capsys):
+    _, bag = rendered
+    truncated = tmp_path / "cut.mcap"
+    truncated.write_bytes(bag.read_bytes()[:200_000])
+    float_images = tmp_path / "float"
+    _write_bag(float_images, "32FC1")
+    cases = [
+        ([str(tmp_path / "missing.mcap")], "no such bag"),
+        ([str(truncated)], "cannot read the bag"),
+        ([str(bag), "--image-topic", "/nope"], "no topic /nope (--image-topic)"),
+        ([str(bag), "--odom-topic", "/nope"], "no topic /nope (--odom-topic)"),
+        ([str(float_images)], "image encoding '32FC1' is not supported"),
+    ]
+    for args, says in cases:
+        out = tmp_path / "out"
+        assert main(["replay", *args, "--out", str(out)]) == 2, args
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and says in err[0], (args, err)
+        assert not out.exists()  # nothing half-written
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".out.")]
+
+
+def test_simulate_refuses_a_bag_it_cannot_write_before_running(tmp_path, capsys):
+    sim = ["simulate", str(SIMS / "paper_ib.toml"), "--out", str(tmp_path / "r")]
+    assert main([*sim, "--bag", str(tmp_path / "run.bag")]) == 2
+    assert "expected a .mcap file" in capsys.readouterr().err
+    existing = tmp_path / "old.mcap"
+    existing.write_bytes(b"mine")
+    assert main([*sim, "--bag", str(existing)]) == 2
+    assert "pass --force" in capsys.readouterr().err
+    assert existing.read_bytes() == b"mine" and not (tmp_path / "r").exists()
+
+
+def test_compressed_images_replay_the_same(rendered, tmp_path):
+    """The same run with its images PNG-compressed (sensor_msgs/CompressedImage, as
+    image_transport records them), the scenario given as a file: the same commands."""
+    import cv2
+    from rosbags.rosbag2 import StoragePlugin, Writer
+
+    from tt1d_ctrl.bags import messages as msg
+
+    base, bag = rendered
+    ts = msg.typestore()
+    out_bag = tmp_path / "compressed"
+    with (
+        AnyReader([bag]) as r,
+        Writer(out_bag, version=9, storage_plugin=StoragePlugin.MCAP) as w,
+    ):
+        conns: dict = {}
+        for c, t, raw in r.messages():
+            m = r.deserialize(raw, c.msgtype)
+            topic, kind = c.topic, c.msgtype
+            if topic == "/camera/image_raw":
+                img = np.asarray(m.data, np.uint8).reshape(m.height, m.width)
+                ok, png = cv2.imencode(".png", img)
+                assert ok
+                kind = "sensor_msgs/msg/CompressedImage"
+                topic = "/camera/image_raw/compressed"
+                m = ts.types[kind](header=m.header, format="png", data=png.ravel())
+            if topic == "/tt1d/scenario":
+                continue  # the scenario comes from the file
+            if topic not in conns:
+                conns[topic] = w.add_connection(topic, kind, typestore=ts)
+            w.write(conns[topic], t, ts.serialize_cdr(m, kind))
+    out = tmp_path / "replay"
+    args = ["replay", str(out_bag), "--image-topic", "/camera/image_raw/compressed"]
+    scenario = ["--scenario", str(SIMS / "paper_ib_rendered.toml")]
+    assert main([*args, *scenario, "--out", str(out)]) == 0
+    ours = np.genfromtxt(out / "commands.csv", delimiter=",", names=True,
+                         dtype=None, encoding=None)  # fmt: skip
+    u = np.load(base / "run" / "arrays.npz")["u"]
+    np.testing.assert_allclose(np.clip(ours["v_mps"], -0.5, 0.5), u[:, 0], atol=1e-9)

@@ -1,0 +1,451 @@
+"""The runtime controller over a recorded bag: what it would have sent.
+
+:func:`replay_bag` reads a ROS 1 or ROS 2 bag (sqlite3 or MCAP) with ``rosbags``, steps
+a :class:`~tt1d_ctrl.runtime.controller.RuntimeController` on every camera image
+(raw or compressed) with the odometry the robot reported before it, and returns the
+commands, the estimated tensor and, for PB, pose at each image. What the controller
+needs beyond the images comes, in this order, from the options, else from the bag:
+
+* the scheme, its law and the tracker's settings: ``scenario`` (a TOML file), else the
+  bag's ``/tt1d/scenario`` (written by ``tt1d simulate --bag``), else the package's
+  defaults (the image-based polar law; a PB replay needs the scenario's prior);
+* the camera: ``camera`` (a ``cv2.omnidir`` calibration file), else the scenario's
+  camera when the bag carries one, else the bag's ``CameraInfo``;
+* the reference images: the bag's ``/tt1d/reference/target`` and ``initial`` (else
+  ``target`` given as an image file, and the first frame as camera 1's view).
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import cv2
+import numpy as np
+from numpy.typing import NDArray
+
+from tt1d_ctrl.bags.messages import YAW_OFFSET, typestore
+from tt1d_ctrl.runtime.controller import RuntimeController, SafetyParams
+from tt1d_ctrl.runtime.estimator import Estimator
+from tt1d_ctrl.runtime.observation import Image
+from tt1d_ctrl.sim.scenario import Scenario
+from tt1d_ctrl.sim.scenario_io import load_scenario, parse_scenario, scenario_from_dict
+from tt1d_ctrl.sim.simulation import make_filter
+from tt1d_ctrl.vision.camera_base import Camera
+from tt1d_ctrl.vision.camera_params import known_camera
+from tt1d_ctrl.vision.omni_calibration import load_omnidir_calibration
+from tt1d_ctrl.vision.omni_camera import OmniCamera
+from tt1d_ctrl.vision.tracker_params import TrackerParams
+from tt1d_ctrl.vision.tracking import FeatureTracker
+
+__all__ = ["ReplayResult", "replay_bag"]
+
+#: Raw image encodings read (grey, or colour converted to grey).
+ENCODINGS = ("mono8", "bgr8", "rgb8", "bgra8", "rgba8")
+
+
+@dataclass(slots=True)
+class ReplayResult:
+    """What the controller did over a bag (time-major lists, one row per image).
+
+    ``t`` (s, the bag's clock), ``commands`` (v m/s, omega rad/s), ``status``,
+    ``tensor`` (N, 8) and ``determined``; PB: ``estimate`` (x, y, phi) and the bag's
+    ``true_pose`` at each image when it has one; ``recorded_cmd`` the bag's
+    ``/cmd_vel`` at each image, when it has one.
+    """
+
+    scheme: str
+    t: list[float] = field(default_factory=list)
+    commands: list[tuple[float, float]] = field(default_factory=list)
+    status: list[str] = field(default_factory=list)
+    tensor: list[NDArray[np.float64]] = field(default_factory=list)
+    determined: list[bool] = field(default_factory=list)
+    estimate: list[NDArray[np.float64]] = field(default_factory=list)
+    true_pose: list[NDArray[np.float64]] = field(default_factory=list)
+    recorded_cmd: list[tuple[float, float]] = field(default_factory=list)
+
+
+def _reader(path: Path):
+    ts = typestore()  # one line without rosbags
+    from rosbags.highlevel import AnyReader
+
+    if not path.exists():
+        raise ValueError(f"{path}: no such bag")
+    try:
+        reader = AnyReader([path], default_typestore=ts)
+        reader.open()
+    except Exception as exc:  # rosbags raises several kinds for a broken file
+        raise ValueError(
+            f"{path}: cannot read the bag ({type(exc).__name__}: {exc})"
+        ) from None
+    return reader
+
+
+def _decode(msgtype: str, m: Any, topic: str) -> NDArray[np.uint8]:
+    if msgtype.endswith("CompressedImage"):
+        img = cv2.imdecode(np.frombuffer(bytes(m.data), np.uint8), cv2.IMREAD_GRAYSCALE)
+        if img is None:
+            raise ValueError(
+                f"{topic}: an image of format {m.format!r} cannot be decoded"
+            )
+        return np.asarray(img, np.uint8)
+    if m.encoding not in ENCODINGS:
+        raise ValueError(
+            f"{topic}: image encoding {m.encoding!r} is not supported (expected one "
+            f"of {', '.join(ENCODINGS)}, or a CompressedImage)"
+        )
+    channels = 1 if m.encoding == "mono8" else len(m.encoding) - 1
+    data = np.asarray(m.data, np.uint8)
+    rows = data.reshape(m.height, m.step)[:, : m.width * channels]
+    img = rows.reshape(m.height, m.width, channels)
+    if channels == 1:
+        return np.ascontiguousarray(img[:, :, 0])
+    code = {
+        "bgr8": cv2.COLOR_BGR2GRAY, "rgb8": cv2.COLOR_RGB2GRAY,
+        "bgra8": cv2.COLOR_BGRA2GRAY, "rgba8": cv2.COLOR_RGBA2GRAY,
+    }[m.encoding]  # fmt: skip
+    return np.asarray(cv2.cvtColor(img, code), np.uint8)
+
+
+def _yaw_to_phi(q: Any) -> float:
+    yaw = 2.0 * np.arctan2(q.z, q.w)
+    return float(np.remainder(yaw - YAW_OFFSET + np.pi, 2 * np.pi) - np.pi)
+
+
+def _messages(reader, topics: set[str]) -> Iterator[tuple[str, float, str, Any]]:
+    conns = [c for c in reader.connections if c.topic in topics]
+    it = reader.messages(connections=conns)
+    while True:
+        try:
+            c, t_ns, raw = next(it)
+            m = reader.deserialize(raw, c.msgtype)
+        except StopIteration:
+            return
+        except Exception as exc:  # a corrupt chunk or message, whatever raises
+            raise ValueError(
+                f"{reader.paths[0]}: corrupt bag ({type(exc).__name__}: {exc})"
+            ) from None
+        yield c.topic, t_ns * 1e-9, c.msgtype, m
+
+
+def replay_bag(
+    path: Path,
+    *,
+    scenario: Path | None = None,
+    camera: Path | None = None,
+    target: Path | None = None,
+    image_topic: str = "/camera/image_raw",
+    odom_topic: str = "/odom",
+) -> ReplayResult:
+    """Run the runtime controller over the images of a bag.
+
+    Parameters
+    ----------
+    path : Path
+        A ROS 2 bag (folder, ``.mcap`` or ``.db3``) or a ROS 1 ``.bag``.
+    scenario : Path, optional
+        A scenario TOML file (the scheme, law, tracker and filter settings).
+    camera : Path, optional
+        A ``cv2.omnidir`` calibration file (``.yml``/``.xml``/``.npz``).
+    target : Path, optional
+        The target view as an image file, when the bag has no reference images.
+    image_topic, odom_topic : str
+        The camera images (``sensor_msgs/Image`` or ``CompressedImage``) and the
+        odometry (``nav_msgs/Odometry``: its twist is what the robot executed).
+
+    Returns
+    -------
+    ReplayResult
+
+    Raises
+    ------
+    ValueError
+        One line: a missing, truncated or corrupt bag, a missing topic, an
+        unsupported image encoding, or missing reference images or camera.
+    """
+    path = Path(path)
+    reader = _reader(path)
+    try:
+        topics = {c.topic for c in reader.connections}
+        for name, topic in (
+            ("--image-topic", image_topic),
+            ("--odom-topic", odom_topic),
+        ):
+            if topic not in topics:
+                raise ValueError(
+                    f"{path}: no topic {topic} ({name}); the bag has "
+                    f"{', '.join(sorted(topics)) or 'no topics'}"
+                )
+        once = {"/tt1d/scenario", "/tt1d/reference/target", "/tt1d/reference/initial",
+                "/tt1d/reference/start", "/camera/camera_info"}  # fmt: skip
+        first: dict[str, Any] = {}
+        for topic, _, msgtype, m in _messages(reader, once & topics):
+            first.setdefault(topic, (msgtype, m))
+        if scenario is not None:
+            sc = load_scenario(scenario)
+        elif "/tt1d/scenario" in first:
+            sc = scenario_from_dict(json.loads(first["/tt1d/scenario"][1].data))
+        else:  # the package's defaults: the image-based polar law
+            sc = parse_scenario(
+                {"scheme": "ib", "duration_s": 1.0, "robot": {"x0": [0.0, -1.0, 0.0]}}
+            )
+        refs: dict[str, NDArray[np.uint8]] = {}
+        for name in ("target", "initial", "start"):
+            topic = f"/tt1d/reference/{name}"
+            if topic in first:
+                msgtype, m = first[topic]
+                refs[name] = _decode(msgtype, m, topic)
+        if "target" not in refs:
+            if target is None:
+                raise ValueError(
+                    f"{path}: no /tt1d/reference/target image: give the target view "
+                    "with --target IMAGE"
+                )
+            img = cv2.imread(str(target), cv2.IMREAD_GRAYSCALE)
+            if img is None:
+                raise ValueError(f"--target {target}: not an image file")
+            refs["target"] = np.asarray(img, np.uint8)
+        cam: Camera
+        if camera is not None:
+            cam = load_omnidir_calibration(camera)
+        elif "/tt1d/scenario" in first or scenario is not None:
+            cam = known_camera(sc.camera)
+        elif "/camera/camera_info" in first:
+            info = first["/camera/camera_info"][1]
+            if info.distortion_model != "omnidir_mei":
+                raise ValueError(
+                    f"{path}: CameraInfo distortion model {info.distortion_model!r}: "
+                    "give the omnidirectional calibration with --camera"
+                )
+            d = np.asarray(info.d, float)
+            cam = OmniCamera(
+                K=np.asarray(info.k, float).reshape(3, 3),
+                xi=float(d[0]),
+                D=d[1:5],
+                image_size=(int(info.width), int(info.height)),
+            )
+        else:
+            raise ValueError(f"{path}: no camera: give a calibration with --camera")
+        p = sc.camera
+        params = TrackerParams(
+            detector=p.detector, max_tracks=p.max_tracks, min_tracks=p.min_tracks,
+            redetect_every=p.redetect_every, ransac_threshold=p.ransac_threshold,
+            min_gap=sc.sensor.min_gap,
+        )  # fmt: skip
+        images = _messages(reader, {image_topic, odom_topic, "/cmd_vel",
+                                    "/tt1d/true_pose"})  # fmt: skip
+        out = ReplayResult(sc.scheme)
+        odom = np.zeros(2)
+        recorded: dict[float, tuple[float, float]] = {}
+        truth = np.full(3, np.nan)
+        ctrl = None
+        for topic, t, msgtype, m in images:
+            if topic == odom_topic:
+                odom = np.array([m.twist.twist.linear.x, m.twist.twist.angular.z])
+                continue
+            if topic == "/cmd_vel":
+                recorded[t] = (m.twist.linear.x, m.twist.angular.z)
+                continue
+            if topic == "/tt1d/true_pose":
+                q = m.pose.orientation
+                truth = np.array([m.pose.position.x, m.pose.position.y, _yaw_to_phi(q)])
+                continue
+            img = _decode(msgtype, m, topic)
+            if ctrl is None:
+                initial = refs.get("initial", img)
+                try:
+                    tracker = FeatureTracker(
+                        cam, params, refs["target"], initial,
+                        np.random.default_rng([sc.seed, 3]), refs.get("start"),
+                    )  # fmt: skip
+                except Exception as exc:
+                    raise ValueError(f"{path}: cannot start tracking: {exc}") from None
+                ctrl = _controller(sc, tracker)
+            cmd = ctrl.step(t, Image(img), odom)
+            k = ctrl.k - 1
+            out.t.append(t)
+            out.commands.append((cmd.v, cmd.omega))
+            out.status.append(cmd.status)
+            log = ctrl.log
+            out.tensor.append(np.array(log.N[k]) if k >= 0 else np.zeros(8))
+            out.determined.append(bool(log.determined[k]) if k >= 0 else False)
+            if sc.scheme == "pb" and ctrl.belief is not None:
+                out.estimate.append(np.array(ctrl.belief(False)[0]))
+            out.true_pose.append(truth.copy())
+        if ctrl is None:
+            raise ValueError(f"{path}: no message on {image_topic}")
+        out.recorded_cmd = [recorded.get(t, (np.nan, np.nan)) for t in out.t]
+        return out
+    finally:
+        reader.close()
+
+
+def _controller(sc: Scenario, tracker: FeatureTracker) -> RuntimeController:
+    """The controller of the scenario's scheme with the bag's tracker."""
+    period = 1.0 / sc.ib.rate if sc.scheme == "ib" else sc.pb.Ts
+    rendered_cov = float(sc.camera.redetect_every)
+    est = Estimator(
+        sc.sensor,
+        seed=sc.seed,
+        covariance=sc.scheme == "pb" and sc.pb.measurement_noise == "estimated",
+        tracker=tracker,
+        cov_scale=rendered_cov,
+    )
+    extra: dict = {}
+    if sc.scheme == "pb":
+        ekf, prior = make_filter(sc, sc.camera1())
+        extra = {"pb_filter": ekf, "prior": prior}
+    return RuntimeController(
+        sc.scheme, est, period, ib=sc.ib, pb=sc.pb, ell=sc.robot.ell_model,
+        min_gap=sc.sensor.min_gap, safety=SafetyParams(), **extra,
+    )  # fmt: skip
+
+
+def write_replay(result: ReplayResult, out: Path) -> list[str]:
+    """Write a replay's outputs into the folder ``out`` (which must not exist yet).
+
+    Written into a temporary folder beside ``out`` and renamed at the end: nothing
+    half-written on an error.
+
+    Parameters
+    ----------
+    result : ReplayResult
+        From :func:`replay_bag`.
+    out : Path
+        The output folder.
+
+    Returns
+    -------
+    list of str
+        The files written: ``commands.csv`` (``t_s, v_mps, omega_radps, status``),
+        ``tensor.csv``, for PB ``estimate.csv``, ``replay.mcap`` (a bag of the
+        outputs: ``/cmd_vel``, ``/tt1d/tensor``, PB ``/tt1d/estimate``) and, when the
+        bag held a true pose or commands, ``report.md`` with the errors.
+    """
+    import csv
+    import shutil
+    import tempfile
+
+    from rosbags.rosbag2 import StoragePlugin, Writer
+
+    from tt1d_ctrl.bags import messages as msg
+
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(dir=out.parent, prefix=f".{out.name}."))
+    try:
+        files = ["commands.csv", "tensor.csv"]
+        with open(tmp / "commands.csv", "w", newline="") as f:
+            w = csv.writer(f)
+            w.writerow(("t_s", "v_mps", "omega_radps", "status"))
+            for t, (v, om), st in zip(result.t, result.commands, result.status,
+                                      strict=True):  # fmt: skip
+                w.writerow((repr(t), repr(v), repr(om), st))
+        names = ["N111", "N112", "N121", "N122", "N211", "N212", "N221", "N222"]
+        with open(tmp / "tensor.csv", "w", newline="") as f:
+            w = csv.writer(f)
+            w.writerow(("t_s", *names, "determined"))
+            for t, N, det in zip(result.t, result.tensor, result.determined,
+                                 strict=True):  # fmt: skip
+                w.writerow((repr(t), *map(repr, map(float, N)), int(det)))
+        if result.estimate:
+            files.append("estimate.csv")
+            with open(tmp / "estimate.csv", "w", newline="") as f:
+                w = csv.writer(f)
+                w.writerow(("t_s", "x_m", "y_m", "phi_rad"))
+                for t, x in zip(result.t, result.estimate, strict=True):
+                    w.writerow((repr(t), *map(repr, map(float, x))))
+        ts = msg.typestore()
+        bag = tmp / "bag"
+        with Writer(bag, version=9, storage_plugin=StoragePlugin.MCAP) as bw:
+            kinds = {"/cmd_vel": "cmd_vel", "/tt1d/tensor": "array",
+                     "/tt1d/estimate": "estimate"}  # fmt: skip
+            conns = {
+                topic: bw.add_connection(topic, msg.TYPES[kind], typestore=ts)
+                for topic, kind in kinds.items()
+                if topic != "/tt1d/estimate" or result.estimate
+            }
+            for k, t in enumerate(result.t):
+                ns = round(t * 1e9)
+                v, om = result.commands[k]
+                out_msgs = [("/cmd_vel", msg.twist_stamped(ts, t, v, om))]
+                tensor = np.append(result.tensor[k], float(result.determined[k]))
+                out_msgs.append(("/tt1d/tensor", msg.float_array(
+                    ts, tensor, [*names, "determined"])))  # fmt: skip
+                if result.estimate:
+                    P = np.zeros((3, 3))
+                    out_msgs.append(("/tt1d/estimate", msg.pose_with_covariance(
+                        ts, t, result.estimate[k], P)))  # fmt: skip
+                for topic, m in out_msgs:
+                    kind = msg.TYPES[kinds[topic]]
+                    bw.write(conns[topic], ns, ts.serialize_cdr(m, kind))
+        shutil.move(str(next(bag.glob("*.mcap"))), tmp / "replay.mcap")
+        shutil.rmtree(bag)
+        files.append("replay.mcap")
+        report = _report(result)
+        if report:
+            (tmp / "report.md").write_text(report)
+            files.append("report.md")
+        tmp.rename(out)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return files
+
+
+def _report(result: ReplayResult) -> str:
+    """A short report of the replay against the bag's truth and commands, or ""."""
+    lines = []
+    rec = np.array(result.recorded_cmd, float)
+    cmd = np.array(result.commands, float)
+    ok = np.isfinite(rec).all(axis=1)
+    if ok.any():
+        d = np.abs(cmd[ok] - rec[ok])
+        lines += [
+            "## Commands against the bag's /cmd_vel",
+            "",
+            f"{int(ok.sum())} images: |v - v_bag| max {d[:, 0].max():.3g} m/s, "
+            f"|omega - omega_bag| max {d[:, 1].max():.3g} rad/s (the bag's commands "
+            "are the executed ones, within the robot's limits).",
+            "",
+        ]
+    truth = np.array(result.true_pose, float)
+    has = np.isfinite(truth).all(axis=1) if truth.size else np.zeros(0, bool)
+    if result.estimate and has.any():
+        est = np.array(result.estimate)[has]
+        err = est[:, :2] - truth[has, :2]
+        dphi = np.remainder(est[:, 2] - truth[has, 2] + np.pi, 2 * np.pi) - np.pi
+        pos = np.hypot(err[:, 0], err[:, 1])
+        lines += [
+            "## Estimation errors against the bag's true pose",
+            "",
+            f"position: median {100 * np.median(pos):.3g} cm, max "
+            f"{100 * pos.max():.3g} cm; heading: median "
+            f"{np.degrees(np.median(np.abs(dphi))):.3g} deg, max "
+            f"{np.degrees(np.abs(dphi).max()):.3g} deg.",
+            "",
+        ]
+    if has.any():
+        last = truth[has][-1]
+        lines += [
+            "## Where the recorded robot ended",
+            "",
+            f"{100 * np.hypot(last[0], last[1]):.3g} cm from the target, "
+            f"{np.degrees(abs(last[2])):.3g} deg off its heading.",
+            "",
+        ]
+    if not lines:
+        return ""
+    stops = [s for s in result.status if s != "ok"]
+    head = [
+        f"# tt1d replay ({result.scheme})",
+        "",
+        f"{len(result.t)} images from t = {result.t[0]:.3f} s to {result.t[-1]:.3f} "
+        f"s; {len(stops)} steps not ok"
+        + (f" (first: {stops[0]})" if stops else "")
+        + ".",
+        "",
+    ]
+    return "\n".join(head + lines)

@@ -1,0 +1,82 @@
+"""``tt1d replay``: the runtime controller over a recorded ROS bag."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from tt1d_ctrl.cli.common import new_parser
+
+HELP = """\
+Run the runtime controller over the camera images of a recorded bag (ROS 2 folder,
+.mcap or .db3; ROS 1 .bag; raw or compressed images), with the odometry the robot
+reported, and write into the output folder:
+  commands.csv   t_s, v_mps, omega_radps, status: what it would have sent
+  tensor.csv     the estimated normalised tensor at each image, and if determined
+  estimate.csv   PB: the filter's pose
+  replay.mcap    a bag of those outputs (/cmd_vel, /tt1d/tensor, /tt1d/estimate)
+  report.md      when the bag holds a true pose or commands: the errors
+The scheme, law and tracker settings come from --scenario, else from the bag's
+/tt1d/scenario (tt1d simulate --bag writes it), else the defaults (the polar law);
+the camera from --camera (a cv2.omnidir calibration), else the scenario, else the
+bag's CameraInfo (distortion_model "omnidir_mei", d = [xi, k1, k2, p1, p2]); the
+target view from the bag's /tt1d/reference/target, else --target IMAGE.
+
+examples:
+  tt1d simulate sims/paper_ib_rendered.toml --out runs/ib --bag runs/ib.mcap
+  tt1d replay runs/ib.mcap --out runs/ib_replay
+  tt1d replay robot_run/ --camera omnidir.yml --target target.png \\
+      --image-topic /camera/image_raw/compressed --odom-topic /odom --out runs/real
+"""
+
+
+def add_parser(sub: argparse._SubParsersAction, name: str, help_text: str) -> None:
+    """Register the ``replay`` subcommand."""
+    p = new_parser(sub, name, help_text, HELP)
+    p.add_argument("bag", type=Path, metavar="BAG", help="the recorded bag")
+    p.add_argument("--scenario", type=Path, metavar="FILE.toml",
+                   help="scheme, law, tracker and filter settings")  # fmt: skip
+    p.add_argument("--camera", type=Path, metavar="CALIB",
+                   help="a cv2.omnidir calibration (.yml, .xml, .npz)")  # fmt: skip
+    p.add_argument("--target", type=Path, metavar="IMAGE",
+                   help="the target view, when the bag has none")  # fmt: skip
+    p.add_argument("--image-topic", default="/camera/image_raw",
+                   help="camera images (default /camera/image_raw)")  # fmt: skip
+    p.add_argument("--odom-topic", default="/odom",
+                   help="odometry, nav_msgs/Odometry (default /odom)")  # fmt: skip
+    p.add_argument("--out", type=Path, required=True, help="output folder (new)")
+    p.add_argument("--force", action="store_true", help="replace the output folder")
+    p.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Replay the bag and write the outputs; return the exit code."""
+    import shutil
+
+    from tt1d_ctrl.bags.messages import typestore
+
+    typestore()  # one line without the [ros] extra
+    if args.out.exists():
+        if not args.force:
+            raise ValueError(f"--out {args.out} exists; pass --force to replace it")
+        if not args.out.is_dir():
+            raise ValueError(f"--out {args.out} exists and is not a folder")
+    from tt1d_ctrl.bags.replay import replay_bag, write_replay
+
+    result = replay_bag(
+        args.bag,
+        scenario=args.scenario,
+        camera=args.camera,
+        target=args.target,
+        image_topic=args.image_topic,
+        odom_topic=args.odom_topic,
+    )
+    if args.out.exists():
+        shutil.rmtree(args.out)
+    files = write_replay(result, args.out)
+    stops = sum(s != "ok" for s in result.status)
+    print(
+        f"replayed {len(result.t)} images ({stops} not ok); wrote "
+        f"{', '.join(files)} to {args.out}/"
+    )
+    return 0
