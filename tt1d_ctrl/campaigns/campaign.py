@@ -14,11 +14,18 @@ A campaign draws ``runs`` variations of a scenario from its ``[sweep]`` table:
     ell_error_m = [-0.02, 0.02]  # error of the camera offset the controller assumes (m)
     center_error_u_px = [-3.0, 3.0]  # error of the known projection centre (px)
     center_error_v_px = [-3.0, 3.0]
+    fy_over_fx = [0.9, 1.1]      # asymmetry of the true camera: fy = ratio * fx
     camera = ["ideal", "rendered"]   # with and without rendering (a choice per run)
+    bearings = ["centre", "calibrated"]  # camera.bearings (a choice per run)
     grid_points = 3              # values per swept quantity in "grid" mode
 
 A quantity left out keeps the scenario's value. Ranges are drawn uniformly (grid:
-``grid_points`` values each); ``camera`` lists modes to choose from (grid: each).
+``grid_points`` values each); ``camera`` lists modes and ``bearings`` methods
+(``camera.bearings``) to choose from (grid: each). ``fy_over_fx`` sets the focal
+lengths of the camera's true model to ``(fx, ratio * fx)`` (``fx`` from
+``camera.focal_px`` or the model's default); the robot knows that model, and its
+bearings use all of it or only the centre as ``camera.bearings`` says. It needs
+rendered images: the ideal sensor does not image the landmarks through the model.
 Run ``i`` gets seed ``seed + i``, so any run (a failure, say) can be rerun alone with
 ``tt1d simulate`` and the printed arguments (``--set`` for the calibration errors).
 Runs execute in a process pool, each worker on one BLAS/OpenCV thread.
@@ -41,6 +48,7 @@ import numpy as np
 from tt1d_ctrl.params import number
 from tt1d_ctrl.sim.scenario import Scenario
 from tt1d_ctrl.sim.scenario_io import load_scenario
+from tt1d_ctrl.vision.camera_params import focal_lengths
 
 __all__ = [
     "SweepSpec",
@@ -59,8 +67,12 @@ _RANGES = (
     "ell_error_m",
     "center_error_u_px",
     "center_error_v_px",
+    "fy_over_fx",
 )
-_CHOICES = {"camera": ("ideal", "rendered")}
+_CHOICES = {"camera": ("ideal", "rendered"), "bearings": ("centre", "calibrated")}
+#: Figures of a rendered run kept in its result: how far its tracked bearings were
+#: from the truth (deg), what a calibration error (``fy_over_fx``) acts on first.
+_TRACKING = ("tracking_bearing_error_median_deg", "tracking_bearing_error_p90_deg")
 #: Swept quantities set through ``tt1d simulate --set`` in a rerun command.
 _SETTINGS = {
     "outlier_fraction": "sensor.outlier_fraction",
@@ -138,7 +150,28 @@ def load_sweep(path: str | Path) -> tuple[Scenario, SweepSpec]:
     points = table.get("grid_points", 3)
     if isinstance(points, bool) or not isinstance(points, int) or points < 1:
         raise ValueError(f"sweep.grid_points = {points!r}: expected an integer >= 1")
+    if "fy_over_fx" in ranges:
+        _check_asymmetry(sc, ranges["fy_over_fx"], choices)
     return sc, SweepSpec(mode, ranges, points, choices)
+
+
+def _check_asymmetry(
+    sc: Scenario, bounds: tuple[float, float], choices: dict[str, tuple[str, ...]]
+) -> None:
+    """``sweep.fy_over_fx`` is positive, on rendered runs, without a calibration."""
+    if bounds[0] <= 0:
+        raise ValueError(f"sweep.fy_over_fx = {list(bounds)}: ratios must be > 0")
+    if "ideal" in choices.get("camera", (sc.camera.mode,)):
+        raise ValueError(
+            "sweep.fy_over_fx needs rendered images (camera.mode = 'rendered', "
+            "sweep.camera = ['rendered']): the ideal sensor does not image the "
+            "landmarks through the camera model"
+        )
+    if sc.camera.calibration:
+        raise ValueError(
+            "sweep.fy_over_fx sets camera.focal_px, which the camera.calibration "
+            f"file {sc.camera.calibration!r} replaces"
+        )
 
 
 def grid_size(spec: SweepSpec) -> int:
@@ -180,7 +213,8 @@ def plan_runs(sc: Scenario, spec: SweepSpec, runs: int, seed: int) -> list[dict]
     -------
     list of dict
         One dict per run: ``seed`` and a value for each swept key (``x_m``, ``y_m``
-        in m, ``phi_deg``, ``noise_deg`` in deg, ``outlier_fraction``).
+        in m, ``phi_deg``, ``noise_deg`` in deg, ``outlier_fraction``, ``fy_over_fx``,
+        a ``camera`` mode, a ``bearings`` method).
 
     Raises
     ------
@@ -232,8 +266,13 @@ def _scenario_for(sc: Scenario, run: dict) -> Scenario:
             run.get("center_error_u_px", du),
             run.get("center_error_v_px", dv),
         )
+    if "fy_over_fx" in run:
+        fx = focal_lengths(sc.camera)[0]
+        changes["camera__focal"] = (fx, run["fy_over_fx"] * fx)
     if "camera" in run:
         changes["camera__mode"] = run["camera"]
+    if "bearings" in run:
+        changes["camera__bearings"] = run["bearings"]
     return sc.with_overrides(**changes)
 
 
@@ -250,6 +289,8 @@ def _one_run(args: tuple[Scenario, dict]) -> dict:
     }
     if any(one.camera.center_error):
         run["center_error"] = list(one.camera.center_error)
+    if "fy_over_fx" in run:
+        run["focal"] = list(focal_lengths(one.camera))
     try:
         res = simulate(one)
     except (ValueError, RuntimeError, ArithmeticError) as exc:
@@ -272,6 +313,7 @@ def _one_run(args: tuple[Scenario, dict]) -> dict:
         "convergence_time_s": float(res.t[k]) if k < res.t.shape[0] else None,
         "omega_sign_changes_per_s": s["chattering"]["omega_sign_changes_per_s"],
         "omega_total_variation_radps": s["chattering"]["omega_total_variation_radps"],
+        **{k: s[k] for k in _TRACKING if k in s},
     }
 
 
@@ -314,10 +356,13 @@ def run_campaign(
     -------
     list of dict
         One result per run, in plan order: the plan's values, the start
-        ``x0_m_m_deg``, ``noise_deg``, ``converged``, ``stopped``,
+        ``x0_m_m_deg``, ``noise_deg`` (and the swept calibration: ``center_error``
+        and ``focal`` (px)), ``converged``, ``stopped``,
         ``final_pose_m_m_deg``, final errors (``position_error_m``,
-        ``orientation_error_deg``) and their envelope, ``convergence_time_s`` and
-        chattering figures; or ``error`` (a message) for a run that raised.
+        ``orientation_error_deg``) and their envelope, ``convergence_time_s``,
+        chattering figures and, for rendered runs, the tracked bearings' error
+        (``tracking_bearing_error_median_deg``, ``..._p90_deg``); or ``error`` (a
+        message) for a run that raised.
 
     Raises
     ------

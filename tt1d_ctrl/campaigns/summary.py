@@ -66,7 +66,8 @@ def rerun_command(run: dict, scenario_path: str, extra: str = "") -> str:
     Returns
     -------
     str
-        The command line (``--set`` for the swept calibration errors), writing into
+        The command line (``--set`` for the swept calibration errors, focal lengths
+        and bearing method), writing into
         its own folder ``runs/<scenario>_seed<seed>`` (``--force`` to repeat it).
     """
     x, y, phi = run["x0_m_m_deg"]
@@ -81,6 +82,11 @@ def rerun_command(run: dict, scenario_path: str, extra: str = "") -> str:
     if "center_error" in run:
         du, dv = run["center_error"]
         cmd += f" --set camera.center_error_px=[{du:.17g},{dv:.17g}]"
+    if "focal" in run:
+        fx, fy = run["focal"]
+        cmd += f" --set camera.focal_px=[{fx:.17g},{fy:.17g}]"
+    if "bearings" in run:
+        cmd += f" --set camera.bearings={run['bearings']}"
     if "camera" in run:
         cmd += f" --camera {run['camera']}"
     return cmd + extra + f" --out runs/{stem}_seed{run['seed']}"
@@ -117,6 +123,15 @@ def outcome(run: dict, position: float, orientation_deg: float) -> str:
     return CAUSES[4]
 
 
+def _success_by(results: list[dict], key: str) -> dict[str, dict]:
+    """Runs and success rate per value of a swept choice (``camera``, ``bearings``)."""
+    out = {}
+    for value in sorted({r[key] for r in results if key in r}):
+        group = [r["converged"] for r in results if r.get(key) == value]
+        out[value] = {"runs": len(group), "success_rate": sum(group) / len(group)}
+    return out
+
+
 def summarize_campaign(
     results: list[dict],
     scenario_path: str,
@@ -141,7 +156,8 @@ def summarize_campaign(
     -------
     dict
         ``runs``, ``success_rate`` (fraction), ``success_by_camera`` (runs and
-        success rate per camera mode, when swept), counts of ``errors`` and ``stopped``
+        success rate per camera mode, when swept), ``success_by_bearings`` (the same
+        per bearing method, only when swept), counts of ``errors`` and ``stopped``
         runs, percentiles (p50, p90, p95, max) of the envelope (worst over the last
         window) and of the final position error (m) and orientation error (deg), the
         convergence time (s) and chattering figures, the
@@ -155,14 +171,13 @@ def summarize_campaign(
     ok = [r for r in results if "error" not in r]
     failures = [r for r in results if not r["converged"]]
     times = [r["convergence_time_s"] for r in ok if r["convergence_time_s"] is not None]
-    by_camera = {}
-    for mode in sorted({r["camera"] for r in results if "camera" in r}):
-        group = [r["converged"] for r in results if r.get("camera") == mode]
-        by_camera[mode] = {"runs": len(group), "success_rate": sum(group) / len(group)}
+    by_camera = _success_by(results, "camera")
+    by_bearings = _success_by(results, "bearings")
     return {
         "runs": len(results),
         "success_rate": sum(r["converged"] for r in results) / max(1, len(results)),
         "success_by_camera": by_camera,
+        **({"success_by_bearings": by_bearings} if by_bearings else {}),
         "errors": sum("error" in r for r in results),
         "stopped": sum(bool(r.get("stopped")) for r in results),
         "envelope_position_m": percentiles([r["envelope_position_m"] for r in ok]),

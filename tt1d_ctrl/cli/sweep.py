@@ -35,11 +35,19 @@ Run i has seed SEED + i.
   ell_error_m = [lo, hi]        error of the camera offset the controller assumes (m)
   center_error_u_px = [lo, hi]  error of the known projection centre (px), and
   center_error_v_px = [lo, hi]    (with the ideal sensor: omnidirectional model)
+  fy_over_fx = [lo, hi]         asymmetry of the camera's true model, fy = ratio * fx
+                                (rendered runs only; fx from camera.focal_px or the
+                                model's default): the centre-only bearings of the
+                                omnidirectional camera suffer from it, the calibrated
+                                ones do not (the pinhole's use fx and cx only)
   camera = ["ideal", "rendered"]  modes to choose from, with and without rendering
+  bearings = ["centre", "calibrated"]  bearing methods to choose from
+                                (camera.bearings)
 
 examples:
   tt1d sweep sims/sweep_ib.toml --runs 200 --workers 2 --seed 1 --out runs/sweep
   tt1d sweep sims/sweep_pb_calibration.toml --runs 100 --out runs/calibration
+  tt1d sweep sims/sweep_pb_asymmetry.toml --out runs/asymmetry   (the whole grid)
   tt1d sweep sims/basin_ib.toml --out runs/basin        (the whole grid)
 """
 

@@ -18,6 +18,8 @@ mirrored): for a model with ``fx = fy``, no skew and no tangential distortion th
 image azimuth about the centre equals the world azimuth (radial distortion does not
 change it), so the focal lengths, ``xi`` and ``k1, k2`` are not needed. A pinhole
 camera needs more, ``cx`` and ``fx`` (:mod:`tt1d_ctrl.vision.perspective_camera`).
+Either model can instead use its whole calibration (``bearing_method =
+"calibrated"``): exact whatever ``fx``, ``fy``, the skew and the distortion.
 """
 
 from __future__ import annotations
@@ -106,7 +108,10 @@ class Camera(Protocol):
         ...
 
     def bearing(self, uv: ArrayLike) -> NDArray[np.float64]:
-        """Bearings (rad, theory §1) of pixels (n, 2), from the weak calibration.
+        """Bearings (rad, theory §1) of pixels (n, 2), as the model's method says.
+
+        The weak calibration (:func:`bearing_from_pixel` for the omnidirectional
+        camera, ``cx`` and ``fx`` for the pinhole) or the whole model.
 
         Parameters
         ----------

@@ -18,7 +18,13 @@ from tt1d_ctrl.params import DEG, check_fields, key
 if TYPE_CHECKING:  # the models import OpenCV: loaded when a camera is made
     from tt1d_ctrl.vision.camera_base import Camera
 
-__all__ = ["CameraParams", "bearing_method", "known_camera", "make_camera"]
+__all__ = [
+    "CameraParams",
+    "bearing_method",
+    "focal_lengths",
+    "known_camera",
+    "make_camera",
+]
 
 
 @dataclass(frozen=True, slots=True)
@@ -30,14 +36,17 @@ class CameraParams:
     bearings as ``bearings`` says; ``sensor.noise_deg``, ``outlier_fraction``
     and ``dropout_fraction`` are then unused: the errors are those of the image chain).
     ``model``: ``"omni"`` (unified sphere model, ``cv2.omnidir`` conventions) or
-    ``"perspective"`` (pinhole looking forward). ``bearings`` (omni): "centre" (the
-    image angle about the projection centre, the paper's weak calibration), "calibrated"
-    (the exact unprojection of the whole model) or "auto" (the default: calibrated when
-    a ``calibration`` file is loaded, else centre). ``calibration``: a
-    ``cv2.omnidir.calibrate`` result (``.yml``/``.xml``/``.npz``, path relative to the
-    working folder) that replaces ``focal``, ``center``, ``xi``, ``distortion`` and
+    ``"perspective"`` (pinhole looking forward, OpenCV's pinhole model). ``bearings``:
+    "centre" (the weak calibration: the image angle about the projection centre for
+    omni, the paper's; ``u_n = (u - cx) / fx`` for perspective), "calibrated" (the
+    exact unprojection of the whole model) or "auto" (the default: calibrated when a
+    ``calibration`` file is loaded, else centre). ``calibration``: a
+    ``cv2.omnidir.calibrate`` (omni) or ``cv2.calibrateCamera`` (perspective) result
+    (``.yml``/``.xml``/``.npz``, path relative to the working folder) that replaces
+    ``focal``, ``center``, ``skew``, ``xi``, ``distortion``, ``k3`` and
     ``image_size``. ``image_size`` (px), ``center`` projection centre (px), ``focal``
-    (px; None: 130 omni, 400 perspective), ``xi``, ``distortion`` (k1, k2, p1, p2),
+    (px; None: 130 omni, 400 perspective), ``skew`` ``K[0, 1]`` (px), ``xi`` (omni),
+    ``distortion`` (k1, k2, p1, p2), ``k3`` (perspective only),
     ``center_error`` (px) error of the projection centre the robot knows: images are
     made with ``center``, bearings computed from ``center + center_error`` (with ``mode
     = "ideal"`` too: the landmarks are then projected with the omnidirectional model,
@@ -75,10 +84,12 @@ class CameraParams:
     focal: tuple[float, float] | None = field(
         default=None, metadata=key("focal_px", "px", length=2, gt=0)
     )
+    skew: float = field(default=0.0, metadata=key("skew_px", "px"))
     xi: float = field(default=0.9, metadata=key("xi", None, ge=0))
     distortion: tuple[float, float, float, float] = field(
         default=(0.0, 0.0, 0.0, 0.0), metadata=key("distortion", None, length=4)
     )
+    k3: float = field(default=0.0, metadata=key("k3", None))
     height: float = field(default=1.0, metadata=key("height_m", "m"))
     mirrored: bool = field(default=True, metadata=key("mirrored", None, boolean=True))
     forward: float = field(
@@ -127,17 +138,23 @@ class CameraParams:
 
     def __post_init__(self) -> None:
         check_fields(self, "camera.")
+        if self.k3 != 0 and self.model == "omni":
+            raise ValueError(
+                f"camera.k3 = {self.k3}: the omnidirectional model's distortion is "
+                "(k1, k2, p1, p2) only (camera.distortion)"
+            )
 
 
 def bearing_method(p: CameraParams) -> str:
-    """How the omnidirectional camera turns pixels into bearings.
+    """How the camera turns pixels into bearings (either model).
 
     Parameters
     ----------
     p : CameraParams
-        Its ``bearings``: "centre" (the projection centre only, the paper's weak
-        calibration), "calibrated" (the exact unprojection of the whole model) or
-        "auto" (calibrated when a ``calibration`` file is loaded, else centre).
+        Its ``bearings``: "centre" (the weak calibration: the projection centre only
+        for omni, the paper's; ``cx`` and ``fx`` for perspective), "calibrated" (the
+        exact unprojection of the whole model) or "auto" (calibrated when a
+        ``calibration`` file is loaded, else centre).
 
     Returns
     -------
@@ -149,13 +166,32 @@ def bearing_method(p: CameraParams) -> str:
     return p.bearings
 
 
+def focal_lengths(p: CameraParams) -> tuple[float, float]:
+    """The focal lengths ``(fx, fy)`` (px) of the model: ``focal`` or its default.
+
+    Parameters
+    ----------
+    p : CameraParams
+        The ``[camera]`` table (a ``calibration`` file's focal lengths are not read).
+
+    Returns
+    -------
+    tuple of float
+        ``focal``; when None, (130, 130) for omni and (400, 400) for perspective.
+    """
+    if p.focal is not None:
+        return p.focal
+    return (400.0, 400.0) if p.model == "perspective" else (130.0, 130.0)
+
+
 def make_camera(p: CameraParams) -> Camera:
     """The camera model a ``[camera]`` table describes.
 
     Parameters
     ----------
     p : CameraParams
-        Model, intrinsics (or a ``cv2.omnidir`` calibration file) and mounting.
+        Model, intrinsics (or a ``cv2.omnidir`` or ``cv2.calibrateCamera``
+        calibration file), bearing method and mounting.
 
     Returns
     -------
@@ -163,15 +199,24 @@ def make_camera(p: CameraParams) -> Camera:
     """
     from tt1d_ctrl.vision.omni_calibration import load_omnidir_calibration
     from tt1d_ctrl.vision.omni_camera import OmniCamera
+    from tt1d_ctrl.vision.perspective_calibration import load_pinhole_calibration
     from tt1d_ctrl.vision.perspective_camera import PerspectiveCamera
 
     size = (round(p.image_size[0]), round(p.image_size[1]))
+    f = focal_lengths(p)
+    K = np.array([[f[0], p.skew, p.center[0]], [0.0, f[1], p.center[1]], [0, 0, 1]])
+    method = bearing_method(p)
     if p.model == "perspective":
-        f = p.focal if p.focal is not None else (400.0, 400.0)
-        K = np.array([[f[0], 0.0, p.center[0]], [0.0, f[1], p.center[1]], [0, 0, 1]])
-        return PerspectiveCamera(K=K, image_size=size, height=p.height)
+        if p.calibration:
+            return load_pinhole_calibration(
+                p.calibration, bearing_method=method, height=p.height
+            )
+        D = np.array([*p.distortion, p.k3])
+        return PerspectiveCamera(
+            K=K, D=D, image_size=size, height=p.height, bearing_method=method
+        )
     mount: dict[str, Any] = {
-        "bearing_method": bearing_method(p),
+        "bearing_method": method,
         "height": p.height,
         "mirrored": p.mirrored,
         "forward": p.forward,
@@ -180,8 +225,6 @@ def make_camera(p: CameraParams) -> Camera:
     }
     if p.calibration:
         return load_omnidir_calibration(p.calibration, **mount)
-    f = p.focal if p.focal is not None else (130.0, 130.0)
-    K = np.array([[f[0], 0.0, p.center[0]], [0.0, f[1], p.center[1]], [0, 0, 1]])
     return OmniCamera(K=K, xi=p.xi, D=np.array(p.distortion), image_size=size, **mount)
 
 

@@ -11,9 +11,9 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-import cv2
 import numpy as np
 
+from tt1d_ctrl.vision._calibration_file import read_calibration
 from tt1d_ctrl.vision.omni_camera import OmniCamera
 
 __all__ = ["load_omnidir_calibration"]
@@ -38,7 +38,7 @@ def load_omnidir_calibration(path: str | Path, **mount: Any) -> OmniCamera:
         ``image_size``).
     **mount
         Mounting of :class:`OmniCamera` (``height``, ``mirrored``, ``forward``,
-        ``rim_radius``, ``blind_radius``).
+        ``rim_radius``, ``blind_radius``) and its ``bearing_method``.
 
     Returns
     -------
@@ -49,43 +49,12 @@ def load_omnidir_calibration(path: str | Path, **mount: Any) -> OmniCamera:
     ValueError
         Missing file, unknown format, or a missing or invalid parameter.
     """
-    p = Path(path)
-    if not p.is_file():
-        raise ValueError(f"{p}: no such calibration file")
-    values: dict[str, Any] = {}
-    if p.suffix == ".npz":
-        with np.load(p) as data:
-            values = {k: data[k] for k in data.files}
-    elif p.suffix in (".yml", ".yaml", ".xml", ".json"):
-        fs = cv2.FileStorage(str(p), cv2.FILE_STORAGE_READ)
-        try:
-            for name in _CALIBRATION_NODES:
-                node = fs.getNode(name)
-                if node.empty():
-                    continue
-                if node.isReal() or node.isInt():
-                    values[name] = node.real()
-                elif node.isSeq():
-                    values[name] = [node.at(i).real() for i in range(node.size())]
-                else:
-                    values[name] = node.mat()
-        finally:
-            fs.release()
-    else:
-        raise ValueError(f"{p}: expected .npz, .yml, .yaml, .xml or .json")
-
-    def get(*names: str) -> Any:
-        for n in names:
-            if n in values:
-                return values[n]
-        raise ValueError(f"{p}: missing {' or '.join(names)}")
-
-    K, xi, D = get("K", "camera_matrix"), get("xi"), get("D", "distortion_coefficients")
-    if "image_width" in values and "image_height" in values:
-        size = (values["image_width"], values["image_height"])
-    else:
-        size = get("image_size", "size")
+    found = read_calibration(path, tuple(_CALIBRATION_NODES))
+    K = found.get("K", "camera_matrix")
+    xi = found.get("xi")
+    D = found.get("D", "distortion_coefficients")
+    size = found.image_size()
     try:
         return OmniCamera.from_omnidir(K, xi, D, np.asarray(size, float), **mount)
     except (TypeError, IndexError, AttributeError) as exc:
-        raise ValueError(f"{p}: invalid calibration ({exc})") from None
+        raise ValueError(f"{found.path}: invalid calibration ({exc})") from None
