@@ -109,6 +109,8 @@ def test_bad_sweep_table(tmp_path, capsys):
 def test_bench_quick_runs(capsys):
     assert main(["bench", "--quick", "--json"]) == 0
     figures = json.loads(capsys.readouterr().out)
+    host = figures.pop("machine")
+    assert host["cores"] >= 1 and host["cpu"] and host["blas"]
     for key in (
         "tensor_estimate_us",
         "ransac_estimate_us",
@@ -118,6 +120,8 @@ def test_bench_quick_runs(capsys):
         "ib_loop_400_ms",
         "ib_polar_loop_400_ms",
         "pb_loop_400_ms",
+        "campaign_1000_s",
+        "runs_per_s",
         "render_frame_ms",
         "track_frame_ms",
         "track_frame_median_ms",
@@ -146,7 +150,7 @@ def test_scheduler_without_dask_is_a_clear_error(tmp_path, capsys, monkeypatch):
     )
     assert code == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "dask[distributed]" in err[0]
+    assert len(err) == 1 and "tt1d-ctrl[dask]" in err[0]
 
 
 def test_campaign_figures_from_a_summary(tmp_path):

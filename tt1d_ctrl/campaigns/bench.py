@@ -15,6 +15,9 @@ resolution does not matter), on one thread. Figures (keys of :func:`run_benchmar
   landmarks, bearing noise, tensor (and for PB its covariance) estimated every step,
   the PB loop with the fused EKF, i.e. the fused step of
   :mod:`tt1d_ctrl.runtime.pb_step`;
+* ``campaign_1000_s``, ``runs_per_s``: 1000 ideal-sensor IB runs of
+  ``sims/sweep_ib.toml`` (random starts and noise) on 2 worker processes (quick: 200
+  runs, and the time of 1000 at that rate);
 * ``render_frame_ms``, ``track_frame_ms``: one 800x600 rendered omnidirectional
   frame (median), and one tracked frame (LK, verification and re-detection; the
   mean over whole re-detection cycles in steady state, see :func:`_rendering`);
@@ -33,7 +36,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["run_benchmark"]
+__all__ = ["machine", "run_benchmark"]
 
 _SIMS = Path(__file__).resolve().parents[2] / "sims"
 
@@ -84,6 +87,57 @@ def _scenario(scheme: str, steps: int):
         pb__camera1_state="known",  # the fused step is the 3-state EKF
         pb__orientation_gain=0.0,  # and law (13) alone
     )
+
+
+def machine() -> dict[str, str | int]:
+    """What the benchmark ran on: CPU model, cores, Python, NumPy and its BLAS.
+
+    Returns
+    -------
+    dict
+        ``cpu``, ``cores``, ``python``, ``numpy``, ``blas`` (name and version).
+    """
+    import os
+    import platform
+
+    cpu = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    blas = "unknown"
+    try:
+        config = np.show_config(mode="dicts")
+        info = config["Build Dependencies"]["blas"]
+        blas = f"{info.get('name', '?')} {info.get('version', '')}".strip()
+    except Exception:  # older NumPy: no dict mode
+        pass
+    return {
+        "cpu": cpu,
+        "cores": os.cpu_count() or 1,
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+        "blas": blas,
+    }
+
+
+def _campaign(quick: bool) -> dict[str, float]:
+    """``campaign_1000_s`` and ``runs_per_s`` of the sweep_ib campaign, 2 workers."""
+    from tt1d_ctrl.campaigns.campaign import load_sweep, plan_runs, run_campaign
+
+    path = _SIMS / "sweep_ib.toml"
+    if not path.is_file():
+        raise ValueError(f"benchmark scenario {path} not found (run from a checkout)")
+    sc, spec = load_sweep(path)
+    runs = 200 if quick else 1000
+    planned = plan_runs(sc, spec, runs, 0)
+    t0 = time.perf_counter()
+    run_campaign(sc, planned, workers=2)
+    rate = runs / (time.perf_counter() - t0)
+    return {"campaign_1000_s": 1000.0 / rate, "runs_per_s": rate}
 
 
 def run_benchmark(*, quick: bool = False, seed: int = 0) -> dict[str, float | None]:
@@ -166,6 +220,7 @@ def run_benchmark(*, quick: bool = False, seed: int = 0) -> dict[str, float | No
         lambda: simulate(sc_polar), 1, loop_reps
     )
     out["pb_loop_400_ms"] = 1e3 * _median_time(lambda: simulate(sc_pb), 1, loop_reps)
+    out.update(_campaign(quick))
     out.update(_rendering(quick))
     return out
 

@@ -336,8 +336,8 @@ def run_campaign(
     """Simulate every planned run; results in plan order.
 
     In ``workers`` local processes, or, with ``scheduler`` (an address such as
-    ``tcp://10.0.0.5:8786``), on a Dask distributed cluster (optional dependency
-    ``dask[distributed]``, not installed by default).
+    ``tcp://10.0.0.5:8786``), on a Dask distributed cluster (the ``[dask]`` extra),
+    whose workers receive the scenario once and the runs in batches.
 
     Parameters
     ----------
@@ -394,9 +394,21 @@ def require_dask() -> None:
         import dask.distributed  # noqa: F401
     except ImportError:
         raise ValueError(
-            "--scheduler needs Dask: pip install 'dask[distributed]' (on the "
+            "--scheduler needs Dask: pip install 'tt1d-ctrl[dask]' (on the "
             "workers too), or use --workers for local processes"
         ) from None
+
+
+def _one_batch(args: tuple[Scenario, list[dict]]) -> list[dict]:
+    """Worker: simulate a batch of runs of one scenario (see :func:`_one_run`)."""
+    sc, runs = args
+    return [_one_run((sc, run)) for run in runs]
+
+
+def _batches(planned: list[dict], parts: int) -> list[list[dict]]:
+    """Consecutive batches of the plan, about ``parts`` of them."""
+    size = max(1, math.ceil(len(planned) / max(1, parts)))
+    return [planned[i : i + size] for i in range(0, len(planned), size)]
 
 
 def _run_on_dask(
@@ -404,13 +416,25 @@ def _run_on_dask(
     scheduler: str,
     progress: Callable[[int], None] | None,
 ) -> list[dict]:
+    """The runs on a Dask cluster: the scenario sent once, runs in batches.
+
+    Each worker receives batches of consecutive runs (about four per worker, so that
+    a slow batch does not hold the others up), not single runs; results come back in
+    plan order.
+    """
     require_dask()
     from dask.distributed import Client, as_completed
 
+    sc = jobs[0][0] if jobs else None
+    planned = [run for _, run in jobs]
     with Client(scheduler) as client:
         client.run(_init_worker)
-        futures = client.map(_one_run, jobs, pure=False)
-        for _ in as_completed(futures):
+        workers = max(1, len(client.scheduler_info().get("workers", {})))
+        batches = _batches(planned, 4 * workers)
+        shared = client.scatter(sc, broadcast=True)
+        futures = [client.submit(_one_batch, (shared, b), pure=False) for b in batches]
+        sizes = {f.key: len(b) for f, b in zip(futures, batches, strict=True)}
+        for done in as_completed(futures):
             if progress is not None:
-                progress(1)
-        return client.gather(futures)
+                progress(sizes[done.key])
+        return [r for batch in client.gather(futures) for r in batch]

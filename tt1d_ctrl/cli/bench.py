@@ -11,15 +11,22 @@ HELP = """\
 Measure, with repetitions and medians, on one thread: tensor estimation from 20
 bearing triplets (calibrated, and RANSAC with 30 % outliers), one image-based
 control step, one position-based step (EKF predict + update and law (13)), 400-step
-ideal-sensor closed loops of both schemes including estimation, one rendered and
-one tracked 800x600 omnidirectional frame (tracking: the mean over whole
-re-detection cycles, and the median frame and the re-detection frame apart).
-Prints a table, or JSON with --json. --quick uses few repetitions (noisier).
+ideal-sensor closed loops of both schemes including estimation, a campaign of 1000
+IB runs on 2 worker processes, one rendered and one tracked 800x600
+omnidirectional frame (tracking: the mean over whole re-detection cycles, and the
+median frame and the re-detection frame apart). Prints the machine (CPU, cores,
+BLAS) and a table with each target and whether it is met, or JSON with --json.
+--quick uses few repetitions (noisier).
 """
 
-#: Targets on the reference 2-core machine (issue 6), for the table's last column;
-#: the frame's target is for rendering and tracking it together.
-TARGETS = {"pb_loop_400_ms": 15.0, "render_track_frame_ms": 1.5}
+#: Targets on a 2-core machine (upper bounds), for the table's last columns: the PB
+#: loop and a rendered and tracked frame (issue 6), 1000 IB runs in about a second
+#: (the batched-engine issue; not met by the per-run engine).
+TARGETS = {
+    "pb_loop_400_ms": 15.0,
+    "campaign_1000_s": 1.0,
+    "render_track_frame_ms": 1.5,
+}
 
 
 def add_parser(sub: argparse._SubParsersAction, name: str, help_text: str) -> None:
@@ -36,15 +43,24 @@ def run(args: argparse.Namespace) -> int:
     import cv2
 
     cv2.setNumThreads(1)
-    from tt1d_ctrl.campaigns.bench import run_benchmark
+    from tt1d_ctrl.campaigns.bench import machine, run_benchmark
 
     figures = run_benchmark(quick=args.quick, seed=args.seed)
+    host = machine()
     if args.json:
-        print(json.dumps(figures, indent=2))
+        print(json.dumps({**figures, "machine": host}, indent=2))
         return 0
+    print(
+        f"on {host['cpu']}, {host['cores']} cores, Python {host['python']}, "
+        f"NumPy {host['numpy']} ({host['blas']})"
+    )
     print(f"{'figure':<24}{'value':>10}  target")
     for key, value in figures.items():
         shown = "n/a" if value is None else f"{value:.1f}"
         target = TARGETS.get(key)
-        print(f"{key:<24}{shown:>10}  {'' if target is None else f'< {target:g}'}")
+        if target is None:
+            print(f"{key:<24}{shown:>10}")
+            continue
+        met = value is not None and value < target
+        print(f"{key:<24}{shown:>10}  < {target:g}  {'meets' if met else 'MISSES'}")
     return 0

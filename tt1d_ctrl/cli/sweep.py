@@ -72,7 +72,7 @@ def add_parser(sub: argparse._SubParsersAction, name: str, help_text: str) -> No
     p.add_argument(
         "--scheduler",
         metavar="ADDRESS",
-        help="run on a Dask distributed scheduler (needs dask[distributed]) "
+        help="run on a Dask distributed scheduler (the [dask] extra) "
         "instead of local worker processes",
     )
     p.add_argument("--out", type=Path, default=Path("runs/sweep"), help="output folder")
