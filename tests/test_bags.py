@@ -196,3 +196,94 @@ def test_compressed_images_replay_the_same(rendered, tmp_path):
                          dtype=None, encoding=None)  # fmt: skip
     u = np.load(base / "run" / "arrays.npz")["u"]
     np.testing.assert_allclose(np.clip(ours["v_mps"], -0.5, 0.5), u[:, 0], atol=1e-9)
+
+
+@pytest.fixture(scope="module")
+def pb_rendered(tmp_path_factory):
+    """An 8 s rendered PB run (16 frames at Ts = 0.5 s) with its bag."""
+    base = tmp_path_factory.mktemp("pb_bags")
+    bag = base / "pb.mcap"
+    args = ["simulate", str(SIMS / "paper_pb_rendered.toml"), "--duration", "8"]
+    assert main([*args, "--out", str(base / "run"), "--bag", str(bag), "--quiet"]) == 0
+    return base, bag
+
+
+def _rewrite(bag: Path, out: Path, *, drop_image: int | None = None, shift=0.0,
+             images_first: bool = False) -> None:  # fmt: skip
+    """A copy of ``bag``: an image dropped, all times shifted (s), or each image
+    written before the other messages of its time."""
+    from rosbags.rosbag2 import StoragePlugin, Writer
+
+    from tt1d_ctrl.bags import messages as msg
+
+    ts = msg.typestore()
+    with AnyReader([bag]) as r:
+        items = [(c.topic, c.msgtype, t, r.deserialize(raw, c.msgtype))
+                 for c, t, raw in r.messages()]  # fmt: skip
+    if images_first:
+        items.sort(key=lambda it: (it[2], it[0] != "/camera/image_raw"))
+    k = -1
+    with Writer(out, version=9, storage_plugin=StoragePlugin.MCAP) as w:
+        conns: dict = {}
+        for topic, kind, t, m in items:
+            if topic == "/camera/image_raw":
+                k += 1
+                if k == drop_image:
+                    continue
+            if topic not in conns:
+                conns[topic] = w.add_connection(topic, kind, typestore=ts)
+            w.write(conns[topic], t + round(shift * 1e9), ts.serialize_cdr(m, kind))
+
+
+def _replayed(bag: Path, out: Path):
+    assert main(["replay", str(bag), "--out", str(out)]) == 0
+    cmd = np.genfromtxt(out / "commands.csv", delimiter=",", names=True, dtype=None,
+                        encoding=None)  # fmt: skip
+    est = np.genfromtxt(out / "estimate.csv", delimiter=",", names=True)
+    return cmd, np.column_stack((est["x_m"], est["y_m"], est["phi_rad"]))
+
+
+def test_a_replayed_pb_run_gives_its_commands_and_estimates(pb_rendered, tmp_path):
+    """With the odometry in play (the PB filter predicts with it): the same commands
+    and estimates, also with the images stored before the odometry of their time and
+    with a clock since the epoch (as real bags have)."""
+    base, bag = pb_rendered
+    run = np.load(base / "run" / "arrays.npz")
+    u, x_hat = run["u"], run["x_hat"][:-1]
+    for name, kw in (("as is", {}), ("images first", {"images_first": True}),
+                     ("epoch", {"shift": 1.7e9})):  # fmt: skip
+        src = bag
+        if kw:
+            src = tmp_path / name.replace(" ", "_")
+            _rewrite(bag, src, **kw)
+        cmd, est = _replayed(src, tmp_path / f"out_{name.replace(' ', '_')}")
+        v = np.clip(cmd["v_mps"], -0.5, 0.5)
+        w = np.clip(cmd["omega_radps"], -1.0, 1.0)
+        np.testing.assert_allclose(np.column_stack((v, w)), u, atol=1e-9, err_msg=name)
+        np.testing.assert_allclose(est, x_hat, atol=1e-9, err_msg=name)
+
+
+def test_a_dropped_frame_is_coasted_through(pb_rendered, tmp_path):
+    """One image of the PB bag missing: the filter predicts over the gap with the
+    odometry it has (measured: 2.1 cm from the full run's estimate just after the gap,
+    one update fewer; back within 0.6 cm at the end)."""
+    base, bag = pb_rendered
+    x_hat = np.load(base / "run" / "arrays.npz")["x_hat"][:-1]
+    src = tmp_path / "dropped"
+    _rewrite(bag, src, drop_image=6)
+    cmd, est = _replayed(src, tmp_path / "out")
+    assert set(cmd["status"]) == {"ok"} and len(est) == len(x_hat) - 1
+    kept = np.delete(x_hat, 6, axis=0)
+    gap = np.hypot(*(est[:, :2] - kept[:, :2]).T)
+    assert gap.max() < 0.03 and gap[-1] < 0.01
+
+
+def test_wrong_topic_types_are_refused_in_one_line(rendered, tmp_path, capsys):
+    _, bag = rendered
+    for args, says in (
+        (["--image-topic", "/tt1d/tensor"], "carries std_msgs/msg/Float64MultiArray"),
+        (["--odom-topic", "/cmd_vel"], "not nav_msgs/Odometry"),
+    ):
+        assert main(["replay", str(bag), *args, "--out", str(tmp_path / "o")]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and says in err[0], err

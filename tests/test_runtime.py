@@ -115,7 +115,7 @@ def test_unusable_frames_are_held_and_named(running):
     bad = ctrl.step(2.95, Image(np.zeros((4, 4))), np.zeros(2))  # float, not uint8
     assert bad.status.startswith("holding: undecodable image")
     bad = ctrl.step(3.0, Bearings(np.full(60, np.nan)), np.zeros(2))
-    assert bad.status == "holding: bearings not finite"
+    assert bad.status == "holding: bearings not finite, or not 1-D"
     short = Triplets(np.zeros(5), np.zeros(4), np.zeros(5))
     bad = ctrl.step(3.05, short, np.zeros(2))
     assert bad.status.startswith("holding: bearings of unequal")
@@ -237,8 +237,9 @@ def test_the_readme_ros2_recipe_runs_with_stand_ins_for_ros(tmp_path, monkeypatc
     scope: dict = {}
     exec(compile(recipe, "README.md", "exec"), scope)
     node = scope["Tt1dNode"](target, first, calibration=str(calib))
+    epoch = 1_700_000_000 * 10**9  # a ROS clock: nanoseconds since 1970
     for k in range(12):  # the straight bootstrap, then the polar law
-        Node.clock_ns = int(k * 1e8)
+        Node.clock_ns = epoch + k * 10**8
         pose = x0 + np.array([0.0, 0.01 * k, 0.0])
         node.on_image(sensor.renderer.render(pose).image)
         ns = types.SimpleNamespace
@@ -247,6 +248,39 @@ def test_the_readme_ros2_recipe_runs_with_stand_ins_for_ros(tmp_path, monkeypatc
         node.timer()
     assert len(node.published) == 12
     assert node.published[0].twist.linear.x == pytest.approx(0.1)  # bootstrap
-    Node.clock_ns = int(1.2e9)
+    Node.clock_ns = epoch + 12 * 10**8
     node.timer()  # no new frame since the last tick
     assert node.warnings[-1] == "holding: frame missing"
+
+
+def test_any_clock_the_laws_start_at_the_first_step(monkeypatch):
+    """A ROS clock (seconds since the epoch) gives the same commands as the run's."""
+    for name in ("ib_polar", "paper_pb", "paper_ib"):
+        sc = load_scenario(SIMS / f"{name}.toml").with_overrides(duration=6.0)
+        res, seen = _recorded(monkeypatch, sc)
+        m = simulation.Measure(sc, sc.camera1(), np.random.default_rng(0), 0.1)
+        ctrl = _controller(sc, (m.sensor.theta1, m.sensor.theta3))
+        period = 1.0 / sc.ib.rate if sc.scheme == "ib" else sc.pb.Ts
+        for k, obs in enumerate(seen):
+            odo = res.u[k - 1] if k > 0 else np.zeros(2)
+            cmd = ctrl.step(1.7e9 + k * period, obs, odo)
+            assert cmd.status == "ok", (name, cmd.status)
+            lim = [sc.robot.v_max, sc.robot.omega_max]
+            np.testing.assert_allclose(np.clip([cmd.v, cmd.omega], np.negative(lim),
+                                               lim), res.u[k], atol=1e-6)  # fmt: skip
+
+
+def test_holds_scale_with_the_period_and_odometry_is_checked():
+    sc = load_scenario(SIMS / "paper_pb.toml")
+    assert SafetyParams().resolved(0.5) == (1.25, 5.0)
+    with pytest.raises(ValueError, match="shorter than max_gap_s"):
+        SafetyParams(hold_s=2.0, max_gap_s=1.0).resolved(0.1)
+    sc = load_scenario(SIMS / "ib_polar.toml")
+    m = simulation.Measure(sc, sc.camera1(), np.random.default_rng(0), 0.1)
+    ctrl = _controller(sc, (m.sensor.theta1, m.sensor.theta3))
+    pose = np.array(sc.robot.x0)
+    assert ctrl.step(0.0, m(pose), np.zeros(2)).status == "ok"
+    same = ctrl.step(0.0, m(pose), np.zeros(2))
+    assert same.status == "holding: a second frame at the same time"
+    bad = ctrl.step(0.1, m(pose), np.array([np.nan, 0.0]))
+    assert bad.status.startswith("holding: odometry") and not bad.stopped

@@ -9,8 +9,9 @@ needs beyond the images comes, in this order, from the options, else from the ba
 * the scheme, its law and the tracker's settings: ``scenario`` (a TOML file), else the
   bag's ``/tt1d/scenario`` (written by ``tt1d simulate --bag``), else the package's
   defaults (the image-based polar law; a PB replay needs the scenario's prior);
-* the camera: ``camera`` (a ``cv2.omnidir`` calibration file), else the scenario's
-  camera when the bag carries one, else the bag's ``CameraInfo``;
+* the camera: ``camera`` (a ``cv2.omnidir`` calibration file), else the camera of
+  the bag's own ``/tt1d/scenario``, else the bag's ``CameraInfo`` (with the default
+  mirror mounting), else the ``scenario`` file's;
 * the reference images: the bag's ``/tt1d/reference/target`` and ``initial`` (else
   ``target`` given as an image file, and the first frame as camera 1's view).
 """
@@ -54,7 +55,8 @@ class ReplayResult:
     ``t`` (s, the bag's clock), ``commands`` (v m/s, omega rad/s), ``status``,
     ``tensor`` (N, 8) and ``determined``; PB: ``estimate`` (x, y, phi) and the bag's
     ``true_pose`` at each image when it has one; ``recorded_cmd`` the bag's
-    ``/cmd_vel`` at each image, when it has one.
+    ``/cmd_vel`` at each image, when it has one. Frames the controller held or
+    refused have a NaN tensor.
     """
 
     scheme: str
@@ -64,6 +66,7 @@ class ReplayResult:
     tensor: list[NDArray[np.float64]] = field(default_factory=list)
     determined: list[bool] = field(default_factory=list)
     estimate: list[NDArray[np.float64]] = field(default_factory=list)
+    covariance: list[NDArray[np.float64]] = field(default_factory=list)
     true_pose: list[NDArray[np.float64]] = field(default_factory=list)
     recorded_cmd: list[tuple[float, float]] = field(default_factory=list)
 
@@ -131,6 +134,47 @@ def _messages(reader, topics: set[str]) -> Iterator[tuple[str, float, str, Any]]
         yield c.topic, t_ns * 1e-9, c.msgtype, m
 
 
+class _Side:
+    """Time-sorted odometry, truth and recorded commands, looked up by time."""
+
+    def __init__(self) -> None:
+        self.series: dict[str, tuple[list[float], list[NDArray[np.float64]]]] = {
+            "odom": ([], []), "truth": ([], []), "cmd": ([], []),
+        }  # fmt: skip
+
+    def add(self, name: str, t: float, value: NDArray[np.float64]) -> None:
+        times, values = self.series[name]
+        times.append(t)
+        values.append(value)
+
+    def sort(self) -> None:
+        for name, (times, values) in self.series.items():
+            order = np.argsort(times, kind="stable")
+            self.series[name] = ([times[i] for i in order], [values[i] for i in order])
+
+    def at(self, name: str, t: float, default: NDArray[np.float64]):
+        """The last value at or before ``t`` (``default`` before the first)."""
+        times, values = self.series[name]
+        i = int(np.searchsorted(times, t, side="right")) - 1
+        return default if i < 0 else values[i]
+
+
+def _side_channels(reader, odom_topic: str) -> _Side:
+    side = _Side()
+    wanted = {odom_topic, "/cmd_vel", "/tt1d/true_pose"}
+    for topic, t, _, m in _messages(reader, wanted):
+        if topic == odom_topic:
+            tw = m.twist.twist
+            side.add("odom", t, np.array([tw.linear.x, tw.angular.z]))
+        elif topic == "/cmd_vel":
+            side.add("cmd", t, np.array([m.twist.linear.x, m.twist.angular.z]))
+        else:
+            q, pos = m.pose.orientation, m.pose.position
+            side.add("truth", t, np.array([pos.x, pos.y, _yaw_to_phi(q)]))
+    side.sort()
+    return side
+
+
 def replay_bag(
     path: Path,
     *,
@@ -170,6 +214,7 @@ def replay_bag(
     reader = _reader(path)
     try:
         topics = {c.topic for c in reader.connections}
+        kinds = {c.topic: c.msgtype for c in reader.connections}
         for name, topic in (
             ("--image-topic", image_topic),
             ("--odom-topic", odom_topic),
@@ -179,6 +224,16 @@ def replay_bag(
                     f"{path}: no topic {topic} ({name}); the bag has "
                     f"{', '.join(sorted(topics)) or 'no topics'}"
                 )
+        image_kind, odom_kind = kinds[image_topic], kinds[odom_topic]
+        if not image_kind.endswith(("/Image", "/CompressedImage")):
+            raise ValueError(
+                f"{path}: {image_topic} carries {image_kind}, not images "
+                "(sensor_msgs/Image or CompressedImage)"
+            )
+        if not odom_kind.endswith("/Odometry"):
+            raise ValueError(
+                f"{path}: {odom_topic} carries {odom_kind}, not nav_msgs/Odometry"
+            )
         once = {"/tt1d/scenario", "/tt1d/reference/target", "/tt1d/reference/initial",
                 "/tt1d/reference/start", "/camera/camera_info"}  # fmt: skip
         first: dict[str, Any] = {}
@@ -211,7 +266,7 @@ def replay_bag(
         cam: Camera
         if camera is not None:
             cam = load_omnidir_calibration(camera)
-        elif "/tt1d/scenario" in first or scenario is not None:
+        elif "/tt1d/scenario" in first:  # a bag of tt1d simulate: its own camera
             cam = known_camera(sc.camera)
         elif "/camera/camera_info" in first:
             info = first["/camera/camera_info"][1]
@@ -227,6 +282,8 @@ def replay_bag(
                 D=d[1:5],
                 image_size=(int(info.width), int(info.height)),
             )
+        elif scenario is not None:
+            cam = known_camera(sc.camera)
         else:
             raise ValueError(f"{path}: no camera: give a calibration with --camera")
         p = sc.camera
@@ -235,25 +292,14 @@ def replay_bag(
             redetect_every=p.redetect_every, ransac_threshold=p.ransac_threshold,
             min_gap=sc.sensor.min_gap,
         )  # fmt: skip
-        images = _messages(reader, {image_topic, odom_topic, "/cmd_vel",
-                                    "/tt1d/true_pose"})  # fmt: skip
+        # Everything but the images first: the odometry (and truth) an image is
+        # stepped with is the last at or before its time, whatever order the bag
+        # stores messages of equal time in.
+        side = _side_channels(reader, odom_topic)
         out = ReplayResult(sc.scheme)
-        odom = np.zeros(2)
-        recorded: dict[float, tuple[float, float]] = {}
-        truth = np.full(3, np.nan)
         ctrl = None
-        for topic, t, msgtype, m in images:
-            if topic == odom_topic:
-                odom = np.array([m.twist.twist.linear.x, m.twist.twist.angular.z])
-                continue
-            if topic == "/cmd_vel":
-                recorded[t] = (m.twist.linear.x, m.twist.angular.z)
-                continue
-            if topic == "/tt1d/true_pose":
-                q = m.pose.orientation
-                truth = np.array([m.pose.position.x, m.pose.position.y, _yaw_to_phi(q)])
-                continue
-            img = _decode(msgtype, m, topic)
+        for _, t, msgtype, m in _messages(reader, {image_topic}):
+            img = _decode(msgtype, m, image_topic)
             if ctrl is None:
                 initial = refs.get("initial", img)
                 try:
@@ -264,20 +310,24 @@ def replay_bag(
                 except Exception as exc:
                     raise ValueError(f"{path}: cannot start tracking: {exc}") from None
                 ctrl = _controller(sc, tracker)
-            cmd = ctrl.step(t, Image(img), odom)
-            k = ctrl.k - 1
+            k_before = ctrl.k
+            cmd = ctrl.step(t, Image(img), side.at("odom", t, np.zeros(2)))
+            stepped = ctrl.k > k_before  # held, waiting and stopped frames were not
             out.t.append(t)
             out.commands.append((cmd.v, cmd.omega))
             out.status.append(cmd.status)
             log = ctrl.log
-            out.tensor.append(np.array(log.N[k]) if k >= 0 else np.zeros(8))
-            out.determined.append(bool(log.determined[k]) if k >= 0 else False)
+            k = ctrl.k - 1
+            out.tensor.append(np.array(log.N[k]) if stepped else np.full(8, np.nan))
+            out.determined.append(bool(log.determined[k]) if stepped else False)
             if sc.scheme == "pb" and ctrl.belief is not None:
-                out.estimate.append(np.array(ctrl.belief(False)[0]))
-            out.true_pose.append(truth.copy())
+                mean, cov = ctrl.belief(False)
+                out.estimate.append(np.array(mean))
+                out.covariance.append(np.array(cov))
+            out.true_pose.append(side.at("truth", t, np.full(3, np.nan)))
+            out.recorded_cmd.append(tuple(side.at("cmd", t, np.full(2, np.nan))))
         if ctrl is None:
             raise ValueError(f"{path}: no message on {image_topic}")
-        out.recorded_cmd = [recorded.get(t, (np.nan, np.nan)) for t in out.t]
         return out
     finally:
         reader.close()
@@ -305,10 +355,10 @@ def _controller(sc: Scenario, tracker: FeatureTracker) -> RuntimeController:
 
 
 def write_replay(result: ReplayResult, out: Path) -> list[str]:
-    """Write a replay's outputs into the folder ``out`` (which must not exist yet).
+    """Write a replay's outputs into the folder ``out`` (replaced if it exists).
 
     Written into a temporary folder beside ``out`` and renamed at the end: nothing
-    half-written on an error.
+    half-written on an error, and an existing ``out`` is kept until then.
 
     Parameters
     ----------
@@ -375,7 +425,7 @@ def write_replay(result: ReplayResult, out: Path) -> list[str]:
                 out_msgs.append(("/tt1d/tensor", msg.float_array(
                     ts, tensor, [*names, "determined"])))  # fmt: skip
                 if result.estimate:
-                    P = np.zeros((3, 3))
+                    P = result.covariance[k]
                     out_msgs.append(("/tt1d/estimate", msg.pose_with_covariance(
                         ts, t, result.estimate[k], P)))  # fmt: skip
                 for topic, m in out_msgs:
@@ -388,6 +438,8 @@ def write_replay(result: ReplayResult, out: Path) -> list[str]:
         if report:
             (tmp / "report.md").write_text(report)
             files.append("report.md")
+        if out.exists():
+            shutil.rmtree(out)
         tmp.rename(out)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)

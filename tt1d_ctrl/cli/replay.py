@@ -51,8 +51,6 @@ def add_parser(sub: argparse._SubParsersAction, name: str, help_text: str) -> No
 
 def run(args: argparse.Namespace) -> int:
     """Replay the bag and write the outputs; return the exit code."""
-    import shutil
-
     from tt1d_ctrl.bags.messages import typestore
 
     typestore()  # one line without the [ros] extra
@@ -71,9 +69,7 @@ def run(args: argparse.Namespace) -> int:
         image_topic=args.image_topic,
         odom_topic=args.odom_topic,
     )
-    if args.out.exists():
-        shutil.rmtree(args.out)
-    files = write_replay(result, args.out)
+    files = write_replay(result, args.out)  # replaces --out only once all is written
     stops = sum(s != "ok" for s in result.status)
     print(
         f"replayed {len(result.t)} images ({stops} not ok); wrote "

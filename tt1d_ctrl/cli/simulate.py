@@ -210,9 +210,10 @@ def run(args: argparse.Namespace) -> int:
     write_run(res, args.out)
     if args.bag is not None:
         from tt1d_ctrl.bags.writer import write_run_bag
-        from tt1d_ctrl.vision.camera_params import make_camera
+        from tt1d_ctrl.vision.camera_params import known_camera
 
-        camera = make_camera(sc.camera) if sc.camera.mode == "rendered" else None
+        # the camera the robot knows (its bearings' calibration), as a robot's bag
+        camera = known_camera(sc.camera) if sc.camera.mode == "rendered" else None
         write_run_bag(
             res, args.bag, seen, camera=camera, references=refs, force=args.force
         )

@@ -11,15 +11,20 @@ its clients (:func:`tt1d_ctrl.sim.simulation.simulate`).
 
 Faults are handled, and said, in the command's ``status``:
 
-* a missing frame (``None``) or one it cannot use (wrong type, shape or values):
-  the last command is held for up to ``hold_s``, then the robot is stopped (before
-  the first frame it waits, standing still);
-* the clock going backwards or not finite, or a step later than ``max_gap_s`` after
-  the last one (a jump, or a stalled loop): the robot is stopped, for good;
+* a missing frame (``None``), one it cannot use (wrong type, shape, size or values),
+  a second frame at the same time, or odometry that is not two finite numbers: the
+  last command is held for up to ``hold_s`` (2.5 periods), then the robot is stopped
+  for good (before the first frame it waits, standing still); the periods without a
+  step still count: the PB filter predicts over them with the odometry, the polar
+  law turns its heading by it;
+* the clock going backwards or not finite, or a step later than ``max_gap_s`` (10
+  periods) after the last one (a jump, or a stalled loop): the robot is stopped, for
+  good;
 * geometry the law cannot go on with (T121 crossing zero for the sliding mode, too
   few tracks): stopped, for good, with the reason.
 
-A held or refused step is not given to the filter or the law.
+The laws' clock starts at the first step: the time given may be any clock (a ROS
+time since the epoch included).
 """
 
 from __future__ import annotations
@@ -54,15 +59,43 @@ class SafetyParams:
     """How the runtime controller meets missing frames and clock jumps.
 
     ``hold_s``: a missing or unusable frame holds the last command this long (s),
-    then stops the robot; ``max_gap_s``: a step later than this after the last one
-    (s) stops it for good.
+    then stops the robot (default 2.5 control periods); ``max_gap_s``: a step later
+    than this after the last one (s) stops it (default 10 periods). Both stops latch:
+    the controller must be made anew to move again.
     """
 
-    hold_s: float = field(default=0.25, metadata=key("hold_s", "s", ge=0))
-    max_gap_s: float = field(default=1.0, metadata=key("max_gap_s", "s", gt=0))
+    hold_s: float | None = field(default=None, metadata=key("hold_s", "s", ge=0))
+    max_gap_s: float | None = field(default=None, metadata=key("max_gap_s", "s", gt=0))
 
     def __post_init__(self) -> None:
         check_fields(self, "safety.")
+
+    def resolved(self, period: float) -> tuple[float, float]:
+        """``(hold_s, max_gap_s)`` for a control period (s), defaults filled in.
+
+        Parameters
+        ----------
+        period : float
+            The control period (s).
+
+        Returns
+        -------
+        tuple of float
+            The hold and the largest gap (s).
+
+        Raises
+        ------
+        ValueError
+            If the hold is not shorter than the largest gap.
+        """
+        hold = 2.5 * period if self.hold_s is None else self.hold_s
+        gap = 10.0 * period if self.max_gap_s is None else self.max_gap_s
+        if hold >= gap:
+            raise ValueError(
+                f"safety: hold_s = {hold:g} s must be shorter than max_gap_s = "
+                f"{gap:g} s"
+            )
+        return hold, gap
 
 
 @dataclass(frozen=True, slots=True)
@@ -142,7 +175,9 @@ class RuntimeController:
         self._reserve = getattr(log, "reserve", None)
         self.period = period
         self.safety = safety or SafetyParams()
+        self._hold, self._max_gap = self.safety.resolved(period)
         self._u_exec = np.zeros(2)
+        self._pb_filter = pb_filter
 
         def odometry() -> NDArray[np.float64]:
             return self._u_exec
@@ -168,6 +203,9 @@ class RuntimeController:
                 )
         self.k = 0  #: steps given to the law so far
         self._t_last: float | None = None  # time of the last step given to the law
+        self._t0 = 0.0  # time of the first step: the laws' clock starts there
+        tracker = estimator.tracker
+        self._image_shape = None if tracker is None else tuple(tracker.mask.shape)
         self._last = Command(0.0, 0.0, 0.0, "stopped: no step yet")
         self._stop: Command | None = None
 
@@ -192,36 +230,58 @@ class RuntimeController:
         """
         if self._stop is not None:
             return Command(t, 0.0, 0.0, self._stop.status, True, self._stop.error)
-        if not math.isfinite(t) or (self._t_last is not None and t <= self._t_last):
-            return self._halt(t, f"the clock went from {self._t_last} s to {t} s")
-        if self._t_last is not None and t - self._t_last > self.safety.max_gap_s:
-            gap = t - self._t_last
+        last_t = self._t_last
+        if not math.isfinite(t) or (last_t is not None and t < last_t):
+            return self._halt(t, f"the clock went from {last_t} s to {t} s")
+        if last_t is not None and t - last_t > self._max_gap:
             return self._halt(
                 t,
-                f"no step for {gap:.3g} s (more than max_gap_s = "
-                f"{self.safety.max_gap_s:g} s: the clock jumped or the loop stalled)",
+                f"no step for {t - last_t:.3g} s (more than max_gap_s = "
+                f"{self._max_gap:g} s: the clock jumped or the loop stalled)",
             )
-        fault = _fault(obs)
+        u_exec = np.array(odometry, dtype=float)  # a copy: the caller's may change
+        fault = _fault(obs, self._image_shape)
+        if u_exec.shape != (2,) or not (
+            math.isfinite(u_exec[0]) and math.isfinite(u_exec[1])
+        ):
+            fault = f"odometry {odometry!r}: expected two finite numbers (m/s, rad/s)"
+        elif last_t is not None and t == last_t:
+            fault = "a second frame at the same time"
         if fault is not None:
-            if self._t_last is None:  # nothing to hold yet: stand still and wait
+            if last_t is None:  # nothing to hold yet: stand still and wait
                 return Command(t, 0.0, 0.0, f"waiting: {fault}")
-            since = t - self._t_last
-            if since <= self.safety.hold_s:
+            since = t - last_t
+            if since <= self._hold:
                 last = self._last
                 return Command(t, last.v, last.omega, f"holding: {fault}")
             return self._halt(t, f"{fault}, for {since:.3g} s")
-        self._u_exec = np.asarray(odometry, dtype=float)
+        if last_t is None:
+            self._t0 = t  # the laws' clock starts at the first step
+        else:  # periods passed without a step: the motion since still counts
+            missed = round((t - last_t) / self.period) - 1
+            if missed > 0:
+                self._coast(u_exec, missed)
+        self._u_exec = u_exec
         assert obs is not None
         if self._reserve is not None:
             self._reserve(self.k)
         try:
-            u = self._step(self.k, t, obs)
+            u = self._step(self.k, t - self._t0, obs)
         except (DegenerateGeometryError, TrackingLostError) as exc:
             return self._halt(t, str(exc), exc)
         self.k += 1
         self._t_last = t
         self._last = Command(t, float(u[0]), float(u[1]))
         return self._last
+
+    def _coast(self, odometry: NDArray[np.float64], periods: int) -> None:
+        """Account for ``periods`` control periods without a step (held frames)."""
+        if self._pb_filter is not None:
+            for _ in range(periods):  # predict-only steps with the executed command
+                self._pb_filter.advance(odometry, None)  # type: ignore[attr-defined]
+        coast = getattr(self._step, "coast", None)
+        if coast is not None:
+            coast(odometry, periods)
 
     def finish(self, odometry: NDArray[np.float64]) -> tuple | None:
         """The PB filter's belief predicted over the last executed command.
@@ -246,20 +306,30 @@ class RuntimeController:
         return self._stop
 
 
-def _fault(obs: Observation | None) -> str | None:
-    """Why an observation cannot be used (one line), or None."""
+def _fault(obs: Observation | None, shape: tuple | None) -> str | None:
+    """Why an observation cannot be used (one line), or None.
+
+    ``shape``: the ``(h, w)`` of the tracker's images, if any.
+    """
     if obs is None:
         return "frame missing"
+    if isinstance(obs, Bearings):  # the hot path: one array
+        a = obs.theta2
+        if a.ndim != 1 or not math.isfinite(float(a.sum())):
+            return "bearings not finite, or not 1-D"
+        return None
     if isinstance(obs, Image):
         im = obs.image
         ok = isinstance(im, np.ndarray) and im.dtype == np.uint8
-        if not ok or im.ndim not in (2, 3) or im.size == 0:
+        grey_or_bgr = ok and (im.ndim == 2 or (im.ndim == 3 and im.shape[2] == 3))
+        if not grey_or_bgr or im.size == 0:
             return "undecodable image (expected a non-empty uint8 grey or BGR array)"
+        if shape is not None and tuple(im.shape[:2]) != shape:
+            h, w = im.shape[:2]
+            return f"image of {w}x{h} px, expected {shape[1]}x{shape[0]}"
         return None
     arrays: tuple[NDArray[np.float64], ...]
-    if isinstance(obs, Bearings):
-        arrays = (obs.theta2,)
-    elif isinstance(obs, Triplets):
+    if isinstance(obs, Triplets):
         arrays = (obs.theta1, obs.theta2, obs.theta3)
     elif isinstance(obs, Tensor):
         return None
@@ -267,6 +337,6 @@ def _fault(obs: Observation | None) -> str | None:
         return f"unknown observation {type(obs).__name__}"
     if any(a.ndim != 1 for a in arrays) or len({a.shape for a in arrays}) != 1:
         return "bearings of unequal or wrong shape (expected 1-D arrays of one length)"
-    if not all(np.isfinite(a).all() for a in arrays):
+    if not all(math.isfinite(float(a.sum())) for a in arrays):
         return "bearings not finite"
     return None

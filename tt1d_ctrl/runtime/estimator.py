@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from dataclasses import replace
 
+import cv2
 import numpy as np
 from numpy.typing import NDArray
 
@@ -112,8 +113,12 @@ class Estimator:
             if self.tracker is None:
                 raise ValueError("an Image needs a tracker (Estimator(tracker=...))")
             self.bearings = self.index = None  # until the tracker has succeeded
-            th1, th2, th3, index = self.tracker.step(obs.image)
-            self.index, self.bearings = index, (th1, th2, th3)
+            image = obs.image
+            if image.ndim == 3:  # BGR, as cameras and cv_bridge give it
+                image = np.asarray(cv2.cvtColor(image, cv2.COLOR_BGR2GRAY), np.uint8)
+            th1, th2, th3, index = self.tracker.step(image)
+            self.index = index
+            self.bearings = (th1, th2, th3)  # kept even if the estimate fails
             m = self.meter.estimate(th1, th2, th3)
             if m.determined and not self.tracker.determined:
                 # the tracker also checks s[-2] against its noise floor: at camera 1

@@ -138,6 +138,12 @@ def _ib_polar_stepper(
         res.events["step2_start_s"] = ctrl.settle_time
         return u
 
+    def coast(odometry: NDArray[np.float64], periods: int) -> None:
+        """Periods without a step: camera 2's heading still turned by odometry."""
+        for _ in range(periods):
+            ctrl.rotate(float(odometry[1]))
+
+    step.coast = coast  # type: ignore[attr-defined]
     return step
 
 
