@@ -102,6 +102,12 @@ def test_a_pb_run_with_the_ideal_sensor_carries_bearings_and_the_estimate(tmp_pa
         (c,) = [c for c in r.connections if c.topic == "/tt1d/scenario"]
         ((_, _, raw),) = list(r.messages(connections=[c]))
         assert json.loads(r.deserialize(raw, c.msgtype).data)["scheme"] == "pb"
+    # replayed from its bearings (the fixed views in /tt1d/reference/bearings)
+    cmd, est = _replayed(bag, tmp_path / "replay")
+    run = np.load(tmp_path / "run" / "arrays.npz")
+    np.testing.assert_allclose(np.clip(cmd["v_mps"], -0.5, 0.5), run["u"][:, 0],
+                               atol=1e-9)  # fmt: skip
+    np.testing.assert_allclose(est, run["x_hat"][:-1], atol=1e-9)
 
 
 def _write_bag(path: Path, encoding: str) -> None:

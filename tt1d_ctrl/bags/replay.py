@@ -31,7 +31,7 @@ from numpy.typing import NDArray
 from tt1d_ctrl.bags.messages import YAW_OFFSET, typestore
 from tt1d_ctrl.runtime.controller import RuntimeController, SafetyParams
 from tt1d_ctrl.runtime.estimator import Estimator
-from tt1d_ctrl.runtime.observation import Image
+from tt1d_ctrl.runtime.observation import Bearings, Image, Triplets
 from tt1d_ctrl.sim.scenario import Scenario
 from tt1d_ctrl.sim.scenario_io import load_scenario, parse_scenario, scenario_from_dict
 from tt1d_ctrl.sim.simulation import make_filter
@@ -215,6 +215,8 @@ def replay_bag(
     try:
         topics = {c.topic for c in reader.connections}
         kinds = {c.topic: c.msgtype for c in reader.connections}
+        if image_topic not in topics and "/tt1d/bearings" in topics:
+            return _replay_bearings(reader, path, scenario, odom_topic)
         for name, topic in (
             ("--image-topic", image_topic),
             ("--odom-topic", odom_topic),
@@ -309,23 +311,10 @@ def replay_bag(
                     )  # fmt: skip
                 except Exception as exc:
                     raise ValueError(f"{path}: cannot start tracking: {exc}") from None
-                ctrl = _controller(sc, tracker)
-            k_before = ctrl.k
-            cmd = ctrl.step(t, Image(img), side.at("odom", t, np.zeros(2)))
-            stepped = ctrl.k > k_before  # held, waiting and stopped frames were not
-            out.t.append(t)
-            out.commands.append((cmd.v, cmd.omega))
-            out.status.append(cmd.status)
-            log = ctrl.log
-            k = ctrl.k - 1
-            out.tensor.append(np.array(log.N[k]) if stepped else np.full(8, np.nan))
-            out.determined.append(bool(log.determined[k]) if stepped else False)
-            if sc.scheme == "pb" and ctrl.belief is not None:
-                mean, cov = ctrl.belief(False)
-                out.estimate.append(np.array(mean))
-                out.covariance.append(np.array(cov))
-            out.true_pose.append(side.at("truth", t, np.full(3, np.nan)))
-            out.recorded_cmd.append(tuple(side.at("cmd", t, np.full(2, np.nan))))
+                ctrl = _controller(sc, Estimator(
+                    sc.sensor, seed=sc.seed, covariance=_with_cov(sc), tracker=tracker,
+                    cov_scale=float(sc.camera.redetect_every)))  # fmt: skip
+            _step(out, ctrl, side, t, Image(img))
         if ctrl is None:
             raise ValueError(f"{path}: no message on {image_topic}")
         return out
@@ -333,17 +322,73 @@ def replay_bag(
         reader.close()
 
 
-def _controller(sc: Scenario, tracker: FeatureTracker) -> RuntimeController:
-    """The controller of the scenario's scheme with the bag's tracker."""
+def _step(out: ReplayResult, ctrl: RuntimeController, side: _Side, t: float,
+          obs: Any) -> None:  # fmt: skip
+    """One controller step on an observation at ``t``, recorded into ``out``."""
+    k_before = ctrl.k
+    cmd = ctrl.step(t, obs, side.at("odom", t, np.zeros(2)))
+    stepped = ctrl.k > k_before  # held, waiting and stopped frames were not
+    out.t.append(t)
+    out.commands.append((cmd.v, cmd.omega))
+    out.status.append(cmd.status)
+    log = ctrl.log
+    k = ctrl.k - 1
+    out.tensor.append(np.array(log.N[k]) if stepped else np.full(8, np.nan))
+    out.determined.append(bool(log.determined[k]) if stepped else False)
+    if ctrl.scheme == "pb" and ctrl.belief is not None:
+        mean, cov = ctrl.belief(False)
+        out.estimate.append(np.array(mean))
+        out.covariance.append(np.array(cov))
+    out.true_pose.append(side.at("truth", t, np.full(3, np.nan)))
+    out.recorded_cmd.append(tuple(side.at("cmd", t, np.full(2, np.nan))))
+
+
+def _replay_bearings(reader, path: Path, scenario: Path | None, odom_topic: str):
+    """A bag of the ideal sensor: its ``/tt1d/bearings`` instead of images."""
+    topics = {c.topic for c in reader.connections}
+    if odom_topic not in topics:
+        raise ValueError(f"{path}: no topic {odom_topic} (--odom-topic)")
+    once = {"/tt1d/scenario", "/tt1d/reference/bearings"} & topics
+    first: dict[str, Any] = {}
+    for topic, _, _, m in _messages(reader, once):
+        first.setdefault(topic, m)
+    if scenario is not None:
+        sc = load_scenario(scenario)
+    elif "/tt1d/scenario" in first:
+        sc = scenario_from_dict(json.loads(first["/tt1d/scenario"].data))
+    else:
+        raise ValueError(
+            f"{path}: a bag of bearings needs its scenario (--scenario FILE.toml)"
+        )
+    views = None
+    if "/tt1d/reference/bearings" in first:
+        v = np.asarray(first["/tt1d/reference/bearings"].data, float).reshape(2, -1)
+        views = (v[0].copy(), v[1].copy())
+    est = Estimator(sc.sensor, seed=sc.seed, covariance=_with_cov(sc), views=views)
+    ctrl = _controller(sc, est)
+    side = _side_channels(reader, odom_topic)
+    out = ReplayResult(sc.scheme)
+    for _, t, _, m in _messages(reader, {"/tt1d/bearings"}):
+        values = np.asarray(m.data, float)
+        obs: Any
+        if views is not None:
+            obs = Bearings(values)
+        else:
+            th = values.reshape(3, -1)
+            obs = Triplets(th[0].copy(), th[1].copy(), th[2].copy())
+        _step(out, ctrl, side, t, obs)
+    if not out.t:
+        raise ValueError(f"{path}: no message on /tt1d/bearings")
+    return out
+
+
+def _with_cov(sc: Scenario) -> bool:
+    return sc.scheme == "pb" and sc.pb.measurement_noise == "estimated"
+
+
+def _controller(sc: Scenario, est: Estimator) -> RuntimeController:
+    """The controller of the scenario's scheme with the bag's estimator."""
     period = 1.0 / sc.ib.rate if sc.scheme == "ib" else sc.pb.Ts
-    rendered_cov = float(sc.camera.redetect_every)
-    est = Estimator(
-        sc.sensor,
-        seed=sc.seed,
-        covariance=sc.scheme == "pb" and sc.pb.measurement_noise == "estimated",
-        tracker=tracker,
-        cov_scale=rendered_cov,
-    )
     extra: dict = {}
     if sc.scheme == "pb":
         ekf, prior = make_filter(sc, sc.camera1())

@@ -17,8 +17,9 @@ control step at its time (the run starts at 0 s):
 ``/tt1d/outputs``           IB: the law's outputs and errors (labelled)
 ``/tt1d/estimate``          PB: the filter's pose and covariance in ``target``
 ``/tt1d/scenario``          once: the run's scenario (JSON, SI; ``std_msgs/String``)
-``/tt1d/reference/*``       once, rendered runs: the tracker's reference images
-                            (``target``, ``initial``, ``start``)
+``/tt1d/reference/*``       once: the tracker's reference images (``target``,
+                            ``initial``, ``start``), or the fixed views' bearings
+                            (``bearings``: theta1 then theta3, rad)
 ==========================  ======================================================
 """
 
@@ -58,6 +59,7 @@ TOPICS = {
     "/tt1d/reference/target": "image",
     "/tt1d/reference/initial": "image",
     "/tt1d/reference/start": "image",
+    "/tt1d/reference/bearings": "array",
 }
 _TENSOR = ["N111", "N112", "N121", "N122", "N211", "N212", "N221", "N222"]
 _OUTPUTS = {
@@ -98,7 +100,7 @@ def write_run_bag(
     observations: list[Observation],
     *,
     camera: Any | None = None,
-    references: dict[str, NDArray[np.uint8]] | None = None,
+    references: dict[str, NDArray] | None = None,
     force: bool = False,
 ) -> dict[str, int]:
     """Write the run into ``path`` (a ``.mcap`` file), written whole or not at all.
@@ -116,7 +118,8 @@ def write_run_bag(
         The rendered camera (its ``K``, ``image_size``, and ``xi``/``D``), for
         ``/camera/camera_info``.
     references : dict, optional
-        The tracker's reference images (``simulate(..., references=...)``).
+        The tracker's reference images, or the fixed views' bearings
+        (``simulate(..., references=...)``).
     force : bool
         Overwrite an existing ``path``.
 
@@ -162,7 +165,12 @@ def write_run_bag(
                 ("target", "odom", x0[:2], float(x0[2]))]))  # fmt: skip
             scenario = json.dumps(dataclasses.asdict(sc))
             put("/tt1d/scenario", 0.0, ts.types[msg.TYPES["string"]](data=scenario))
-            for name, img in (references or {}).items():
+            refs = dict(references or {})
+            if "theta1" in refs:
+                views = np.stack((refs.pop("theta1"), refs.pop("theta3")))
+                put("/tt1d/reference/bearings", 0.0, msg.float_array(
+                    ts, views, ["theta1_rad", "theta3_rad"]))  # fmt: skip
+            for name, img in refs.items():
                 put(f"/tt1d/reference/{name}", 0.0, msg.image(ts, 0.0, img))
             for k in range(n + 1):
                 t = float(res.t[k])

@@ -9,8 +9,9 @@ from tt1d_ctrl.cli.common import new_parser
 
 HELP = """\
 Run the runtime controller over the camera images of a recorded bag (ROS 2 folder,
-.mcap or .db3; ROS 1 .bag; raw or compressed images), with the odometry the robot
-reported, and write into the output folder:
+.mcap or .db3; ROS 1 .bag; raw or compressed images), or over the ideal sensor's
+/tt1d/bearings of a tt1d simulate bag, with the odometry the robot reported, and
+write into the output folder:
   commands.csv   t_s, v_mps, omega_radps, status: what it would have sent
   tensor.csv     the estimated normalised tensor at each image, and if determined
   estimate.csv   PB: the filter's pose
@@ -72,7 +73,7 @@ def run(args: argparse.Namespace) -> int:
     files = write_replay(result, args.out)  # replaces --out only once all is written
     stops = sum(s != "ok" for s in result.status)
     print(
-        f"replayed {len(result.t)} images ({stops} not ok); wrote "
+        f"replayed {len(result.t)} frames ({stops} not ok); wrote "
         f"{', '.join(files)} to {args.out}/"
     )
     return 0

@@ -49,7 +49,7 @@ def simulate(
     frames: Callable[[int, NDArray[np.uint8]], None] | None = None,
     fused: bool = True,
     observations: Callable[[int, Observation], None] | None = None,
-    references: Callable[[dict[str, NDArray[np.uint8]]], None] | None = None,
+    references: Callable[[dict[str, NDArray]], None] | None = None,
 ) -> SimulationResult:
     """Run the closed loop of a scenario.
 
@@ -73,9 +73,11 @@ def simulate(
         is given (bearings, triplets, a rendered image, or the exact tensor), e.g. to
         record the run as a ROS 2 bag (:mod:`tt1d_ctrl.bags`).
     references : callable, optional
-        With rendered images: called once with the reference images the tracker is
-        made from (``"target"``, ``"initial"`` and, when camera 1 is not the start,
-        ``"start"``; grey uint8).
+        Called once with what the controller's estimator is made from: with rendered
+        images the tracker's reference images (``"target"``, ``"initial"`` and, when
+        camera 1 is not the start, ``"start"``; grey uint8); with the ideal sensor
+        seeing every landmark, the fixed views' bearings ``"theta1"``, ``"theta3"``
+        (rad).
 
     Returns
     -------
@@ -88,8 +90,12 @@ def simulate(
     robot = Robot(sc.robot, rng)
     camera1 = sc.camera1()
     measure = Measure(sc, camera1, rng, period, frames)
-    if references is not None and hasattr(measure.sensor, "references"):
-        references(measure.sensor.references)
+    if references is not None:
+        if hasattr(measure.sensor, "references"):
+            references(measure.sensor.references)
+        elif measure.estimator.views is not None:
+            theta1, theta3 = measure.estimator.views
+            references({"theta1": theta1, "theta3": theta3})
     res = allocate(sc, n)
     res.x[0] = robot.x
     ell = sc.robot.ell_model  # the offset the law and the filter assume
