@@ -293,3 +293,22 @@ def test_wrong_topic_types_are_refused_in_one_line(rendered, tmp_path, capsys):
         assert main(["replay", str(bag), *args, "--out", str(tmp_path / "o")]) == 2
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and says in err[0], err
+
+
+def test_a_ros1_bag_replays_the_same(rendered, tmp_path):
+    """The rendered run's bag converted to ROS 1 (rosbags.convert): same commands."""
+    from rosbags.convert import convert
+    from rosbags.typesys import Stores, get_typestore
+
+    base, bag = rendered
+    ros1 = tmp_path / "run.bag"
+    convert([bag], ros1, "sqlite3", 8, None, "file",
+            get_typestore(Stores.ROS2_JAZZY), get_typestore(Stores.ROS1_NOETIC),
+            [], [], [], [])  # fmt: skip
+    out = tmp_path / "replay"
+    assert main(["replay", str(ros1), "--out", str(out)]) == 0
+    rows = np.genfromtxt(out / "commands.csv", delimiter=",", names=True, dtype=None,
+                         encoding=None)  # fmt: skip
+    u = np.load(base / "run" / "arrays.npz")["u"]
+    np.testing.assert_allclose(np.clip(rows["v_mps"], -0.5, 0.5), u[:, 0], atol=1e-9)
+    np.testing.assert_allclose(np.clip(rows["omega_radps"], -1, 1), u[:, 1], atol=1e-9)
