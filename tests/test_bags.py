@@ -108,6 +108,11 @@ def test_a_pb_run_with_the_ideal_sensor_carries_bearings_and_the_estimate(tmp_pa
     np.testing.assert_allclose(np.clip(cmd["v_mps"], -0.5, 0.5), run["u"][:, 0],
                                atol=1e-9)  # fmt: skip
     np.testing.assert_allclose(est, run["x_hat"][:-1], atol=1e-9)
+    # without the fixed views the current view's bearings cannot be used: refused
+    old = tmp_path / "old"
+    _rewrite(bag, old, without="/tt1d/reference/bearings")
+    assert main(["replay", str(old), "--out", str(tmp_path / "no")]) == 2
+    assert not (tmp_path / "no").exists()
 
 
 def _write_bag(path: Path, encoding: str) -> None:
@@ -215,9 +220,9 @@ def pb_rendered(tmp_path_factory):
 
 
 def _rewrite(bag: Path, out: Path, *, drop_image: int | None = None, shift=0.0,
-             images_first: bool = False) -> None:  # fmt: skip
-    """A copy of ``bag``: an image dropped, all times shifted (s), or each image
-    written before the other messages of its time."""
+             images_first: bool = False, without: str = "") -> None:  # fmt: skip
+    """A copy of ``bag``: an image dropped, all times shifted (s), each image written
+    before the other messages of its time, or a topic left out."""
     from rosbags.rosbag2 import StoragePlugin, Writer
 
     from tt1d_ctrl.bags import messages as msg
@@ -232,6 +237,8 @@ def _rewrite(bag: Path, out: Path, *, drop_image: int | None = None, shift=0.0,
     with Writer(out, version=9, storage_plugin=StoragePlugin.MCAP) as w:
         conns: dict = {}
         for topic, kind, t, m in items:
+            if topic == without:
+                continue
             if topic == "/camera/image_raw":
                 k += 1
                 if k == drop_image:

@@ -71,7 +71,8 @@ def run_counterexample(rec: RunRecord) -> tuple[Verdict, dict[str, Any], Any]:
         good = regulation_verdict(good_rec)
         verdict = Verdict(
             "counterexample.E2",
-            "Erratum E2 in closed loop: the printed D21 with φ̂1 = φ1 fails",
+            "Erratum E2 in closed loop: the printed D21 with φ̂1 = φ1 fails"
+            + (" (the sliding-mode law's)" if rec.scenario.ib.law == "polar" else ""),
             "run.regulation" in failed and "ib.reaching" in failed and good.passed,
             "the same scenario (ideal sensor) with decoupling = 'paper' (D21 = "
             "-sin φ1/T_N as printed) "

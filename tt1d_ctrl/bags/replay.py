@@ -69,6 +69,8 @@ class ReplayResult:
     covariance: list[NDArray[np.float64]] = field(default_factory=list)
     true_pose: list[NDArray[np.float64]] = field(default_factory=list)
     recorded_cmd: list[tuple[float, float]] = field(default_factory=list)
+    final_true_pose: NDArray[np.float64] | None = None
+    warnings: list[str] = field(default_factory=list)
 
 
 def _reader(path: Path):
@@ -77,6 +79,16 @@ def _reader(path: Path):
 
     if not path.exists():
         raise ValueError(f"{path}: no such bag")
+    if path.is_dir() and not (path / "metadata.yaml").exists():
+        raise ValueError(
+            f"{path}: not a ROS 2 bag folder (no metadata.yaml); expected a ROS 2 bag "
+            "folder, a .mcap or .db3 file, or a ROS 1 .bag"
+        )
+    if path.is_file() and path.suffix not in (".mcap", ".db3", ".bag"):
+        raise ValueError(
+            f"{path}: expected a ROS 2 bag folder, a .mcap or .db3 file, or a ROS 1 "
+            ".bag (the kind is read from the suffix)"
+        )
     try:
         reader = AnyReader([path], default_typestore=ts)
         reader.open()
@@ -151,6 +163,11 @@ class _Side:
         for name, (times, values) in self.series.items():
             order = np.argsort(times, kind="stable")
             self.series[name] = ([times[i] for i in order], [values[i] for i in order])
+
+    def last(self, name: str) -> NDArray[np.float64] | None:
+        """The last value of a series, or None."""
+        values = self.series[name][1]
+        return values[-1] if values else None
 
     def at(self, name: str, t: float, default: NDArray[np.float64]):
         """The last value at or before ``t`` (``default`` before the first)."""
@@ -255,6 +272,11 @@ def replay_bag(
             if topic in first:
                 msgtype, m = first[topic]
                 refs[name] = _decode(msgtype, m, topic)
+        if target is not None:  # an explicit target view wins over the bag's
+            img = cv2.imread(str(target), cv2.IMREAD_GRAYSCALE)
+            if img is None:
+                raise ValueError(f"--target {target}: not an image file")
+            refs["target"] = np.asarray(img, np.uint8)
         if "target" not in refs:
             if target is None:
                 raise ValueError(
@@ -315,6 +337,14 @@ def replay_bag(
                     sc.sensor, seed=sc.seed, covariance=_with_cov(sc), tracker=tracker,
                     cov_scale=float(sc.camera.redetect_every)))  # fmt: skip
             _step(out, ctrl, side, t, Image(img))
+        out.final_true_pose = side.last("truth")
+        if scenario is not None and "/tt1d/scenario" in first:
+            recorded = json.loads(first["/tt1d/scenario"][1].data)
+            if recorded.get("scheme") != sc.scheme:
+                out.warnings.append(
+                    f"--scenario is {sc.scheme.upper()} but the bag was recorded "
+                    f"with the {str(recorded.get('scheme')).upper()} scheme"
+                )
         if ctrl is None:
             raise ValueError(f"{path}: no message on {image_topic}")
         return out
@@ -364,6 +394,15 @@ def _replay_bearings(reader, path: Path, scenario: Path | None, odom_topic: str)
     if "/tt1d/reference/bearings" in first:
         v = np.asarray(first["/tt1d/reference/bearings"].data, float).reshape(2, -1)
         views = (v[0].copy(), v[1].copy())
+    else:  # triplets only: a bag of one view's bearings cannot be replayed
+        for _, _, _, m in _messages(reader, {"/tt1d/bearings"}):
+            if m.layout.dim and m.layout.dim[0].label == "theta2_rad":
+                raise ValueError(
+                    f"{path}: /tt1d/bearings holds the current view only and the bag "
+                    "has no /tt1d/reference/bearings (views 1 and 3): record it again "
+                    "with this version of tt1d simulate --bag"
+                )
+            break
     est = Estimator(sc.sensor, seed=sc.seed, covariance=_with_cov(sc), views=views)
     ctrl = _controller(sc, est)
     side = _side_channels(reader, odom_topic)
@@ -377,6 +416,7 @@ def _replay_bearings(reader, path: Path, scenario: Path | None, odom_topic: str)
             th = values.reshape(3, -1)
             obs = Triplets(th[0].copy(), th[1].copy(), th[2].copy())
         _step(out, ctrl, side, t, obs)
+    out.final_true_pose = side.last("truth")
     if not out.t:
         raise ValueError(f"{path}: no message on /tt1d/bearings")
     return out
@@ -524,10 +564,10 @@ def _report(result: ReplayResult) -> str:
             f"{np.degrees(np.abs(dphi).max()):.3g} deg.",
             "",
         ]
-    if has.any():
-        last = truth[has][-1]
+    if result.final_true_pose is not None:
+        last = result.final_true_pose
         lines += [
-            "## Where the recorded robot ended",
+            "## Where the recorded robot ended (its last true pose in the bag)",
             "",
             f"{100 * np.hypot(last[0], last[1]):.3g} cm from the target, "
             f"{np.degrees(abs(last[2])):.3g} deg off its heading.",
@@ -539,7 +579,7 @@ def _report(result: ReplayResult) -> str:
     head = [
         f"# tt1d replay ({result.scheme})",
         "",
-        f"{len(result.t)} images from t = {result.t[0]:.3f} s to {result.t[-1]:.3f} "
+        f"{len(result.t)} frames from t = {result.t[0]:.3f} s to {result.t[-1]:.3f} "
         f"s; {len(stops)} steps not ok"
         + (f" (first: {stops[0]})" if stops else "")
         + ".",

@@ -12,7 +12,8 @@ control step at its time (the run starts at 0 s):
 ``/odom``                   dead reckoning of the executed commands (eq. (2)) in
                             ``odom`` (``nav_msgs/Odometry``)
 ``/tt1d/true_pose``         the true camera pose in ``target`` (``PoseStamped``)
-``/tf``, ``/tf_static``     ``odom -> base_link`` each step; ``target -> odom`` once
+``/tf``, ``/tf_static``     ``odom -> base_link`` each step; ``target -> odom`` and
+                            ``base_link -> camera`` (the camera centre) once
 ``/tt1d/tensor``            the measured normalised tensor and whether determined
 ``/tt1d/outputs``           IB: the law's outputs and errors (labelled)
 ``/tt1d/estimate``          PB: the filter's pose and covariance in ``target``
@@ -162,7 +163,8 @@ def write_run_bag(
                 counts[topic] += 1
 
             put("/tf_static", 0.0, msg.tf_message(ts, 0.0, [
-                ("target", "odom", x0[:2], float(x0[2]))]))  # fmt: skip
+                ("target", "odom", x0[:2], float(x0[2])),
+                ("base_link", "camera", np.zeros(2), 0.0)]))  # fmt: skip
             scenario = json.dumps(dataclasses.asdict(sc))
             put("/tt1d/scenario", 0.0, ts.types[msg.TYPES["string"]](data=scenario))
             refs = dict(references or {})

@@ -55,6 +55,8 @@ def run(args: argparse.Namespace) -> int:
         f"NumPy {host['numpy']} ({host['blas']})"
     )
     print(f"{'figure':<24}{'value':>10}  target")
+    if args.quick:
+        print("(--quick: few repetitions; campaign_1000_s: 1000 runs at 200's rate)")
     for key, value in figures.items():
         shown = "n/a" if value is None else f"{value:.1f}"
         target = TARGETS.get(key)

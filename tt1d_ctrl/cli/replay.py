@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 from tt1d_ctrl.cli.common import new_parser
@@ -19,9 +20,10 @@ write into the output folder:
   report.md      when the bag holds a true pose or commands: the errors
 The scheme, law and tracker settings come from --scenario, else from the bag's
 /tt1d/scenario (tt1d simulate --bag writes it), else the defaults (the polar law);
-the camera from --camera (a cv2.omnidir calibration), else the scenario, else the
-bag's CameraInfo (distortion_model "omnidir_mei", d = [xi, k1, k2, p1, p2]); the
-target view from the bag's /tt1d/reference/target, else --target IMAGE.
+the camera from --camera (a cv2.omnidir calibration), else the bag's own scenario,
+else its CameraInfo (distortion_model "omnidir_mei", d = [xi, k1, k2, p1, p2]), else
+--scenario's; the target view from --target IMAGE, else the bag's
+/tt1d/reference/target.
 
 examples:
   tt1d simulate sims/paper_ib_rendered.toml --out runs/ib --bag runs/ib.mcap
@@ -70,6 +72,8 @@ def run(args: argparse.Namespace) -> int:
         image_topic=args.image_topic,
         odom_topic=args.odom_topic,
     )
+    for warning in result.warnings:
+        print(f"tt1d replay: warning: {warning}", file=sys.stderr)
     files = write_replay(result, args.out)  # replaces --out only once all is written
     stops = sum(s != "ok" for s in result.status)
     print(

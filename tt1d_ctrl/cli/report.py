@@ -30,8 +30,8 @@ rendered camera) and checks that at least --mc-share of them end within the
 scenario's tolerances (verdict run.monte_carlo, figure monte_carlo.png, with the
 command that reruns each worst run alone).
 A non-empty output folder is overwritten only with --force. --publish regenerates
-the published reports reports/paper_ib and reports/paper_pb from sims/ (run it from
-the repository root; it overwrites them).
+the published reports reports/paper_ib, reports/ib_polar and reports/paper_pb from
+sims/ (run it from the repository root; it overwrites them).
 
 examples:
   tt1d report runs/paper_ib                       # writes runs/paper_ib/report/
@@ -68,7 +68,7 @@ def add_parser(sub: argparse._SubParsersAction, name: str, help_text: str) -> No
     p.add_argument(
         "--publish",
         action="store_true",
-        help="regenerate reports/paper_ib and reports/paper_pb from sims/",
+        help="regenerate reports/paper_ib, ib_polar and paper_pb from sims/",
     )
     p.add_argument(
         "--no-variants",

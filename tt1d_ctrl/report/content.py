@@ -244,6 +244,11 @@ def chattering_blocks(a: Analysis) -> list[Block]:
             "bearing noise and without. " + intro + " Bold: the largest value of its "
             "(rate, noise) group."
         )
+    elif a.record.scheme == "ib":
+        intro = (
+            "This run's own figures (the polar law has no switching function; the "
+            "sliding-mode law's are compared in its report, reports/paper_ib). " + intro
+        )
     else:
         intro = (
             "This run's own figures (the switching functions are compared in the "
