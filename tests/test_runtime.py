@@ -37,21 +37,13 @@ def _recorded(monkeypatch, sc):
 
 def _controller(sc, views, log=None):
     """A controller built from the scenario's tables, as a robot's user would."""
-    period = 1.0 / sc.ib.rate if sc.scheme == "ib" else sc.pb.Ts
     est = Estimator(
         sc.sensor,
         seed=sc.seed,
         covariance=sc.scheme == "pb" and sc.pb.measurement_noise == "estimated",
         views=views,
     )
-    extra = {}
-    if sc.scheme == "pb":
-        ekf, prior = simulation.make_filter(sc, sc.camera1())
-        extra = {"pb_filter": ekf, "prior": prior}
-    return RuntimeController(
-        sc.scheme, est, period, log, ib=sc.ib, pb=sc.pb, ell=sc.robot.ell_model,
-        min_gap=sc.sensor.min_gap, **extra,
-    )  # fmt: skip
+    return simulation.make_controller(sc, est, log)
 
 
 @pytest.mark.parametrize("name", ["ib_polar", "paper_ib", "paper_pb"])

@@ -29,12 +29,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from tt1d_ctrl.bags.messages import YAW_OFFSET, typestore
-from tt1d_ctrl.runtime.controller import RuntimeController, SafetyParams
+from tt1d_ctrl.runtime.controller import RuntimeController
 from tt1d_ctrl.runtime.estimator import Estimator
 from tt1d_ctrl.runtime.observation import Bearings, Image, Triplets
 from tt1d_ctrl.sim.scenario import Scenario
 from tt1d_ctrl.sim.scenario_io import load_scenario, parse_scenario, scenario_from_dict
-from tt1d_ctrl.sim.simulation import make_filter
+from tt1d_ctrl.sim.simulation import make_controller
 from tt1d_ctrl.vision.camera_base import Camera
 from tt1d_ctrl.vision.camera_params import known_camera
 from tt1d_ctrl.vision.omni_calibration import load_omnidir_calibration
@@ -428,15 +428,7 @@ def _with_cov(sc: Scenario) -> bool:
 
 def _controller(sc: Scenario, est: Estimator) -> RuntimeController:
     """The controller of the scenario's scheme with the bag's estimator."""
-    period = 1.0 / sc.ib.rate if sc.scheme == "ib" else sc.pb.Ts
-    extra: dict = {}
-    if sc.scheme == "pb":
-        ekf, prior = make_filter(sc, sc.camera1())
-        extra = {"pb_filter": ekf, "prior": prior}
-    return RuntimeController(
-        sc.scheme, est, period, ib=sc.ib, pb=sc.pb, ell=sc.robot.ell_model,
-        min_gap=sc.sensor.min_gap, safety=SafetyParams(), **extra,
-    )  # fmt: skip
+    return make_controller(sc, est)
 
 
 def write_replay(result: ReplayResult, out: Path) -> list[str]:

@@ -29,7 +29,9 @@ from tt1d_ctrl.filters.augmented_ekf import AugmentedEKF
 from tt1d_ctrl.filters.ekf import FilterParams, TensorEKF
 from tt1d_ctrl.filters.fused_ekf import FusedEKF
 from tt1d_ctrl.runtime.controller import RuntimeController, SafetyParams
+from tt1d_ctrl.runtime.estimator import Estimator
 from tt1d_ctrl.runtime.observation import Observation
+from tt1d_ctrl.runtime.steppers import StepLog
 
 # The "x as x" imports re-export names that lived here before the split.
 from tt1d_ctrl.sim.measure import Measure
@@ -39,7 +41,13 @@ from tt1d_ctrl.sim.robot import Robot
 from tt1d_ctrl.sim.scenario import Scenario
 from tt1d_ctrl.vision.camera_params import bearing_method
 
-__all__ = ["SimulationResult", "make_filter", "prior_of_start", "simulate"]
+__all__ = [
+    "SimulationResult",
+    "make_controller",
+    "make_filter",
+    "prior_of_start",
+    "simulate",
+]
 
 
 def simulate(
@@ -98,24 +106,13 @@ def simulate(
             references({"theta1": theta1, "theta3": theta3})
     res = allocate(sc, n)
     res.x[0] = robot.x
-    ell = sc.robot.ell_model  # the offset the law and the filter assume
-    filter_args: dict = {}
-    if sc.scheme == "pb":
-        ekf, prior = make_filter(sc, camera1)
-        filter_args = {"pb_filter": ekf, "prior": prior}
-    ctrl = RuntimeController(
-        sc.scheme,
+    ctrl = make_controller(
+        sc,
         measure.estimator,
-        period,
         res,
-        ib=sc.ib,
-        pb=sc.pb,
-        ell=ell,
-        min_gap=sc.sensor.min_gap,
         fused=fused,
         # the simulator's clock is exact and every frame arrives
         safety=SafetyParams(hold_s=0.0, max_gap_s=2.0 * period),
-        **filter_args,
     )
     belief = ctrl.belief
     # PB: the filter's covariance at every step (NEES and sigma after the run)
@@ -150,6 +147,56 @@ def simulate(
     res.tracking = measure.figures()
     res.summary = summarize(res, period)
     return res
+
+
+def make_controller(
+    sc: Scenario,
+    estimator: Estimator,
+    log: StepLog | None = None,
+    *,
+    fused: bool = True,
+    safety: SafetyParams | None = None,
+) -> RuntimeController:
+    """The runtime controller a scenario describes, for any client.
+
+    Parameters
+    ----------
+    sc : Scenario
+        The scheme, its law's table, ``robot.ell_model`` (the offset the law and
+        the filter assume), ``sensor.min_gap``, and for PB the filter's settings and
+        prior (:func:`make_filter`).
+    estimator : Estimator
+        The measurement path for the observations the client will give (fixed
+        views, triplets, or a tracker of images).
+    log : StepLog, optional
+        Where the steps are logged (default: the controller's own growing record).
+    fused : bool
+        Use the fused PB step where it applies.
+    safety : SafetyParams, optional
+        Hold and clock-jump limits (default: relative to the control period).
+
+    Returns
+    -------
+    RuntimeController
+    """
+    period = 1.0 / sc.ib.rate if sc.scheme == "ib" else sc.pb.Ts
+    filter_args: dict = {}
+    if sc.scheme == "pb":
+        ekf, prior = make_filter(sc, sc.camera1())
+        filter_args = {"pb_filter": ekf, "prior": prior}
+    return RuntimeController(
+        sc.scheme,
+        estimator,
+        period,
+        log,
+        ib=sc.ib,
+        pb=sc.pb,
+        ell=sc.robot.ell_model,
+        min_gap=sc.sensor.min_gap,
+        fused=fused,
+        safety=safety,
+        **filter_args,
+    )
 
 
 #: The random stream of the drawn prior (a second key beside the seed).
