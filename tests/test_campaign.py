@@ -183,3 +183,12 @@ def test_campaign_figures_from_a_summary(tmp_path):
         write_campaign_figures({"results": [{"error": "x"}]}, Tolerances(), tmp_path)
         == []
     )
+
+
+def test_sweep_sets_scenario_keys_and_reruns_keep_them(tmp_path):
+    out = tmp_path / "s"
+    args = ["sweep", str(SWEEP), "--runs", "2", "--quiet"]
+    assert main([*args, "--set", "ib.law=polar", "--out", str(out)]) == 0
+    data = json.loads((out / "campaign.json").read_text())
+    assert all("--set ib.law=polar" in r["rerun"] for r in data["results"])
+    assert main([*args, "--set", "ib.law=nope", "--out", str(tmp_path / "t")]) == 2

@@ -94,7 +94,9 @@ class SweepSpec:
     choices: dict[str, tuple[str, ...]] = field(default_factory=dict)
 
 
-def load_sweep(path: str | Path) -> tuple[Scenario, SweepSpec]:
+def load_sweep(
+    path: str | Path, settings: dict[str, Any] | None = None
+) -> tuple[Scenario, SweepSpec]:
     """The scenario and its ``[sweep]`` table; ``ValueError`` names a bad key.
 
     Parameters
@@ -102,6 +104,9 @@ def load_sweep(path: str | Path) -> tuple[Scenario, SweepSpec]:
     path : str or pathlib.Path
         A scenario TOML file with a ``[sweep]`` table (format in the module
         docstring).
+    settings : dict, optional
+        Scenario keys set as the file would (``{"ib.law": "sliding_mode"}``), as
+        ``tt1d sweep --set`` gives them.
 
     Returns
     -------
@@ -116,7 +121,7 @@ def load_sweep(path: str | Path) -> tuple[Scenario, SweepSpec]:
     ValueError
         If the table is missing, or a key, range, mode or ``grid_points`` is invalid.
     """
-    sc = load_scenario(path)
+    sc = load_scenario(path, settings)
     table = tomllib.loads(Path(path).read_text()).get("sweep")
     if not isinstance(table, dict):
         raise ValueError(f"{path}: no [sweep] table (see 'tt1d sweep --help')")

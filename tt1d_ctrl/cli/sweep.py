@@ -9,7 +9,7 @@ import os
 import sys
 from pathlib import Path
 
-from tt1d_ctrl.cli.common import new_parser
+from tt1d_ctrl.cli.common import new_parser, parse_settings
 
 HELP = """\
 Run many closed loops of a scenario, varying what its [sweep] table says, in
@@ -75,6 +75,14 @@ def add_parser(sub: argparse._SubParsersAction, name: str, help_text: str) -> No
         help="run on a Dask distributed scheduler (the [dask] extra) "
         "instead of local worker processes",
     )
+    p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="set a scenario key as the file would, in its unit (repeatable), e.g. "
+        "--set ib.law=sliding_mode; the rerun commands carry it",
+    )
     p.add_argument("--out", type=Path, default=Path("runs/sweep"), help="output folder")
     p.add_argument("--force", action="store_true", help="overwrite the output folder")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -100,7 +108,8 @@ def run(args: argparse.Namespace) -> int:
         from tt1d_ctrl.campaigns.campaign import require_dask
 
         require_dask()
-    sc, spec = load_sweep(args.scenario)
+    settings = parse_settings(args.set)
+    sc, spec = load_sweep(args.scenario, settings)
     runs = args.runs
     if runs is None:
         runs = grid_size(spec) if spec.mode == "grid" else 100
@@ -121,8 +130,12 @@ def run(args: argparse.Namespace) -> int:
     if bar is not None:
         bar.close()
     tol = sc.tolerances
+    extra = "".join(f" --set {item}" for item in args.set)  # reruns keep them
     summary = summarize_campaign(
-        results, str(args.scenario), (tol.position, math.degrees(tol.orientation))
+        results,
+        str(args.scenario),
+        (tol.position, math.degrees(tol.orientation)),
+        extra=extra,
     )
     (args.out / "campaign.json").write_text(json.dumps(summary, indent=2) + "\n")
     from tt1d_ctrl.report.figures_campaign import write_campaign_figures
