@@ -39,8 +39,7 @@ from tt1d_ctrl.vision.camera_base import Camera
 from tt1d_ctrl.vision.camera_params import known_camera
 from tt1d_ctrl.vision.omni_calibration import load_omnidir_calibration
 from tt1d_ctrl.vision.omni_camera import OmniCamera
-from tt1d_ctrl.vision.tracker_params import TrackerParams
-from tt1d_ctrl.vision.tracking import FeatureTracker
+from tt1d_ctrl.vision.tracker_factory import make_tracker
 
 __all__ = ["ReplayResult", "replay_bag"]
 
@@ -310,12 +309,6 @@ def replay_bag(
             cam = known_camera(sc.camera)
         else:
             raise ValueError(f"{path}: no camera: give a calibration with --camera")
-        p = sc.camera
-        params = TrackerParams(
-            detector=p.detector, max_tracks=p.max_tracks, min_tracks=p.min_tracks,
-            redetect_every=p.redetect_every, ransac_threshold=p.ransac_threshold,
-            min_gap=sc.sensor.min_gap,
-        )  # fmt: skip
         # Everything but the images first: the odometry (and truth) an image is
         # stepped with is the last at or before its time, whatever order the bag
         # stores messages of equal time in.
@@ -327,9 +320,9 @@ def replay_bag(
             if ctrl is None:
                 initial = refs.get("initial", img)
                 try:
-                    tracker = FeatureTracker(
-                        cam, params, refs["target"], initial,
-                        np.random.default_rng([sc.seed, 3]), refs.get("start"),
+                    tracker = make_tracker(
+                        sc.camera, sc.sensor.min_gap, refs["target"], initial,
+                        sc.seed, refs.get("start"), model=cam,
                     )  # fmt: skip
                 except Exception as exc:
                     raise ValueError(f"{path}: cannot start tracking: {exc}") from None

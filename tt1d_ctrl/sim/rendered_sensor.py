@@ -32,9 +32,9 @@ from numpy.typing import NDArray
 from tt1d_ctrl.conventions import bearings, wrap_angle
 from tt1d_ctrl.runtime.observation import Image
 from tt1d_ctrl.runtime.sensor_params import SensorParams
-from tt1d_ctrl.vision.camera_params import CameraParams, known_camera, make_camera
+from tt1d_ctrl.vision.camera_params import CameraParams, make_camera
 from tt1d_ctrl.vision.render import Renderer, RenderParams
-from tt1d_ctrl.vision.tracking import FeatureTracker, TrackerParams
+from tt1d_ctrl.vision.tracker_factory import make_tracker, tracker_params
 
 __all__ = ["FrameSink", "FrameWriter", "RenderedSensor", "check_video"]
 
@@ -95,14 +95,7 @@ class RenderedSensor:
             seed=seed,
         )
         self.renderer = Renderer(self.camera, landmarks, rp)
-        self.params = TrackerParams(
-            detector=camera.detector,
-            max_tracks=camera.max_tracks,
-            min_tracks=camera.min_tracks,
-            redetect_every=camera.redetect_every,
-            ransac_threshold=camera.ransac_threshold,
-            min_gap=sensor.min_gap,
-        )
+        self.params = tracker_params(camera, sensor.min_gap)
         self._frames = frames
         self._period = period
         c1 = np.asarray(camera1, dtype=float)
@@ -116,13 +109,12 @@ class RenderedSensor:
         self.references = {"target": f3.image, "initial": f1.image}
         if fs is not None:
             self.references["start"] = fs.image
-        rng = np.random.default_rng([seed, 3])
-        self.tracker = FeatureTracker(
-            known_camera(camera),  # bearings from the centre the robot knows
-            self.params,
+        self.tracker = make_tracker(  # bearings from the camera the robot knows
+            camera,
+            sensor.min_gap,
             f3.image,
             f1.image,
-            rng,
+            seed,
             None if fs is None else fs.image,
         )
         t = self.tracker
