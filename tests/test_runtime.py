@@ -276,3 +276,14 @@ def test_holds_scale_with_the_period_and_odometry_is_checked():
     assert same.status == "holding: a second frame at the same time"
     bad = ctrl.step(0.1, m(pose), np.array([np.nan, 0.0]))
     assert bad.status.startswith("holding: odometry") and not bad.stopped
+
+
+def test_a_non_finite_command_stops_the_robot():
+    """A law that returns NaN (it should not) is never sent: stopped, with why."""
+    sc = load_scenario(SIMS / "ib_polar.toml")
+    m = simulation.Measure(sc, sc.camera1(), np.random.default_rng(0), 0.1)
+    ctrl = _controller(sc, (m.sensor.theta1, m.sensor.theta3))
+    ctrl._step = lambda k, t, obs: np.array([np.nan, 0.0])  # a broken law
+    cmd = ctrl.step(0.0, m(np.array(sc.robot.x0)), np.zeros(2))
+    assert cmd.stopped and (cmd.v, cmd.omega) == (0.0, 0.0)
+    assert "non-finite command" in cmd.status

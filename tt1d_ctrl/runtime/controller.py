@@ -269,6 +269,8 @@ class RuntimeController:
             u = self._step(self.k, t - self._t0, obs)
         except (DegenerateGeometryError, TrackingLostError) as exc:
             return self._halt(t, str(exc), exc)
+        if not (math.isfinite(u[0]) and math.isfinite(u[1])):
+            return self._halt(t, f"the law gave a non-finite command {u.tolist()}")
         self.k += 1
         self._t_last = t
         self._last = Command(t, float(u[0]), float(u[1]))
