@@ -14,6 +14,28 @@ from tt1d_ctrl.cli.main import main
 SIMS = Path(__file__).resolve().parent.parent / "sims"
 
 
+#: The robot's limits in every paper file (v_max_mps, omega_max_radps): the bag's
+#: /cmd_vel holds the executed, clipped command; replay writes the law's.
+LIMITS = np.array([0.5, 1.0])
+
+
+def _sent(out: Path) -> tuple[np.ndarray, set]:
+    """A replay's commands.csv as the robot would execute them, (n, 2), and its
+    statuses."""
+    rows = np.genfromtxt(out / "commands.csv", delimiter=",", names=True, dtype=None,
+                         encoding=None)  # fmt: skip
+    cmd = np.column_stack((rows["v_mps"], rows["omega_radps"]))
+    return np.clip(cmd, -LIMITS, LIMITS), set(rows["status"])
+
+
+def _recorded_run(base: Path, scenario: str, duration: str) -> Path:
+    """``tt1d simulate SCENARIO --duration D --bag`` into ``base``; the bag."""
+    bag = base / "run.mcap"
+    args = ["simulate", str(SIMS / scenario), "--duration", duration, "--quiet"]
+    assert main([*args, "--out", str(base / "run"), "--bag", str(bag)]) == 0
+    return bag
+
+
 def _topics(bag: Path) -> dict[str, tuple[str, int]]:
     with AnyReader([bag]) as r:
         return {c.topic: (c.msgtype, c.msgcount) for c in r.connections}
@@ -23,10 +45,7 @@ def _topics(bag: Path) -> dict[str, tuple[str, int]]:
 def rendered(tmp_path_factory):
     """A 3 s rendered IB run (30 frames) with its bag."""
     base = tmp_path_factory.mktemp("bags")
-    bag = base / "ib.mcap"
-    args = ["simulate", str(SIMS / "paper_ib_rendered.toml"), "--duration", "3"]
-    assert main([*args, "--out", str(base / "run"), "--bag", str(bag), "--quiet"]) == 0
-    return base, bag
+    return base, _recorded_run(base, "paper_ib_rendered.toml", "3")
 
 
 def test_the_bag_holds_every_topic(rendered):
@@ -73,13 +92,10 @@ def test_a_replayed_rendered_run_gives_the_simulated_commands(rendered, tmp_path
     base, bag = rendered
     out = tmp_path / "replay"
     assert main(["replay", str(bag), "--out", str(out)]) == 0
-    rows = np.genfromtxt(out / "commands.csv", delimiter=",", names=True, dtype=None,
-                         encoding=None)  # fmt: skip
-    u = np.load(base / "run" / "arrays.npz")["u"]
-    v = np.clip(rows["v_mps"], -0.5, 0.5)  # the robot's limits (paper_ib_rendered)
-    w = np.clip(rows["omega_radps"], -1.0, 1.0)
-    np.testing.assert_allclose(np.column_stack((v, w)), u, atol=1e-9)
-    assert set(rows["status"]) == {"ok"}
+    sent, status = _sent(out)
+    np.testing.assert_allclose(sent, np.load(base / "run" / "arrays.npz")["u"],
+                               atol=1e-9)  # fmt: skip
+    assert status == {"ok"}
     assert {p.name for p in out.iterdir()} == {
         "commands.csv", "tensor.csv", "replay.mcap", "report.md"}  # fmt: skip
     assert _topics(out / "replay.mcap")["/cmd_vel"] == (
@@ -88,9 +104,7 @@ def test_a_replayed_rendered_run_gives_the_simulated_commands(rendered, tmp_path
 
 
 def test_a_pb_run_with_the_ideal_sensor_carries_bearings_and_the_estimate(tmp_path):
-    bag = tmp_path / "pb.mcap"
-    args = ["simulate", str(SIMS / "paper_pb.toml"), "--duration", "5"]
-    assert main([*args, "--out", str(tmp_path / "run"), "--bag", str(bag)]) == 0
+    bag = _recorded_run(tmp_path, "paper_pb.toml", "5")
     topics = _topics(bag)
     assert topics["/tt1d/bearings"] == ("std_msgs/msg/Float64MultiArray", 10)
     assert topics["/tt1d/estimate"] == (
@@ -103,10 +117,9 @@ def test_a_pb_run_with_the_ideal_sensor_carries_bearings_and_the_estimate(tmp_pa
         ((_, _, raw),) = list(r.messages(connections=[c]))
         assert json.loads(r.deserialize(raw, c.msgtype).data)["scheme"] == "pb"
     # replayed from its bearings (the fixed views in /tt1d/reference/bearings)
-    cmd, est = _replayed(bag, tmp_path / "replay")
+    sent, est = _replayed(bag, tmp_path / "replay")
     run = np.load(tmp_path / "run" / "arrays.npz")
-    np.testing.assert_allclose(np.clip(cmd["v_mps"], -0.5, 0.5), run["u"][:, 0],
-                               atol=1e-9)  # fmt: skip
+    np.testing.assert_allclose(sent, run["u"], atol=1e-9)
     np.testing.assert_allclose(est, run["x_hat"][:-1], atol=1e-9)
     # without the fixed views the current view's bearings cannot be used: refused
     old = tmp_path / "old"
@@ -203,20 +216,16 @@ def test_compressed_images_replay_the_same(rendered, tmp_path):
     args = ["replay", str(out_bag), "--image-topic", "/camera/image_raw/compressed"]
     scenario = ["--scenario", str(SIMS / "paper_ib_rendered.toml")]
     assert main([*args, *scenario, "--out", str(out)]) == 0
-    ours = np.genfromtxt(out / "commands.csv", delimiter=",", names=True,
-                         dtype=None, encoding=None)  # fmt: skip
-    u = np.load(base / "run" / "arrays.npz")["u"]
-    np.testing.assert_allclose(np.clip(ours["v_mps"], -0.5, 0.5), u[:, 0], atol=1e-9)
+    sent, _ = _sent(out)
+    np.testing.assert_allclose(sent, np.load(base / "run" / "arrays.npz")["u"],
+                               atol=1e-9)  # fmt: skip
 
 
 @pytest.fixture(scope="module")
 def pb_rendered(tmp_path_factory):
     """An 8 s rendered PB run (16 frames at Ts = 0.5 s) with its bag."""
     base = tmp_path_factory.mktemp("pb_bags")
-    bag = base / "pb.mcap"
-    args = ["simulate", str(SIMS / "paper_pb_rendered.toml"), "--duration", "8"]
-    assert main([*args, "--out", str(base / "run"), "--bag", str(bag), "--quiet"]) == 0
-    return base, bag
+    return base, _recorded_run(base, "paper_pb_rendered.toml", "8")
 
 
 def _rewrite(bag: Path, out: Path, *, drop_image: int | None = None, shift=0.0,
@@ -250,10 +259,9 @@ def _rewrite(bag: Path, out: Path, *, drop_image: int | None = None, shift=0.0,
 
 def _replayed(bag: Path, out: Path):
     assert main(["replay", str(bag), "--out", str(out)]) == 0
-    cmd = np.genfromtxt(out / "commands.csv", delimiter=",", names=True, dtype=None,
-                        encoding=None)  # fmt: skip
+    sent, _ = _sent(out)
     est = np.genfromtxt(out / "estimate.csv", delimiter=",", names=True)
-    return cmd, np.column_stack((est["x_m"], est["y_m"], est["phi_rad"]))
+    return sent, np.column_stack((est["x_m"], est["y_m"], est["phi_rad"]))
 
 
 def test_a_replayed_pb_run_gives_its_commands_and_estimates(pb_rendered, tmp_path):
@@ -269,10 +277,8 @@ def test_a_replayed_pb_run_gives_its_commands_and_estimates(pb_rendered, tmp_pat
         if kw:
             src = tmp_path / name.replace(" ", "_")
             _rewrite(bag, src, **kw)
-        cmd, est = _replayed(src, tmp_path / f"out_{name.replace(' ', '_')}")
-        v = np.clip(cmd["v_mps"], -0.5, 0.5)
-        w = np.clip(cmd["omega_radps"], -1.0, 1.0)
-        np.testing.assert_allclose(np.column_stack((v, w)), u, atol=1e-9, err_msg=name)
+        sent, est = _replayed(src, tmp_path / f"out_{name.replace(' ', '_')}")
+        np.testing.assert_allclose(sent, u, atol=1e-9, err_msg=name)
         np.testing.assert_allclose(est, x_hat, atol=1e-9, err_msg=name)
 
 
@@ -284,8 +290,8 @@ def test_a_dropped_frame_is_coasted_through(pb_rendered, tmp_path):
     x_hat = np.load(base / "run" / "arrays.npz")["x_hat"][:-1]
     src = tmp_path / "dropped"
     _rewrite(bag, src, drop_image=6)
-    cmd, est = _replayed(src, tmp_path / "out")
-    assert set(cmd["status"]) == {"ok"} and len(est) == len(x_hat) - 1
+    _, est = _replayed(src, tmp_path / "out")
+    assert _sent(tmp_path / "out")[1] == {"ok"} and len(est) == len(x_hat) - 1
     kept = np.delete(x_hat, 6, axis=0)
     gap = np.hypot(*(est[:, :2] - kept[:, :2]).T)
     assert gap.max() < 0.03 and gap[-1] < 0.01
@@ -314,8 +320,6 @@ def test_a_ros1_bag_replays_the_same(rendered, tmp_path):
             [], [], [], [])  # fmt: skip
     out = tmp_path / "replay"
     assert main(["replay", str(ros1), "--out", str(out)]) == 0
-    rows = np.genfromtxt(out / "commands.csv", delimiter=",", names=True, dtype=None,
-                         encoding=None)  # fmt: skip
-    u = np.load(base / "run" / "arrays.npz")["u"]
-    np.testing.assert_allclose(np.clip(rows["v_mps"], -0.5, 0.5), u[:, 0], atol=1e-9)
-    np.testing.assert_allclose(np.clip(rows["omega_radps"], -1, 1), u[:, 1], atol=1e-9)
+    sent, _ = _sent(out)
+    np.testing.assert_allclose(sent, np.load(base / "run" / "arrays.npz")["u"],
+                               atol=1e-9)  # fmt: skip

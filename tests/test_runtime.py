@@ -246,7 +246,12 @@ def test_the_readme_ros2_recipe_runs_with_stand_ins_for_ros(tmp_path, monkeypatc
 
 
 def test_any_clock_the_laws_start_at_the_first_step(monkeypatch):
-    """A ROS clock (seconds since the epoch) gives the same commands as the run's."""
+    """A ROS clock (seconds since the epoch) gives the same commands as the run's.
+
+    Float seconds near 1.7e9 resolve 2.4e-7 s: the sliding-mode law's time-based
+    references then move its commands by up to 3.7e-8 (measured; the polar and PB
+    laws' commands come out identical), hence 1e-7.
+    """
     for name in ("ib_polar", "paper_pb", "paper_ib"):
         sc = load_scenario(SIMS / f"{name}.toml").with_overrides(duration=6.0)
         res, seen = _recorded(monkeypatch, sc)
@@ -259,7 +264,7 @@ def test_any_clock_the_laws_start_at_the_first_step(monkeypatch):
             assert cmd.status == "ok", (name, cmd.status)
             lim = [sc.robot.v_max, sc.robot.omega_max]
             np.testing.assert_allclose(np.clip([cmd.v, cmd.omega], np.negative(lim),
-                                               lim), res.u[k], atol=1e-6)  # fmt: skip
+                                               lim), res.u[k], atol=1e-7)  # fmt: skip
 
 
 def test_holds_scale_with_the_period_and_odometry_is_checked():

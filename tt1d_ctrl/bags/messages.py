@@ -23,13 +23,17 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from tt1d_ctrl.conventions import TENSOR_LABELS, wrap_angle
+
 __all__ = [
+    "N_LABELS",
     "TYPES",
     "YAW_OFFSET",
     "camera_info",
     "float_array",
     "image",
     "odometry",
+    "phi_of_yaw",
     "pose_stamped",
     "pose_with_covariance",
     "stamp",
@@ -38,6 +42,8 @@ __all__ = [
     "typestore",
 ]
 
+#: Labels of the normalised tensor's elements (``N = T / T121``) in the bags.
+N_LABELS = tuple("N" + name[1:] for name in TENSOR_LABELS)
 #: ROS yaw minus the package's heading phi (rad).
 YAW_OFFSET = math.pi / 2
 #: The message type of each topic a run's bag holds.
@@ -91,6 +97,22 @@ def stamp(ts, t: float):
     """
     ns = round(t * 1e9)
     return ts.types["builtin_interfaces/msg/Time"](sec=ns // 10**9, nanosec=ns % 10**9)
+
+
+def phi_of_yaw(yaw: float) -> float:
+    """The package's heading phi (rad) of a ROS yaw (rad), wrapped.
+
+    Parameters
+    ----------
+    yaw : float
+        Yaw about z, counter-clockwise from +x (rad).
+
+    Returns
+    -------
+    float
+        ``phi`` counter-clockwise from +y, in (-pi, pi].
+    """
+    return float(wrap_angle(float(yaw) - YAW_OFFSET))
 
 
 def _header(ts, t: float, frame: str):

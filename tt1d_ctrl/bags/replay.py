@@ -19,6 +19,7 @@ needs beyond the images comes, in this order, from the options, else from the ba
 from __future__ import annotations
 
 import json
+import math
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -28,7 +29,8 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
-from tt1d_ctrl.bags.messages import YAW_OFFSET, typestore
+from tt1d_ctrl.bags.messages import phi_of_yaw, typestore
+from tt1d_ctrl.conventions import wrap_angle
 from tt1d_ctrl.runtime.controller import RuntimeController
 from tt1d_ctrl.runtime.estimator import Estimator
 from tt1d_ctrl.runtime.observation import Bearings, Image, Triplets
@@ -125,8 +127,7 @@ def _decode(msgtype: str, m: Any, topic: str) -> NDArray[np.uint8]:
 
 
 def _yaw_to_phi(q: Any) -> float:
-    yaw = 2.0 * np.arctan2(q.z, q.w)
-    return float(np.remainder(yaw - YAW_OFFSET + np.pi, 2 * np.pi) - np.pi)
+    return phi_of_yaw(2.0 * math.atan2(q.z, q.w))
 
 
 def _messages(reader, topics: set[str]) -> Iterator[tuple[str, float, str, Any]]:
@@ -463,7 +464,7 @@ def write_replay(result: ReplayResult, out: Path) -> list[str]:
             for t, (v, om), st in zip(result.t, result.commands, result.status,
                                       strict=True):  # fmt: skip
                 w.writerow((repr(t), repr(v), repr(om), st))
-        names = ["N111", "N112", "N121", "N122", "N211", "N212", "N221", "N222"]
+        names = msg.N_LABELS
         with open(tmp / "tensor.csv", "w", newline="") as f:
             w = csv.writer(f)
             w.writerow(("t_s", *names, "determined"))
@@ -538,7 +539,7 @@ def _report(result: ReplayResult) -> str:
     if result.estimate and has.any():
         est = np.array(result.estimate)[has]
         err = est[:, :2] - truth[has, :2]
-        dphi = np.remainder(est[:, 2] - truth[has, 2] + np.pi, 2 * np.pi) - np.pi
+        dphi = wrap_angle(est[:, 2] - truth[has, 2])
         pos = np.hypot(err[:, 0], err[:, 1])
         lines += [
             "## Estimation errors against the bag's true pose",

@@ -37,9 +37,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from tt1d_ctrl.bags import messages as msg
-from tt1d_ctrl.functions import Evaluator
 from tt1d_ctrl.runtime.observation import Bearings, Image, Observation, Triplets
 from tt1d_ctrl.sim.result import SimulationResult
+from tt1d_ctrl.sim.robot import dead_reckoning
 
 __all__ = ["TOPICS", "write_run_bag"]
 
@@ -62,37 +62,10 @@ TOPICS = {
     "/tt1d/reference/start": "image",
     "/tt1d/reference/bearings": "array",
 }
-_TENSOR = ["N111", "N112", "N121", "N122", "N211", "N212", "N221", "N222"]
 _OUTPUTS = {
     "polar": ["rho", "alpha_rad", "phi2_rad", "gamma_rad"],
     "sliding_mode": ["xi1", "xi2", "s1", "s2"],
 }
-
-
-def dead_reckoning(
-    u: NDArray[np.float64], period: float, ell: float
-) -> NDArray[np.float64]:
-    """Poses in ``odom`` (the start at the origin) from the executed commands.
-
-    Parameters
-    ----------
-    u : ndarray, shape (n, 2)
-        Commands (m/s, rad/s), each held for ``period`` s.
-    period : float
-        Control period (s).
-    ell : float
-        Camera offset ahead of the axle (m).
-
-    Returns
-    -------
-    ndarray, shape (n + 1, 3)
-        ``(x, y, phi)`` in the package's convention, eq. (2) from ``(0, 0, 0)``.
-    """
-    ev = Evaluator("discrete_model")
-    out = np.zeros((u.shape[0] + 1, 3))
-    for k in range(u.shape[0]):
-        out[k + 1] = ev(out[k], u[k], period, ell)[0]
-    return out
 
 
 def write_run_bag(
@@ -191,8 +164,8 @@ def write_run_bag(
                 _observation(put, ts, t, observations[k], camera)
                 put("/cmd_vel", t, msg.twist_stamped(ts, t, *res.u[k]))
                 tensor = np.append(res.N[k], float(res.determined[k]))
-                put("/tt1d/tensor", t,
-                    msg.float_array(ts, tensor, [*_TENSOR, "determined"]))  # fmt: skip
+                labels = [*msg.N_LABELS, "determined"]
+                put("/tt1d/tensor", t, msg.float_array(ts, tensor, labels))
                 if sc.scheme == "ib":
                     values = np.concatenate((res.outputs[k], res.s[k]))
                     put("/tt1d/outputs", t,

@@ -48,6 +48,26 @@ def step_progress(
     return progress, close
 
 
+def add_settings_argument(p: argparse.ArgumentParser, example: str) -> None:
+    """The ``--set KEY=VALUE`` option (repeatable) that :func:`parse_settings` reads.
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The subcommand's parser.
+    example : str
+        What the help shows after "e.g.".
+    """
+    p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="set a scenario key as the file would, in its unit (repeatable), e.g. "
+        + example,
+    )
+
+
 def parse_settings(items: list[str]) -> dict[str, Any]:
     """``["robot.ell_error_m=0.01", ...]`` -> ``{"robot.ell_error_m": 0.01, ...}``.
 

@@ -8,7 +8,12 @@ import math
 import sys
 from pathlib import Path
 
-from tt1d_ctrl.cli.common import new_parser, parse_settings, step_progress
+from tt1d_ctrl.cli.common import (
+    add_settings_argument,
+    new_parser,
+    parse_settings,
+    step_progress,
+)
 
 HELP = """\
 Run a closed-loop scenario (a TOML file, see sims/) and write into the output folder:
@@ -79,13 +84,8 @@ def add_parser(sub: argparse._SubParsersAction, name: str, help_text: str) -> No
         "(needs the [ros] extra)",
     )
     p.add_argument("--duration", type=float, help="simulated time (s)")
-    p.add_argument(
-        "--set",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="set a scenario key as the file would, in its unit (repeatable), e.g. "
-        "--set robot.ell_error_m=0.01 --set camera.center_error_px=[2,0]",
+    add_settings_argument(
+        p, "--set robot.ell_error_m=0.01 --set camera.center_error_px=[2,0]"
     )
     p.add_argument(
         "--out",

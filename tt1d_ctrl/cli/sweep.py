@@ -9,7 +9,7 @@ import os
 import sys
 from pathlib import Path
 
-from tt1d_ctrl.cli.common import new_parser, parse_settings
+from tt1d_ctrl.cli.common import add_settings_argument, new_parser, parse_settings
 
 HELP = """\
 Run many closed loops of a scenario, varying what its [sweep] table says, in
@@ -75,14 +75,7 @@ def add_parser(sub: argparse._SubParsersAction, name: str, help_text: str) -> No
         help="run on a Dask distributed scheduler (the [dask] extra) "
         "instead of local worker processes",
     )
-    p.add_argument(
-        "--set",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="set a scenario key as the file would, in its unit (repeatable), e.g. "
-        "--set ib.law=sliding_mode; the rerun commands carry it",
-    )
+    add_settings_argument(p, "--set ib.law=sliding_mode; the rerun commands carry it")
     p.add_argument("--out", type=Path, default=Path("runs/sweep"), help="output folder")
     p.add_argument("--force", action="store_true", help="overwrite the output folder")
     p.add_argument("--quiet", action="store_true", help="no progress bar")

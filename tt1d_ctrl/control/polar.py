@@ -47,7 +47,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from tt1d_ctrl.control.sliding_mode import IBParams, Phase, _median
-from tt1d_ctrl.conventions import rotation
+from tt1d_ctrl.conventions import rotation, wrap_angle
 from tt1d_ctrl.errors import DegenerateGeometryError
 from tt1d_ctrl.functions import Evaluator
 from tt1d_ctrl.geometry.recovery import recover_poses
@@ -56,11 +56,6 @@ __all__ = ["VOTES", "PolarController", "PolarState"]
 
 #: Bootstrap steps whose cheirality decides camera 1's heading beyond ±90°.
 VOTES = 3
-
-
-def _wrap(a: float) -> float:
-    """An angle (rad) in [-pi, pi] (scalar; the control step's)."""
-    return math.remainder(a, math.tau)
 
 
 @dataclass(frozen=True, slots=True)
@@ -203,7 +198,7 @@ class PolarController:
                 rec = recover_poses(unit, *bearings)
             except DegenerateGeometryError:
                 continue
-            away.append(abs(_wrap(rec.phi1 - phi1)) > math.pi / 2)
+            away.append(abs(float(wrap_angle(rec.phi1 - phi1))) > math.pi / 2)
         if away and 2 * sum(away) > len(away):
             self.flip = math.pi
         self.started = True
@@ -241,13 +236,13 @@ class PolarController:
         rho, psi, u, h = self._polar_terms(unit, phi1)
         half = 0.5 * psi
         branch = half + math.pi * round((phi1 + self.turn - half) / math.pi)
-        phi2 = _wrap(branch)  # the settling turns the short way
+        phi2 = float(wrap_angle(branch))  # the settling turns the short way
         if self._sign is None or self._sign[0] != phi1:  # of the aligned sequence
             self._sign = (phi1, self._boot_sign(self._boot, phi1))
         sign = self._sign[1]
         t2 = sign * u
         alpha = math.atan2(-t2[0], t2[1])
-        gamma = _wrap(alpha + phi2)
+        gamma = float(wrap_angle(alpha + phi2))
         c2, s2 = math.cos(phi2), math.sin(phi2)
         t1 = (c2 * h[0] + s2 * h[1], -s2 * h[0] + c2 * h[1])  # R(phi2)^T h
         if self.settle_time is None and (

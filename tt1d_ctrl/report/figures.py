@@ -19,7 +19,6 @@ from numpy.typing import NDArray
 
 from tt1d_ctrl.analysis.verdicts import Analysis
 from tt1d_ctrl.conventions import TENSOR_LABELS, bearings, rotation
-from tt1d_ctrl.functions import Evaluator
 from tt1d_ctrl.report.figure_style import (
     COLORS,
     add_legend,
@@ -29,6 +28,7 @@ from tt1d_ctrl.report.figure_style import (
     save_figure,
     shade_phases,
 )
+from tt1d_ctrl.sim.robot import dead_reckoning
 from tt1d_ctrl.sim.run_record import RunRecord
 from tt1d_ctrl.sim.simulation import prior_of_start
 
@@ -70,13 +70,7 @@ def odometry(rec: RunRecord) -> Array:
     """
     sc = rec.scenario
     x0 = prior_of_start(sc) if rec.scheme == "pb" else np.asarray(sc.robot.x0)
-    ev = Evaluator("discrete_model")
-    u = rec.get("u")
-    out = np.zeros((rec.n + 1, 3))
-    out[0] = x0
-    for k in range(rec.n):
-        out[k + 1] = ev(out[k], u[k], rec.period, sc.robot.ell)[0]
-    return out
+    return dead_reckoning(rec.get("u")[: rec.n], rec.period, sc.robot.ell, x0)
 
 
 def _robot(ax: Axes, pose: Array, size: float, color: str, label: str | None) -> None:

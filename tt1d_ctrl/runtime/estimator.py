@@ -119,20 +119,19 @@ class Estimator:
             th1, th2, th3, index = self.tracker.step(image)
             self.index = index
             self.bearings = (th1, th2, th3)  # kept even if the estimate fails
-            m = self.meter.estimate(th1, th2, th3)
+            m = self.meter.estimate(*self.bearings)
             if m.determined and not self.tracker.determined:
                 # the tracker also checks s[-2] against its noise floor: at camera 1
                 # its current image copies the initial one (theory §8, E13)
                 m = replace(m, determined=False)
         elif isinstance(obs, Triplets):
-            th1, th2, th3 = obs.theta1, obs.theta2, obs.theta3
-            m = self.meter.estimate(th1, th2, th3)
+            self.bearings = (obs.theta1, obs.theta2, obs.theta3)
+            m = self.meter.estimate(*self.bearings)
         else:
             raise ValueError(
                 f"unknown observation {type(obs).__name__}: expected Bearings, "
                 "Triplets, Image or Tensor"
             )
-        self.bearings = (th1, th2, th3)
         if m.cov is not None and self.cov_scale != 1.0:
             m = replace(m, cov=m.cov * self.cov_scale)
         return m

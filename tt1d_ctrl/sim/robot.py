@@ -20,7 +20,7 @@ from tt1d_ctrl.conventions import wrap_angle
 from tt1d_ctrl.functions import Evaluator
 from tt1d_ctrl.params import check_fields, key, pose_key
 
-__all__ = ["Robot", "RobotParams"]
+__all__ = ["Robot", "RobotParams", "dead_reckoning"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -159,3 +159,37 @@ class Robot:
         self.x[2] = wrap_angle(x_next[2])
         self.t += dt
         return self.x
+
+
+def dead_reckoning(
+    u: NDArray[np.float64],
+    period: float,
+    ell: float,
+    start: NDArray[np.float64] | None = None,
+) -> NDArray[np.float64]:
+    """Poses from commands alone: eq. (2) integrated from ``start`` (odometry).
+
+    Parameters
+    ----------
+    u : ndarray, shape (n, 2)
+        Commands (m/s, rad/s), each held for ``period`` s.
+    period : float
+        Control period (s).
+    ell : float
+        Camera offset ahead of the axle (m).
+    start : ndarray, shape (3,), optional
+        The first pose (m, m, rad; default the origin of the frame it is given in).
+
+    Returns
+    -------
+    ndarray, shape (n + 1, 3)
+        ``(x, y, phi)`` at each step, ``start`` first (the generated
+        ``discrete_model``).
+    """
+    ev = Evaluator("discrete_model")
+    out = np.zeros((u.shape[0] + 1, 3))
+    if start is not None:
+        out[0] = start
+    for k in range(u.shape[0]):
+        out[k + 1] = ev(out[k], u[k], period, ell)[0]
+    return out
