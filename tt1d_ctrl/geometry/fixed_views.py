@@ -145,8 +145,24 @@ class FixedViewsEstimator:
         ValueError
             If ``theta2`` is not a finite array of shape (n,).
         """
+        return self.fit_rows(self.rows(theta2))
+
+    def fit_rows(self, M: NDArray[np.float64]) -> _Fit:
+        """:meth:`fit` of the system ``M`` of :meth:`rows` (built by the caller).
+
+        Parameters
+        ----------
+        M : ndarray, shape (n, 6) or (n, 8)
+            The rows of the current bearings, e.g. one run's block of the rows the
+            batched simulator builds for all its runs at once.
+
+        Returns
+        -------
+        _Fit
+            As :meth:`fit`.
+        """
         o = self._opts
-        return _fit_system(self.rows(theta2), o.calibrated, o.rank_tol, o.covariance)
+        return _fit_system(M, o.calibrated, o.rank_tol, o.covariance)
 
     def rows(self, theta2: NDArray[np.float64]) -> NDArray[np.float64]:
         """The system ``M`` (n, unknowns) of the current bearings ``theta2`` (n,), rad.

@@ -317,7 +317,9 @@ class TensorMeter:
         """
         self._fixed = FixedViewsEstimator(theta1, theta3, covariance=self.covariance)
 
-    def estimate_current(self, theta2: NDArray[np.float64]) -> TensorMeasurement:
+    def estimate_current(
+        self, theta2: NDArray[np.float64], rows: NDArray[np.float64] | None = None
+    ) -> TensorMeasurement:
         """:meth:`estimate` from the current bearings, views 1 and 3 fixed before.
 
         Parameters
@@ -325,6 +327,10 @@ class TensorMeter:
         theta2 : ndarray, shape (n,)
             Bearings (rad) of the landmarks in camera 2, in the order given to
             :meth:`fix_views`.
+        rows : ndarray, shape (n, 6), optional
+            The design rows of ``theta2``
+            (:meth:`~tt1d_ctrl.geometry.fixed_views.FixedViewsEstimator.rows`), when
+            the caller built them (the batched simulator); built here otherwise.
 
         Returns
         -------
@@ -339,7 +345,8 @@ class TensorMeter:
         fixed = self._fixed
         if fixed is None:
             raise RuntimeError("TensorMeter.fix_views() must be called first")
-        fit = fixed.fit(theta2)  # no TensorEstimate: the loop needs only these
+        # no TensorEstimate: the loop needs only these
+        fit = fixed.fit(theta2) if rows is None else fixed.fit_rows(rows)
         cov = fit.cov if fit.dim == 1 else None  # None unless asked for
         return self._measure(fit.T, fit.s, cov, fixed.n)
 

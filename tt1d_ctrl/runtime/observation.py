@@ -9,7 +9,7 @@ tensor (:class:`Tensor`). ``None`` is a missing frame.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
@@ -24,9 +24,14 @@ class Bearings:
     """The current view's bearings (rad), shape (n,), in the order of views 1 and 3.
 
     For a sensor that sees every landmark of the fixed views in every frame.
+    ``rows`` (n, 6), optional: the design rows of ``theta2`` against the fixed views
+    (:meth:`~tt1d_ctrl.geometry.fixed_views.FixedViewsEstimator.rows`), when the
+    caller has built them already (the batched simulator builds them for many runs
+    at once, :mod:`tt1d_ctrl.sim.batch`); the estimator builds them otherwise.
     """
 
     theta2: NDArray[np.float64]
+    rows: NDArray[np.float64] | None = field(default=None, compare=False, repr=False)
 
 
 @dataclass(frozen=True, slots=True)

@@ -155,8 +155,28 @@ class Robot:
         ev.inputs[1][...] = self.u
         ev.inputs[3][...] = dt
         (x_next,) = ev.run()
+        return self.arrive(x_next, dt)
+
+    def arrive(self, x_next: NDArray[np.float64], dt: float) -> NDArray[np.float64]:
+        """Take the pose the held command reached after ``dt`` s (:meth:`advance`).
+
+        For a caller that evaluates ``exact_flow`` itself, e.g. the batched simulator
+        for all its robots at once.
+
+        Parameters
+        ----------
+        x_next : ndarray, shape (3,)
+            The flow's pose (m, m, rad), heading not wrapped.
+        dt : float
+            The duration it was held (s).
+
+        Returns
+        -------
+        ndarray, shape (3,)
+            :attr:`x` itself, heading wrapped to (-pi, pi].
+        """
         self.x[:2] = x_next[:2]
-        self.x[2] = wrap_angle(x_next[2])
+        self.x[2] = wrap_angle(float(x_next[2]))
         self.t += dt
         return self.x
 

@@ -28,7 +28,7 @@ from tt1d_ctrl.conventions import wrap_angle
 from tt1d_ctrl.filters.augmented_ekf import AugmentedEKF
 from tt1d_ctrl.filters.ekf import FilterParams, TensorEKF
 from tt1d_ctrl.filters.fused_ekf import FusedEKF
-from tt1d_ctrl.runtime.controller import RuntimeController, SafetyParams
+from tt1d_ctrl.runtime.controller import Command, RuntimeController, SafetyParams
 from tt1d_ctrl.runtime.estimator import Estimator
 from tt1d_ctrl.runtime.observation import Observation
 from tt1d_ctrl.runtime.steppers import StepLog
@@ -42,7 +42,9 @@ from tt1d_ctrl.sim.scenario import Scenario
 from tt1d_ctrl.vision.camera_params import bearing_method
 
 __all__ = [
+    "Run",
     "SimulationResult",
+    "control_period",
     "make_controller",
     "make_filter",
     "prior_of_start",
@@ -92,61 +94,130 @@ def simulate(
     SimulationResult
         Time-major arrays and the summary.
     """
-    period = 1.0 / sc.ib.rate if sc.scheme == "ib" else sc.pb.Ts
-    n = max(1, math.ceil(sc.duration / period - 1e-9))
-    rng = np.random.default_rng(sc.seed)
-    robot = Robot(sc.robot, rng)
-    camera1 = sc.camera1()
-    measure = Measure(sc, camera1, rng, period, frames)
+    run = Run(sc, frames=frames, fused=fused)
+    measure, robot, period = run.measure, run.robot, run.period
     if references is not None:
         if hasattr(measure.sensor, "references"):
             references(measure.sensor.references)
         elif measure.estimator.views is not None:
             theta1, theta3 = measure.estimator.views
             references({"theta1": theta1, "theta3": theta3})
-    res = allocate(sc, n)
-    res.x[0] = robot.x
-    ctrl = make_controller(
-        sc,
-        measure.estimator,
-        res,
-        fused=fused,
-        # the simulator's clock is exact and every frame arrives
-        safety=SafetyParams(hold_s=0.0, max_gap_s=2.0 * period),
-    )
-    belief = ctrl.belief
-    # PB: the filter's covariance at every step (NEES and sigma after the run)
-    P_hat = np.zeros((n + 1, 3, 3) if belief is not None else (0, 3, 3))
-    for k in range(n):
+    for k in range(run.n):
         t = k * period
         obs = measure(robot.x)
         if observations is not None:
             observations(k, obs)
-        cmd = ctrl.step(t, obs, robot.u_nominal)
+        cmd = run.ctrl.step(t, obs, robot.u_nominal)
         measure.after_step()
+        if not run.act(k, t, cmd):
+            break
+        robot.advance(period)
+        run.moved(k)
+        if progress is not None:
+            progress(k + 1, run.n)
+    return run.finish()
+
+
+def control_period(sc: Scenario) -> float:
+    """The controller's period (s): ``1 / ib.rate`` (IB) or ``pb.Ts`` (PB)."""
+    return 1.0 / sc.ib.rate if sc.scheme == "ib" else sc.pb.Ts
+
+
+class Run:
+    """One run's parts and its step bookkeeping, shared by the two engines.
+
+    :func:`simulate` steps one run; the batched engine (:mod:`tt1d_ctrl.sim.batch`)
+    steps many in lockstep.
+
+    Parameters
+    ----------
+    sc : Scenario
+        The run.
+    frames : callable, optional
+        As :func:`simulate`.
+    fused : bool
+        As :func:`simulate`.
+
+    Attributes
+    ----------
+    period : float
+        Control period (s).
+    n : int
+        Control steps planned; the steps run once :meth:`act` has stopped it.
+    robot : Robot
+        The plant (the run's random stream is shared with the sensor).
+    measure : Measure
+        The sensor and the controller's estimator.
+    res : SimulationResult
+        The record, allocated for ``n`` steps.
+    ctrl : RuntimeController
+        The controller, logging into ``res``.
+    """
+
+    def __init__(
+        self,
+        sc: Scenario,
+        *,
+        frames: Callable[[int, NDArray[np.uint8]], None] | None = None,
+        fused: bool = True,
+    ) -> None:
+        self.period = period = control_period(sc)
+        self.n = n = max(1, math.ceil(sc.duration / period - 1e-9))
+        rng = np.random.default_rng(sc.seed)
+        self.robot = Robot(sc.robot, rng)
+        self.measure = Measure(sc, sc.camera1(), rng, period, frames)
+        self.res = res = allocate(sc, n)
+        res.x[0] = self.robot.x
+        self.ctrl = make_controller(
+            sc,
+            self.measure.estimator,
+            res,
+            fused=fused,
+            # the simulator's clock is exact and every frame arrives
+            safety=SafetyParams(hold_s=0.0, max_gap_s=2.0 * period),
+        )
+        # PB: the filter's covariance at every step (NEES and sigma after the run)
+        pb = self.ctrl.belief is not None
+        self._P_hat = np.zeros((n + 1, 3, 3) if pb else (0, 3, 3))
+
+    def act(self, k: int, t: float, cmd: Command) -> bool:
+        """Carry out the controller's command of step ``k`` at ``t`` (s).
+
+        Returns False when the command stops the run (the record is truncated to
+        ``k`` steps; a stop at the first step raises its error, as a run that cannot
+        start); else logs the belief, offers the command to the robot and logs the
+        executed one, and returns True.
+        """
+        res = self.res
         if cmd.stopped:
             # A stop, not a crash: the loop cannot go on without driving on garbage.
             if k == 0 and cmd.error is not None:
                 raise cmd.error
             res.stopped = f"stopped at t = {t:.2f} s: {cmd.error or cmd.status}"
             res.truncate(k)
-            n = k
-            break
+            self.n = k
+            return False
+        belief = self.ctrl.belief
         if belief is not None:
-            res.x_hat[k], P_hat[k] = belief(False)  # type: ignore[index]
-        robot.command(np.array([cmd.v, cmd.omega]))
-        res.u[k] = robot.u
-        robot.advance(period)
-        res.t[k + 1] = robot.t
-        res.x[k + 1] = robot.x
-        if progress is not None:
-            progress(k + 1, n)
-    if belief is not None:
-        res.x_hat[n], P_hat[n] = ctrl.finish(robot.u_nominal)  # type: ignore[index,misc]
-        _belief_statistics(res, P_hat[: n + 1])
-    res.tracking = measure.figures()
-    res.summary = summarize(res, period)
-    return res
+            res.x_hat[k], self._P_hat[k] = belief(False)  # type: ignore[index]
+        self.robot.command(np.array([cmd.v, cmd.omega]))
+        res.u[k] = self.robot.u
+        return True
+
+    def moved(self, k: int) -> None:
+        """Log the pose the robot reached at the end of step ``k``."""
+        self.res.t[k + 1] = self.robot.t
+        self.res.x[k + 1] = self.robot.x
+
+    def finish(self) -> SimulationResult:
+        """The record of the run with its PB statistics and summary."""
+        res, n = self.res, self.n
+        if self.ctrl.belief is not None:
+            res.x_hat[n], self._P_hat[n] = self.ctrl.finish(self.robot.u_nominal)  # type: ignore[index,misc]
+            _belief_statistics(res, self._P_hat[: n + 1])
+        res.tracking = self.measure.figures()
+        res.summary = summarize(res, self.period)
+        return res
 
 
 def make_controller(
@@ -179,7 +250,7 @@ def make_controller(
     -------
     RuntimeController
     """
-    period = 1.0 / sc.ib.rate if sc.scheme == "ib" else sc.pb.Ts
+    period = control_period(sc)
     filter_args: dict = {}
     if sc.scheme == "pb":
         ekf, prior = make_filter(sc, sc.camera1())
