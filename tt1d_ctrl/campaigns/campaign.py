@@ -46,6 +46,7 @@ from typing import Any
 import numpy as np
 
 from tt1d_ctrl.params import number
+from tt1d_ctrl.sim.result import SimulationResult
 from tt1d_ctrl.sim.scenario import Scenario
 from tt1d_ctrl.sim.scenario_io import load_scenario
 from tt1d_ctrl.vision.camera_params import focal_lengths
@@ -73,6 +74,11 @@ _CHOICES = {"camera": ("ideal", "rendered"), "bearings": ("centre", "calibrated"
 #: Figures of a rendered run kept in its result: how far its tracked bearings were
 #: from the truth (deg), what a calibration error (``fy_over_fx``) acts on first.
 _TRACKING = ("tracking_bearing_error_median_deg", "tracking_bearing_error_p90_deg")
+
+#: The campaign engines (:func:`run_campaign`).
+ENGINES = ("batched", "single")
+#: The most runs a worker steps in lockstep at once.
+BATCH = 64
 #: Swept quantities set through ``tt1d simulate --set`` in a rerun command.
 _SETTINGS = {
     "outlier_fraction": "sensor.outlier_fraction",
@@ -282,11 +288,43 @@ def _scenario_for(sc: Scenario, run: dict) -> Scenario:
 
 
 def _one_run(args: tuple[Scenario, dict]) -> dict:
-    """Worker: simulate one run; never raises (a failure is a result)."""
+    """Worker: simulate one run alone; never raises (a failure is a result)."""
+    return _one_batch((args[0], [args[1]]), engine="single")[0]
+
+
+def _one_batch(
+    args: tuple[Scenario, list[dict]], engine: str = "batched"
+) -> list[dict]:
+    """Worker: simulate a batch of runs of one scenario; never raises.
+
+    With ``engine = "batched"`` the runs the batched engine takes step in lockstep
+    (:func:`~tt1d_ctrl.sim.batch.simulate_batch`, each equal to its single run), the
+    others alone; ``"single"`` runs each alone.
+    """
+    from tt1d_ctrl.sim.batch import simulate_batch
     from tt1d_ctrl.sim.simulation import simulate
 
-    sc, run = args
-    one = _scenario_for(sc, run)
+    sc, runs = args
+    scenarios = [_scenario_for(sc, run) for run in runs]
+    if engine == "batched":
+        results = simulate_batch(scenarios)
+    else:
+        results = []
+        for one in scenarios:
+            try:
+                results.append(simulate(one))
+            except (ValueError, RuntimeError, ArithmeticError) as exc:
+                results.append(exc)
+    return [
+        _result_row(sc, one, run, res)
+        for one, run, res in zip(scenarios, runs, results, strict=True)
+    ]
+
+
+def _result_row(
+    sc: Scenario, one: Scenario, run: dict, res: SimulationResult | Exception
+) -> dict:
+    """The campaign's row of one run: its plan, start and figures, or its error."""
     run = {
         **run,
         "x0_m_m_deg": [one.robot.x0[0], one.robot.x0[1], math.degrees(one.robot.x0[2])],
@@ -296,10 +334,8 @@ def _one_run(args: tuple[Scenario, dict]) -> dict:
         run["center_error"] = list(one.camera.center_error)
     if "fy_over_fx" in run:
         run["focal"] = list(focal_lengths(one.camera))
-    try:
-        res = simulate(one)
-    except (ValueError, RuntimeError, ArithmeticError) as exc:
-        return {**run, "error": f"{type(exc).__name__}: {exc}", "converged": False}
+    if isinstance(res, Exception):
+        return {**run, "error": f"{type(res).__name__}: {res}", "converged": False}
     pos = np.hypot(res.x[:, 0], res.x[:, 1])
     inside = pos <= sc.tolerances.position
     # Convergence time: first instant after which the position stays within tolerance.
@@ -337,6 +373,7 @@ def run_campaign(
     workers: int = 1,
     progress: Callable[[int], None] | None = None,
     scheduler: str | None = None,
+    engine: str = "batched",
 ) -> list[dict]:
     """Simulate every planned run; results in plan order.
 
@@ -356,6 +393,11 @@ def run_campaign(
         Called with 1 after each finished run.
     scheduler : str, optional
         Address of a Dask scheduler; when given, ``workers`` is ignored.
+    engine : {"batched", "single"}, optional
+        ``"batched"`` (default): the runs the batched engine takes
+        (:func:`~tt1d_ctrl.sim.batch.batch_reason`) step in lockstep, batches of at
+        most :data:`BATCH` runs, each run equal to its single run; the others run
+        alone. ``"single"``: every run alone (the same results, slower).
 
     Returns
     -------
@@ -374,22 +416,25 @@ def run_campaign(
     ValueError
         If ``scheduler`` is given and Dask is not installed.
     """
-    jobs = [(sc, run) for run in planned]
+    if engine not in ENGINES:
+        raise ValueError(f"engine must be one of {', '.join(ENGINES)}, got {engine!r}")
     if scheduler is not None:
-        return _run_on_dask(jobs, scheduler, progress)
+        return _run_on_dask(sc, planned, scheduler, progress, engine)
+    # batches: big enough to batch well, several per worker to share the load
+    batches = _batches(planned, 4 * max(1, workers))
+    out: list[dict] = []
     if workers <= 1:
-        out = []
-        for job in jobs:
-            out.append(_one_run(job))
+        for batch in batches:
+            out.extend(_one_batch((sc, batch), engine))
             if progress is not None:
-                progress(1)
+                progress(len(batch))
         return out
     with ProcessPoolExecutor(max_workers=workers, initializer=_init_worker) as pool:
-        out = []
-        for r in pool.map(_one_run, jobs, chunksize=max(1, len(jobs) // (8 * workers))):
-            out.append(r)
+        jobs = [(sc, batch) for batch in batches]
+        for rows in pool.map(_one_batch, jobs, [engine] * len(jobs)):
+            out.extend(rows)
             if progress is not None:
-                progress(1)
+                progress(len(rows))
         return out
 
 
@@ -404,22 +449,18 @@ def require_dask() -> None:
         ) from None
 
 
-def _one_batch(args: tuple[Scenario, list[dict]]) -> list[dict]:
-    """Worker: simulate a batch of runs of one scenario (see :func:`_one_run`)."""
-    sc, runs = args
-    return [_one_run((sc, run)) for run in runs]
-
-
 def _batches(planned: list[dict], parts: int) -> list[list[dict]]:
-    """Consecutive batches of the plan, about ``parts`` of them."""
-    size = max(1, math.ceil(len(planned) / max(1, parts)))
+    """Consecutive batches of the plan: about ``parts``, of at most :data:`BATCH`."""
+    size = max(1, min(BATCH, math.ceil(len(planned) / max(1, parts))))
     return [planned[i : i + size] for i in range(0, len(planned), size)]
 
 
 def _run_on_dask(
-    jobs: list[tuple[Scenario, dict]],
+    sc: Scenario,
+    planned: list[dict],
     scheduler: str,
     progress: Callable[[int], None] | None,
+    engine: str,
 ) -> list[dict]:
     """The runs on a Dask cluster: the scenario sent once, runs in batches.
 
@@ -430,14 +471,14 @@ def _run_on_dask(
     require_dask()
     from dask.distributed import Client, as_completed
 
-    sc = jobs[0][0] if jobs else None
-    planned = [run for _, run in jobs]
     with Client(scheduler) as client:
         client.run(_init_worker)
         workers = max(1, len(client.scheduler_info().get("workers", {})))
         batches = _batches(planned, 4 * workers)
         shared = client.scatter(sc, broadcast=True)
-        futures = [client.submit(_one_batch, (shared, b), pure=False) for b in batches]
+        futures = [
+            client.submit(_one_batch, (shared, b), engine, pure=False) for b in batches
+        ]
         sizes = {f.key: len(b) for f, b in zip(futures, batches, strict=True)}
         for done in as_completed(futures):
             if progress is not None:

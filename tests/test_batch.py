@@ -1,0 +1,148 @@
+"""The batched engine: each run equals its single run; campaigns use it.
+
+The equality is the engine's whole promise (module :mod:`tt1d_ctrl.sim.batch`): the
+issue asks for poses within 1e-12 m and the same stops and messages. Measured on
+this machine the runs are bit-identical (the mapped functions are the single run's
+functions evaluated column by column); 1e-12 m leaves room for another machine's
+libm or BLAS ordering the same operations differently.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tt1d_ctrl.campaigns.campaign import (
+    _scenario_for,
+    load_sweep,
+    plan_runs,
+    run_campaign,
+)
+from tt1d_ctrl.sim.batch import batch_reason, simulate_batch
+from tt1d_ctrl.sim.scenario_io import load_scenario
+from tt1d_ctrl.sim.simulation import SimulationResult, simulate
+
+SIMS = Path(__file__).resolve().parent.parent / "sims"
+TOL_M = 1e-12  # the issue's bound on poses (m); commands likewise (m/s, rad/s)
+
+
+def _planned(name: str, runs: int, seed: int, **changes):
+    sc, spec = load_sweep(SIMS / name)
+    sc = sc.with_overrides(**changes) if changes else sc
+    return [_scenario_for(sc, r) for r in plan_runs(sc, spec, runs, seed)]
+
+
+def _mixed() -> list:
+    """Both schemes and laws, stops, actuator noise, a fallback, a run that fails."""
+    pb = load_scenario(SIMS / "paper_pb.toml").with_overrides(duration=8.0)
+    return [
+        # sliding mode from random starts: runs 31 and 36 of this plan stop (T121)
+        *_planned("sweep_ib.toml", 40, 0)[28:38],
+        *_planned("sweep_ib.toml", 3, 50, ib__law="polar", duration=8.0),
+        *_planned("sweep_ib.toml", 2, 70, robot__noise_v=0.01, robot__noise_omega=0.02),
+        pb,  # the augmented EKF (camera 1 estimated)
+        pb.with_overrides(
+            seed=4, pb__filter="ekf_fused", pb__camera1_state="known", pb__Ts=0.1
+        ),
+        pb.with_overrides(seed=5, pb__filter="ukf", pb__camera1_state="known"),
+        pb.with_overrides(sensor__outlier_fraction=0.2),  # alone: not batched
+        _landmark_on_camera(pb),  # fails at setup
+    ]
+
+
+def _landmark_on_camera(sc):
+    """A scene with a landmark at the start view's centre: no bearing (ValueError)."""
+    x, y, _ = sc.robot.x0
+    far = ((1.0, 2.0, 0.0), (-2.0, 1.0, 0.0), (2.0, -1.0, 0.0), (-1.5, -2.5, 0.0))
+    return sc.with_overrides(scene__points=((x, y, 0.0), *far, (3.0, 1.0, 0.0)))
+
+
+@pytest.fixture(scope="module")
+def both():
+    scenarios = _mixed()
+    alone: list = []
+    for sc in scenarios:
+        try:
+            alone.append(simulate(sc))
+        except ValueError as exc:
+            alone.append(exc)
+    return scenarios, alone, simulate_batch(scenarios)
+
+
+def test_each_run_equals_its_single_run(both):
+    scenarios, alone, batched = both
+    stops = 0
+    for sc, a, b in zip(scenarios, alone, batched, strict=True):
+        if isinstance(a, Exception):
+            assert type(b) is type(a) and str(b) == str(a)
+            continue
+        assert isinstance(b, SimulationResult)
+        assert b.stopped == a.stopped  # the same stop, the same message
+        stops += a.stopped is not None
+        assert b.x.shape == a.x.shape
+        assert np.abs(b.x - a.x).max() <= TOL_M
+        assert np.abs(b.u - a.u).max() <= TOL_M
+        assert b.summary["converged"] == a.summary["converged"]
+        assert b.summary["position_error_m"] == pytest.approx(
+            a.summary["position_error_m"], abs=TOL_M
+        )
+        if sc.scheme == "pb":
+            assert np.abs(b.x_hat - a.x_hat).max() <= TOL_M
+    assert stops >= 2, "the mix must exercise stops (the sliding-mode T121 stops)"
+
+
+def test_which_runs_are_batched():
+    pb = load_scenario(SIMS / "paper_pb.toml")
+    assert batch_reason(pb) is None
+    assert batch_reason(load_scenario(SIMS / "ib_polar.toml")) is None
+    assert "rendered" in batch_reason(load_scenario(SIMS / "paper_ib_rendered.toml"))
+    assert "outliers" in batch_reason(pb.with_overrides(sensor__outlier_fraction=0.1))
+    assert "analytic" in batch_reason(pb.with_overrides(sensor__mode="analytic"))
+
+
+def test_failures_stay_with_their_run():
+    pb = load_scenario(SIMS / "paper_pb.toml").with_overrides(duration=1.0)
+    out = simulate_batch([_landmark_on_camera(pb), pb])
+    assert isinstance(out[0], ValueError) and "coincide" in str(out[0])
+    assert isinstance(out[1], SimulationResult) and out[1].stopped is None
+
+
+def test_one_run_batch_and_progress():
+    sc = _planned("sweep_ib.toml", 1, 9)[0]
+    ticks: list[int] = []
+    (b,) = simulate_batch([sc], progress=ticks.append)
+    a = simulate(sc)
+    assert ticks == [1]
+    assert np.abs(b.x - a.x).max() <= TOL_M
+
+
+def test_campaign_engines_agree():
+    sc, spec = load_sweep(SIMS / "sweep_ib.toml")
+    planned = plan_runs(sc, spec, 8, seed=20)
+    batched = run_campaign(sc, planned, engine="batched")
+    single = run_campaign(sc, planned, engine="single")
+    assert len(batched) == len(single) == 8
+    for a, b in zip(single, batched, strict=True):
+        assert a.keys() == b.keys()
+        for key, value in a.items():
+            if isinstance(value, float):
+                assert b[key] == pytest.approx(value, abs=TOL_M), key
+            else:
+                assert b[key] == value, key
+
+
+def test_unknown_engine_is_refused():
+    sc, spec = load_sweep(SIMS / "sweep_ib.toml")
+    with pytest.raises(ValueError, match="engine must be one of batched, single"):
+        run_campaign(sc, plan_runs(sc, spec, 1, 0), engine="vector")
+
+
+def test_batched_runs_do_not_share_random_streams():
+    # Same start, different seeds: the bearing noise (and so the path) differs.
+    sc = _planned("sweep_ib.toml", 1, 3)[0]
+    a, b = simulate_batch([sc, sc.with_overrides(seed=sc.seed + 1)])
+    assert np.abs(a.x[1:] - b.x[1:]).max() > 1e-6
+    assert math.isfinite(a.summary["position_error_m"])

@@ -1,0 +1,241 @@
+"""The batched engine: many ideal-sensor runs advanced in lockstep as arrays.
+
+:func:`simulate_batch` runs ``B`` scenarios at once, each exactly as
+:func:`~tt1d_ctrl.sim.simulation.simulate` runs it alone: its own random stream (the
+seed's, drawn in the same order), its own controller, record and summary. What the
+runs have in common is evaluated once per step for all of them, as arrays
+``(B, ...)``: the sensor's projection of every landmark (the generated view function
+mapped over the batch, ``casadi.Function.map``), the design rows of the current
+bearings against each run's fixed views (mapped likewise), and the plant's exact flow.
+What each run decides for itself stays per run: the tensor fit of its rows, the
+runtime controller's step (estimate, law, safety) and the actuators. The mapped
+functions are the single run's functions evaluated column by column, so each run
+equals its single run (bit for bit on this machine; tested within 1e-12 m).
+
+Which scenarios it takes: the ideal sensor seeing every landmark in every view (no
+outliers, no dropped points, no projection-centre error; not the analytic sensor,
+not rendered images), either scheme and law. :func:`batch_reason` says why another
+cannot be batched; :func:`simulate_batch` runs those alone. Runs of different periods
+or landmark counts are batched in separate groups.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from functools import cache
+
+import casadi as ca
+from numpy.typing import NDArray
+
+from tt1d_ctrl.conventions import wrap_angle
+from tt1d_ctrl.functions import Evaluator, casadi_function
+from tt1d_ctrl.geometry.fixed_views import rows_function
+from tt1d_ctrl.runtime.observation import Bearings
+from tt1d_ctrl.sim.bearing_sensor import BearingSensor, view_function
+from tt1d_ctrl.sim.result import SimulationResult
+from tt1d_ctrl.sim.scenario import Scenario
+from tt1d_ctrl.sim.simulation import Run, control_period, simulate
+
+__all__ = ["batch_reason", "simulate_batch"]
+
+#: What a run that could not be set up or started gives instead of its record
+#: (the exceptions a campaign reports as a failed run).
+RunError = ValueError | RuntimeError | ArithmeticError
+_ERRORS = (ValueError, RuntimeError, ArithmeticError)
+
+
+def batch_reason(sc: Scenario) -> str | None:
+    """Why the batched engine cannot run ``sc``, or None when it can.
+
+    Parameters
+    ----------
+    sc : Scenario
+        A run.
+
+    Returns
+    -------
+    str or None
+        A short reason (e.g. ``"rendered images"``), or None.
+    """
+    if sc.camera.mode == "rendered":
+        return "rendered images"
+    if sc.sensor.mode == "analytic":
+        return "the analytic sensor"
+    if sc.sensor.outlier_fraction > 0 or sc.sensor.dropout_fraction > 0:
+        return "outliers or dropped points (the views are not fixed)"
+    if any(sc.camera.center_error):
+        return "a projection-centre error"
+    return None
+
+
+@cache
+def _mapped(f: ca.Function, runs: int) -> ca.Function:
+    """``f`` evaluated for ``runs`` runs, inputs and outputs side by side."""
+    return f.map(runs)
+
+
+def _columns(a: NDArray) -> NDArray:
+    """A mapped function's buffer as (rows, runs x columns), also for one run."""
+    return a.reshape((a.shape[0], -1), order="F")
+
+
+def _bearing_sensor(run: Run) -> BearingSensor:
+    sensor = run.measure.sensor
+    assert isinstance(sensor, BearingSensor), "batch_reason() admits the ideal sensor"
+    return sensor
+
+
+class _Lockstep:
+    """The shared evaluations of one group of compatible runs (same period, n)."""
+
+    def __init__(self, runs: list[Run]) -> None:
+        self.runs = runs
+        B = len(runs)
+        sensors = [_bearing_sensor(r) for r in runs]
+        n = sensors[0].landmarks.shape[0]
+        self.n = n
+        self.view = Evaluator(_mapped(view_function(n), B))
+        pose, xy, sigma, self.z, _ = map(_columns, self.view.inputs)  # offset 0
+        self.pose = pose
+        for j, s in enumerate(sensors):
+            xy[:, 2 * j : 2 * j + 2] = s.landmarks[:, :2]
+            sigma[0, j] = s.params.noise
+        self._sensors = sensors
+        self.rows = Evaluator(_mapped(rows_function(n, 6), B))
+        for j, r in enumerate(runs):
+            fixed = r.measure.estimator.meter.fixed_views
+            assert fixed is not None
+            C1, C2 = fixed.contractions
+            self.rows.inputs[1][:, 6 * j : 6 * j + 6] = C1
+            self.rows.inputs[2][:, 6 * j : 6 * j + 6] = C2
+        self.flow = Evaluator(_mapped(casadi_function("exact_flow"), B))
+        self._x, self._u, ell, dt = map(_columns, self.flow.inputs)
+        ell[0, :] = [r.robot.params.ell for r in runs]
+        dt[...] = runs[0].period
+
+    def bearings(self, active: list[int]) -> tuple[NDArray, NDArray]:
+        """The current bearings (B, n) of every run and their rows (n, 6 B).
+
+        Only the ``active`` runs draw their noise (each from its own stream, in the
+        single run's order); the others' columns are stale and unused.
+        """
+        for j in active:
+            run = self.runs[j]
+            self.pose[:, j] = run.robot.x
+            self._sensors[j].draw(self.z[:, j])
+        theta = _columns(self.view.run()[0])
+        theta2 = wrap_angle(theta.T)  # (B, n): each run's bearings contiguous
+        self.rows.inputs[0][...] = theta2.T.reshape(self.rows.inputs[0].shape)
+        (M,) = self.rows.run()
+        return theta2, M
+
+    def advance(self, moving: list[int]) -> None:
+        """Move the ``moving`` runs' robots for one period under their commands."""
+        ev = self.flow
+        for j in moving:
+            robot = self.runs[j].robot
+            self._x[:, j] = robot.x
+            self._u[:, j] = robot.u
+        x_next = _columns(ev.run()[0])
+        period = self.runs[0].period
+        for j in moving:
+            self.runs[j].robot.arrive(x_next[:, j], period)
+
+
+def _start(sc: Scenario, fused: bool) -> Run | RunError:
+    try:
+        return Run(sc, fused=fused)
+    except _ERRORS as exc:
+        return exc
+
+
+def _lockstep(runs: list[Run], progress: Callable[[int], None] | None) -> list:
+    """Step the runs of one group together; each run's record or its error."""
+    group = _Lockstep(runs)
+    out: list[SimulationResult | RunError | None] = [None] * len(runs)
+    period = runs[0].period
+    active = list(range(len(runs)))
+    k = 0
+    while active:
+        t = k * period
+        theta2, M = group.bearings(active)
+        moving = []
+        for j in active:
+            run = runs[j]
+            obs = Bearings(theta2[j], M[:, 6 * j : 6 * j + 6])
+            try:
+                cmd = run.ctrl.step(t, obs, run.robot.u_nominal)
+                if run.act(k, t, cmd):
+                    moving.append(j)
+            except _ERRORS as exc:  # e.g. a stop at the first step: cannot start
+                out[j] = exc
+        group.advance(moving)
+        still = []
+        for j in moving:
+            runs[j].moved(k)
+            if k + 1 < runs[j].n:
+                still.append(j)
+        for j in active:
+            if j not in still and out[j] is None:
+                out[j] = runs[j].finish()
+                if progress is not None:
+                    progress(1)
+        active = still
+        k += 1
+    return out
+
+
+def simulate_batch(
+    scenarios: Sequence[Scenario],
+    *,
+    fused: bool = True,
+    progress: Callable[[int], None] | None = None,
+) -> list[SimulationResult | RunError]:
+    """Run many scenarios, in lockstep where they allow it.
+
+    Parameters
+    ----------
+    scenarios : sequence of Scenario
+        The runs (any mix; see :func:`batch_reason`).
+    fused : bool, optional
+        As :func:`~tt1d_ctrl.sim.simulation.simulate`.
+    progress : callable, optional
+        Called with 1 as each run ends.
+
+    Returns
+    -------
+    list
+        In the order of ``scenarios``: each run's record, equal to ``simulate`` of
+        it alone, or the exception its single run raises (an invalid scenario, or a
+        run stopped at its first step), so that one failing run does not lose the
+        others.
+    """
+    out: list[SimulationResult | RunError | None] = [None] * len(scenarios)
+    groups: dict[tuple[float, int], list[int]] = {}
+    for i, sc in enumerate(scenarios):
+        if batch_reason(sc) is not None:
+            try:
+                out[i] = simulate(sc, fused=fused)
+            except _ERRORS as exc:
+                out[i] = exc
+            if progress is not None:
+                progress(1)
+            continue
+        key = (control_period(sc), len(sc.scene.landmarks()))
+        groups.setdefault(key, []).append(i)
+    for members in groups.values():
+        runs, where = [], []
+        for i in members:
+            run = _start(scenarios[i], fused)
+            if isinstance(run, Run):
+                runs.append(run)
+                where.append(i)
+            else:
+                out[i] = run
+                if progress is not None:
+                    progress(1)
+        if runs:
+            for i, r in zip(where, _lockstep(runs, progress), strict=True):
+                out[i] = r
+    assert all(r is not None for r in out)
+    return out  # type: ignore[return-value]
