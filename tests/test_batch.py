@@ -146,3 +146,34 @@ def test_batched_runs_do_not_share_random_streams():
     a, b = simulate_batch([sc, sc.with_overrides(seed=sc.seed + 1)])
     assert np.abs(a.x[1:] - b.x[1:]).max() > 1e-6
     assert math.isfinite(a.summary["position_error_m"])
+
+
+def test_numpy_reference_loop_does_the_same_work():
+    # The benchmark's yardstick (pb_loop_speedup) must follow the package's PB loop,
+    # or the ratio would compare different work. Measured: 6.2e-15 m over 400 steps
+    # (the same operations in another order); 1e-9 m allows another BLAS.
+    from tt1d_ctrl.campaigns.bench import _scenario
+    from tt1d_ctrl.campaigns.numpy_reference import numpy_pb_loop
+
+    sc = _scenario("pb", 400)
+    own = simulate(sc).x
+    plain = numpy_pb_loop(sc)
+    assert plain.shape == own.shape == (401, 3)
+    assert np.abs(plain - own).max() <= 1e-9
+    # and a different scenario is not followed (the check can fail)
+    other = numpy_pb_loop(sc.with_overrides(seed=sc.seed + 1))
+    assert np.abs(other - own).max() > 1e-6
+
+
+def test_sweep_engines_from_the_command_line(tmp_path):
+    import json
+
+    from tt1d_ctrl.cli.main import main
+
+    outs = {}
+    for engine in ("batched", "single"):
+        out = tmp_path / engine
+        args = ["sweep", str(SIMS / "sweep_ib.toml"), "--runs", "3", "--workers", "1"]
+        assert main([*args, "--engine", engine, "--out", str(out), "--quiet"]) == 0
+        outs[engine] = json.loads((out / "campaign.json").read_text())
+    assert outs["batched"]["runs"] == outs["single"]["runs"]

@@ -15,9 +15,15 @@ resolution does not matter), on one thread. Figures (keys of :func:`run_benchmar
   landmarks, bearing noise, tensor (and for PB its covariance) estimated every step,
   the PB loop with the fused EKF, i.e. the fused step of
   :mod:`tt1d_ctrl.runtime.pb_step`;
+* ``pb_numpy_loop_400_ms``: the same PB loop written in plain NumPy
+  (:mod:`tt1d_ctrl.campaigns.numpy_reference`), timed beside it;
+  ``pb_loop_speedup`` the ratio of the two (the target: at least 4);
 * ``campaign_1000_s``, ``runs_per_s``: 1000 ideal-sensor IB runs of
-  ``sims/sweep_ib.toml`` (random starts and noise) on 2 worker processes (quick: 200
-  runs, and the time of 1000 at that rate);
+  ``sims/sweep_ib.toml`` (random starts and noise) on 2 worker processes with the
+  batched engine (quick: 200 runs, and the time of 1000 at that rate);
+  ``campaign_single_1000_s`` the same runs one by one; ``basin_10000_s`` a
+  10^4-start basin map of ``sims/basin_ib.toml`` (polar law, 25 s runs) at the rate
+  of 500 of its starts (quick: 100);
 * ``render_frame_ms``, ``track_frame_ms``: one 800x600 rendered omnidirectional
   frame (median), and one tracked frame (LK, verification and re-detection; the
   mean over whole re-detection cycles in steady state, see :func:`_rendering`);
@@ -32,6 +38,7 @@ import math
 import statistics
 import time
 from collections.abc import Callable
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -125,19 +132,68 @@ def machine() -> dict[str, str | int]:
 
 
 def _campaign(quick: bool) -> dict[str, float]:
-    """``campaign_1000_s`` and ``runs_per_s`` of the sweep_ib campaign, 2 workers."""
-    from tt1d_ctrl.campaigns.campaign import load_sweep, plan_runs, run_campaign
+    """The campaign figures: sweep_ib runs and a basin map's, on 2 workers.
 
-    path = _SIMS / "sweep_ib.toml"
-    if not path.is_file():
-        raise ValueError(f"benchmark scenario {path} not found (run from a checkout)")
-    sc, spec = load_sweep(path)
+    ``campaign_1000_s`` and ``runs_per_s``: 1000 runs of ``sims/sweep_ib.toml`` with
+    the batched engine (quick: 200, and the time of 1000 at their rate);
+    ``campaign_single_1000_s`` the same runs one by one (the per-run engine);
+    ``basin_10000_s``: a 10^4-start basin map of ``sims/basin_ib.toml`` (the polar
+    law, 25 s runs), timed on 500 of its starts (quick: 100) and scaled to 10^4.
+    """
+    from tt1d_ctrl.campaigns.campaign import (
+        grid_size,
+        load_sweep,
+        plan_runs,
+        run_campaign,
+    )
+
+    def rate(name: str, runs: int, engine: str = "batched") -> float:
+        path = _SIMS / name
+        if not path.is_file():
+            raise ValueError(f"benchmark scenario {path} not found (need a checkout)")
+        sc, spec = load_sweep(path)
+        if spec.mode == "grid":  # a finer grid than the file's, cut to `runs` starts
+            points = math.ceil(runs ** (1.0 / len(spec.ranges)))
+            spec = replace(spec, grid_points=points)
+            planned = plan_runs(sc, spec, grid_size(spec), 0)[:runs]
+        else:
+            planned = plan_runs(sc, spec, runs, 0)
+        t0 = time.perf_counter()
+        run_campaign(sc, planned, workers=2, engine=engine)
+        return runs / (time.perf_counter() - t0)
+
     runs = 200 if quick else 1000
-    planned = plan_runs(sc, spec, runs, 0)
-    t0 = time.perf_counter()
-    run_campaign(sc, planned, workers=2)
-    rate = runs / (time.perf_counter() - t0)
-    return {"campaign_1000_s": 1000.0 / rate, "runs_per_s": rate}
+    batched = rate("sweep_ib.toml", runs)
+    single = rate("sweep_ib.toml", runs, "single")
+    basin = rate("basin_ib.toml", 100 if quick else 500)
+    return {
+        "campaign_1000_s": 1000.0 / batched,
+        "runs_per_s": batched,
+        "campaign_single_1000_s": 1000.0 / single,
+        "basin_10000_s": 1e4 / basin,
+    }
+
+
+def _pb_loops(reps: int) -> dict[str, float]:
+    """The PB 400-step loop, and the plain NumPy loop doing the same work beside it.
+
+    Timed alternately in the same sitting, so that the ratio ``pb_loop_speedup``
+    (NumPy time over the package's) holds from one machine to another.
+    """
+    from tt1d_ctrl.campaigns.numpy_reference import numpy_pb_loop
+    from tt1d_ctrl.sim.simulation import simulate
+
+    sc = _scenario("pb", 400)
+    own, plain = [], []
+    for _ in range(reps):
+        own.append(_median_time(lambda: simulate(sc), 1, 1))
+        plain.append(_median_time(lambda: numpy_pb_loop(sc), 1, 1))
+    own_ms, plain_ms = 1e3 * min(own), 1e3 * min(plain)
+    return {
+        "pb_loop_400_ms": own_ms,
+        "pb_numpy_loop_400_ms": plain_ms,
+        "pb_loop_speedup": plain_ms / own_ms,
+    }
 
 
 def run_benchmark(*, quick: bool = False, seed: int = 0) -> dict[str, float | None]:
@@ -219,7 +275,7 @@ def run_benchmark(*, quick: bool = False, seed: int = 0) -> dict[str, float | No
     out["ib_polar_loop_400_ms"] = 1e3 * _median_time(
         lambda: simulate(sc_polar), 1, loop_reps
     )
-    out["pb_loop_400_ms"] = 1e3 * _median_time(lambda: simulate(sc_pb), 1, loop_reps)
+    out.update(_pb_loops(loop_reps))
     out.update(_campaign(quick))
     out.update(_rendering(quick))
     return out

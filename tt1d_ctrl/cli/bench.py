@@ -11,21 +11,26 @@ HELP = """\
 Measure, with repetitions and medians, on one thread: tensor estimation from 20
 bearing triplets (calibrated, and RANSAC with 30 % outliers), one image-based
 control step, one position-based step (EKF predict + update and law (13)), 400-step
-ideal-sensor closed loops of both schemes including estimation, a campaign of 1000
-IB runs on 2 worker processes, one rendered and one tracked 800x600
+ideal-sensor closed loops of both schemes including estimation (and the PB loop
+written in plain NumPy beside it: the speed-up holds from machine to machine),
+campaigns on 2 worker processes (1000 IB runs with the batched engine and one by
+one; a 10^4-start basin map, timed on 500 starts), one rendered and one tracked 800x600
 omnidirectional frame (tracking: the mean over whole re-detection cycles, and the
 median frame and the re-detection frame apart). Prints the machine (CPU, cores,
 BLAS) and a table with each target and whether it is met, or JSON with --json.
 --quick uses few repetitions (noisier).
 """
 
-#: Targets on a 2-core machine (upper bounds), for the table's last columns: the PB
-#: loop and a rendered and tracked frame (issue 6), 1000 IB runs in about a second
-#: (the batched-engine issue; not met by the per-run engine).
+#: Targets on a 2-core machine, for the table's last columns: the PB loop and a
+#: rendered and tracked frame (issue 6); the PB loop at least 4x the plain NumPy
+#: loop, 1000 IB runs in about a second and a 10^4-start basin map in 15 s (the
+#: batched-engine issue).
 TARGETS = {
-    "pb_loop_400_ms": 15.0,
-    "campaign_1000_s": 1.0,
-    "render_track_frame_ms": 1.5,
+    "pb_loop_400_ms": ("<", 15.0),
+    "pb_loop_speedup": (">=", 4.0),
+    "campaign_1000_s": ("<", 1.0),
+    "basin_10000_s": ("<", 15.0),
+    "render_track_frame_ms": ("<", 1.5),
 }
 
 
@@ -56,13 +61,18 @@ def run(args: argparse.Namespace) -> int:
     )
     print(f"{'figure':<24}{'value':>10}  target")
     if args.quick:
-        print("(--quick: few repetitions; campaign_1000_s: 1000 runs at 200's rate)")
+        print(
+            "(--quick: few repetitions; campaign_1000_s: 1000 runs at 200's rate, "
+            "basin_10000_s: 10^4 starts at 100's)"
+        )
     for key, value in figures.items():
         shown = "n/a" if value is None else f"{value:.1f}"
         target = TARGETS.get(key)
         if target is None:
             print(f"{key:<24}{shown:>10}")
             continue
-        met = value is not None and value < target
-        print(f"{key:<24}{shown:>10}  < {target:g}  {'meets' if met else 'MISSES'}")
+        op, bound = target
+        met = value is not None and (value < bound if op == "<" else value >= bound)
+        verdict = "meets" if met else "MISSES"
+        print(f"{key:<24}{shown:>10}  {op} {bound:g}  {verdict}")
     return 0

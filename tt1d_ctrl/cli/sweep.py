@@ -24,7 +24,10 @@ parallel, and write into the output folder:
   basin.png        the basin of attraction (grid mode over x_m and y_m): each start
                    coloured by its outcome (converged, T121 crossed zero, stopped,
                    position or heading off), one panel per start heading
-Run i has seed SEED + i.
+Run i has seed SEED + i. With the ideal sensor seeing every landmark (no outliers,
+dropped points, centre error or rendering) each worker steps its runs in lockstep
+(the batched engine, each run equal to its single run); --engine single runs them
+one by one (the same results; for comparison).
 
 [sweep] keys (a quantity left out keeps the scenario's value):
   mode = "random"               uniform draws ("grid": full factorial design)
@@ -75,6 +78,13 @@ def add_parser(sub: argparse._SubParsersAction, name: str, help_text: str) -> No
         help="run on a Dask distributed scheduler (the [dask] extra) "
         "instead of local worker processes",
     )
+    p.add_argument(
+        "--engine",
+        choices=("batched", "single"),
+        default="batched",
+        help="batched: runs in lockstep where the scenario allows (default); "
+        "single: one by one",
+    )
     add_settings_argument(p, "--set ib.law=sliding_mode; the rerun commands carry it")
     p.add_argument("--out", type=Path, default=Path("runs/sweep"), help="output folder")
     p.add_argument("--force", action="store_true", help="overwrite the output folder")
@@ -119,6 +129,7 @@ def run(args: argparse.Namespace) -> int:
         workers=args.workers,
         progress=None if bar is None else bar.update,
         scheduler=args.scheduler,
+        engine=args.engine,
     )
     if bar is not None:
         bar.close()

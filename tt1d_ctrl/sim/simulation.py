@@ -119,7 +119,18 @@ def simulate(
 
 
 def control_period(sc: Scenario) -> float:
-    """The controller's period (s): ``1 / ib.rate`` (IB) or ``pb.Ts`` (PB)."""
+    """The controller's period of a scenario.
+
+    Parameters
+    ----------
+    sc : Scenario
+        Its scheme and, for IB, ``ib.rate`` (Hz), for PB ``pb.Ts`` (s).
+
+    Returns
+    -------
+    float
+        ``1 / ib.rate`` (IB) or ``pb.Ts`` (PB), in seconds.
+    """
     return 1.0 / sc.ib.rate if sc.scheme == "ib" else sc.pb.Ts
 
 
@@ -183,10 +194,26 @@ class Run:
     def act(self, k: int, t: float, cmd: Command) -> bool:
         """Carry out the controller's command of step ``k`` at ``t`` (s).
 
-        Returns False when the command stops the run (the record is truncated to
-        ``k`` steps; a stop at the first step raises its error, as a run that cannot
-        start); else logs the belief, offers the command to the robot and logs the
-        executed one, and returns True.
+        Parameters
+        ----------
+        k : int
+            The step.
+        t : float
+            Its time (s).
+        cmd : Command
+            What the controller answered.
+
+        Returns
+        -------
+        bool
+            False when the command stops the run (the record is truncated to ``k``
+            steps); True after the belief is logged, the command offered to the robot
+            and the executed one logged.
+
+        Raises
+        ------
+        Exception
+            A stop at the first step raises its error: the run cannot start.
         """
         res = self.res
         if cmd.stopped:
@@ -205,12 +232,24 @@ class Run:
         return True
 
     def moved(self, k: int) -> None:
-        """Log the pose the robot reached at the end of step ``k``."""
+        """Log the pose the robot reached at the end of step ``k``.
+
+        Parameters
+        ----------
+        k : int
+            The step just executed.
+        """
         self.res.t[k + 1] = self.robot.t
         self.res.x[k + 1] = self.robot.x
 
     def finish(self) -> SimulationResult:
-        """The record of the run with its PB statistics and summary."""
+        """Close the run: the PB filter's last belief and statistics, the summary.
+
+        Returns
+        -------
+        SimulationResult
+            The record.
+        """
         res, n = self.res, self.n
         if self.ctrl.belief is not None:
             res.x_hat[n], self._P_hat[n] = self.ctrl.finish(self.robot.u_nominal)  # type: ignore[index,misc]
