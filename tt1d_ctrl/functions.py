@@ -15,6 +15,7 @@ Available names: see :data:`NAMES`.
 
 from __future__ import annotations
 
+import math
 from functools import cache
 
 import casadi as ca
@@ -58,6 +59,29 @@ def _shape(f: ca.Function, i: int, out: bool) -> tuple[int, ...]:
     return (rows,) if cols == 1 else (rows, cols)
 
 
+#: Buffer layouts of the functions evaluated so far, by identity (the functions are
+#: built once and cached, and the entry keeps each alive): ``(function, input shapes,
+#: output shapes)``. Querying CasADi for them took half of an evaluator's start.
+_LAYOUTS: dict[int, tuple[ca.Function, list, list]] = {}
+
+
+def _layout(f: ca.Function) -> tuple[list[tuple[int, ...]], list[tuple[int, ...]]]:
+    """The (dense) shapes of ``f``'s inputs and outputs, checked once per function."""
+    known = _LAYOUTS.get(id(f))
+    if known is not None and known[0] is f:
+        return known[1], known[2]
+    for i in range(f.n_in()):
+        if f.nnz_in(i) != f.numel_in(i):  # pragma: no cover - generator makes dense
+            raise ValueError(f"input {i} of {f.name()} is sparse")
+    for i in range(f.n_out()):
+        if f.nnz_out(i) != f.numel_out(i):  # pragma: no cover
+            raise ValueError(f"output {i} of {f.name()} is sparse")
+    shapes_in = [_shape(f, i, False) for i in range(f.n_in())]
+    shapes_out = [_shape(f, i, True) for i in range(f.n_out())]
+    _LAYOUTS[id(f)] = (f, shapes_in, shapes_out)
+    return shapes_in, shapes_out
+
+
 class Evaluator:
     """Buffered, allocation-free evaluation of one generated function.
 
@@ -90,14 +114,9 @@ class Evaluator:
     def __init__(self, name: str | ca.Function) -> None:
         f = casadi_function(name) if isinstance(name, str) else name
         self.function = f
-        self._flat_in = [np.zeros(f.nnz_in(i)) for i in range(f.n_in())]
-        flat_out = [np.zeros(f.nnz_out(i)) for i in range(f.n_out())]
-        for i in range(f.n_in()):
-            if f.nnz_in(i) != f.numel_in(i):  # pragma: no cover - generator makes dense
-                raise ValueError(f"input {i} of {name} is sparse")
-        for i in range(f.n_out()):
-            if f.nnz_out(i) != f.numel_out(i):  # pragma: no cover
-                raise ValueError(f"output {i} of {name} is sparse")
+        shapes_in, shapes_out = _layout(f)
+        self._flat_in = [np.zeros(math.prod(shape)) for shape in shapes_in]
+        flat_out = [np.zeros(math.prod(shape)) for shape in shapes_out]
         self._buf, self._eval = f.buffer()
         # CasADi's stubs ask for a size, but its binding takes just the memoryview.
         for i, a in enumerate(self._flat_in):
@@ -106,11 +125,12 @@ class Evaluator:
             self._buf.set_res(i, memoryview(a))  # type: ignore[call-arg, arg-type]
         # CasADi stores matrices column-major: a Fortran-order view of the flat buffer.
         self.inputs = [
-            a.reshape(_shape(f, i, False), order="F")
-            for i, a in enumerate(self._flat_in)
+            a.reshape(shape, order="F")
+            for a, shape in zip(self._flat_in, shapes_in, strict=True)
         ]
         self.outputs = [
-            a.reshape(_shape(f, i, True), order="F") for i, a in enumerate(flat_out)
+            a.reshape(shape, order="F")
+            for a, shape in zip(flat_out, shapes_out, strict=True)
         ]
 
     def run(self) -> list[NDArray[np.float64]]:
