@@ -177,3 +177,15 @@ def test_sweep_engines_from_the_command_line(tmp_path):
         assert main([*args, "--engine", engine, "--out", str(out), "--quiet"]) == 0
         outs[engine] = json.loads((out / "campaign.json").read_text())
     assert outs["batched"]["runs"] == outs["single"]["runs"]
+
+
+def test_a_prepared_fit_is_refused_where_the_covariance_is_needed():
+    from tt1d_ctrl.runtime.meter import CurrentFit, TensorMeter
+    from tt1d_ctrl.runtime.sensor_params import SensorParams
+
+    meter = TensorMeter(SensorParams(), covariance=True)
+    rng = np.random.default_rng(0)
+    meter.fix_views(rng.uniform(-3, 3, 8), rng.uniform(-3, 3, 8))
+    fit = CurrentFit(np.ones(8) / math.sqrt(8), np.ones(8), 100.0, True, False)
+    with pytest.raises(ValueError, match="no covariance"):
+        meter.estimate_current(rng.uniform(-3, 3, 8), fit=fit)

@@ -108,7 +108,7 @@ class Estimator:
                     "give Triplets otherwise"
                 )
             self.bearings = (self.views[0], obs.theta2, self.views[1])
-            return self.meter.estimate_current(obs.theta2, obs.rows)
+            return self.meter.estimate_current(obs.theta2, obs.rows, obs.fit)
         if isinstance(obs, Image):
             if self.tracker is None:
                 raise ValueError("an Image needs a tracker (Estimator(tracker=...))")

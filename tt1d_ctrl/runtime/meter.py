@@ -46,6 +46,7 @@ __all__ = [
     "AGREEMENT",
     "DEGENERACY_MARGIN",
     "T121_ZERO",
+    "CurrentFit",
     "TensorMeasurement",
     "TensorMeter",
     "determination_function",
@@ -134,6 +135,24 @@ class TensorMeasurement:
     n_used: int
     t121_crossed: bool = False
     cov: NDArray[np.float64] | None = None
+
+
+@dataclass(frozen=True, slots=True)
+class CurrentFit:
+    """One current view's fit against the fixed views, made by the caller.
+
+    The batched simulator (:mod:`tt1d_ctrl.sim.batch`) fits the views of all its
+    runs at once, with the very functions :meth:`TensorMeter.estimate_current` uses
+    for one: ``T`` (8,) the unit null vector, sign fixed (a fresh array: the meter
+    keeps it); ``N`` (8,), ``gap``, ``determined`` and ``degenerate`` what
+    :func:`determination_function` gives for it and its singular values.
+    """
+
+    T: NDArray[np.float64]
+    N: NDArray[np.float64]
+    gap: float
+    determined: bool
+    degenerate: bool
 
 
 class TensorMeter:
@@ -318,7 +337,10 @@ class TensorMeter:
         self._fixed = FixedViewsEstimator(theta1, theta3, covariance=self.covariance)
 
     def estimate_current(
-        self, theta2: NDArray[np.float64], rows: NDArray[np.float64] | None = None
+        self,
+        theta2: NDArray[np.float64],
+        rows: NDArray[np.float64] | None = None,
+        fit: CurrentFit | None = None,
     ) -> TensorMeasurement:
         """:meth:`estimate` from the current bearings, views 1 and 3 fixed before.
 
@@ -331,6 +353,9 @@ class TensorMeter:
             The design rows of ``theta2``
             (:meth:`~tt1d_ctrl.geometry.fixed_views.FixedViewsEstimator.rows`), when
             the caller built them (the batched simulator); built here otherwise.
+        fit : CurrentFit, optional
+            The fit of ``theta2`` itself, when the caller made it (the batched
+            simulator); only for a meter without covariance.
 
         Returns
         -------
@@ -345,10 +370,17 @@ class TensorMeter:
         fixed = self._fixed
         if fixed is None:
             raise RuntimeError("TensorMeter.fix_views() must be called first")
+        if fit is not None:
+            if self.covariance:
+                raise ValueError("a CurrentFit has no covariance; give the rows")
+            f = fit
+            return self._conclude(
+                f.T, f.N, f.gap, f.determined, f.degenerate, None, fixed.n
+            )
         # no TensorEstimate: the loop needs only these
-        fit = fixed.fit(theta2) if rows is None else fixed.fit_rows(rows)
-        cov = fit.cov if fit.dim == 1 else None  # None unless asked for
-        return self._measure(fit.T, fit.s, cov, fixed.n)
+        lsq = fixed.fit(theta2) if rows is None else fixed.fit_rows(rows)
+        cov = lsq.cov if lsq.dim == 1 else None  # None unless asked for
+        return self._measure(lsq.T, lsq.s, cov, fixed.n)
 
     def _measurement(
         self, est: TensorEstimate, veto: bool = False
@@ -372,11 +404,28 @@ class TensorMeter:
         ev = self._decide
         ev.inputs[0][...], ev.inputs[1][...] = T, sv
         N, gap, determined, degenerate = ev.run()
-        gap_f, is_determined = float(gap[0]), bool(determined[0]) and not veto
-        if degenerate[0]:
+        return self._conclude(
+            T, N, float(gap[0]), bool(determined[0]), bool(degenerate[0]), cov,
+            n_used, veto,
+        )  # fmt: skip
+
+    def _conclude(
+        self,
+        T: NDArray[np.float64],
+        N: NDArray[np.float64],
+        gap: float,
+        determined: bool,
+        degenerate: bool,
+        cov: NDArray[np.float64] | None,
+        n_used: int,
+        veto: bool = False,
+    ) -> TensorMeasurement:
+        """The measurement from the determination of ``T`` (``N`` is copied)."""
+        is_determined = determined and not veto
+        if degenerate:
             if is_determined:
                 raise DegenerateGeometryError(T121_ZERO)
-            return TensorMeasurement(np.zeros(8), False, gap_f, n_used)
+            return TensorMeasurement(np.zeros(8), False, gap, n_used)
         crossed = self._crossed(T) if is_determined else False
         cov = cov if is_determined else None
-        return TensorMeasurement(N.copy(), is_determined, gap_f, n_used, crossed, cov)
+        return TensorMeasurement(N.copy(), is_determined, gap, n_used, crossed, cov)

@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from tt1d_ctrl.runtime.meter import TensorMeasurement
+from tt1d_ctrl.runtime.meter import CurrentFit, TensorMeasurement
 
 __all__ = ["Bearings", "Image", "Observation", "Tensor", "Triplets"]
 
@@ -28,10 +28,14 @@ class Bearings:
     (:meth:`~tt1d_ctrl.geometry.fixed_views.FixedViewsEstimator.rows`), when the
     caller has built them already (the batched simulator builds them for many runs
     at once, :mod:`tt1d_ctrl.sim.batch`); the estimator builds them otherwise.
+    ``fit``, optional: the whole fit of ``theta2``
+    (:class:`~tt1d_ctrl.runtime.meter.CurrentFit`), when the caller made it (the
+    batched simulator, for runs whose estimate needs no covariance).
     """
 
     theta2: NDArray[np.float64]
     rows: NDArray[np.float64] | None = field(default=None, compare=False, repr=False)
+    fit: CurrentFit | None = field(default=None, compare=False, repr=False)
 
 
 @dataclass(frozen=True, slots=True)

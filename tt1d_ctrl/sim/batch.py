@@ -25,11 +25,14 @@ from collections.abc import Callable, Sequence
 from functools import cache
 
 import casadi as ca
+import numpy as np
 from numpy.typing import NDArray
 
-from tt1d_ctrl.conventions import wrap_angle
+from tt1d_ctrl.conventions import I121, wrap_angle
 from tt1d_ctrl.functions import Evaluator, casadi_function
+from tt1d_ctrl.geometry._linear_fit import _null_vectors, _unit_tensor
 from tt1d_ctrl.geometry.fixed_views import rows_function
+from tt1d_ctrl.runtime.meter import CurrentFit, determination_function
 from tt1d_ctrl.runtime.observation import Bearings
 from tt1d_ctrl.sim.bearing_sensor import BearingSensor, view_function
 from tt1d_ctrl.sim.result import SimulationResult
@@ -79,6 +82,17 @@ def _columns(a: NDArray) -> NDArray:
     return a.reshape((a.shape[0], -1), order="F")
 
 
+def _fix_signs(T: NDArray) -> NDArray:
+    """:func:`~tt1d_ctrl.geometry._linear_fit._fix_sign` of each row of ``T`` (B, 8).
+
+    Each row's sign makes its T121 positive, or when T121 is 0 its largest element.
+    """
+    rows = np.arange(T.shape[0])
+    big = T[rows, np.argmax(np.abs(T), axis=1)]
+    ref = np.where(T[:, I121] != 0.0, T[:, I121], big)
+    return np.where((ref < 0.0)[:, None], -T, T)
+
+
 def _bearing_sensor(run: Run) -> BearingSensor:
     sensor = run.measure.sensor
     assert isinstance(sensor, BearingSensor), "batch_reason() admits the ideal sensor"
@@ -108,16 +122,53 @@ class _Lockstep:
             C1, C2 = fixed.contractions
             self.rows.inputs[1][:, 6 * j : 6 * j + 6] = C1
             self.rows.inputs[2][:, 6 * j : 6 * j + 6] = C2
+        # IB runs: the whole fit, their estimate needs no covariance (PB: the rows)
+        self.fitted = [r.res.scenario.scheme == "ib" for r in runs]
+        self.unit = Evaluator(_mapped(_unit_tensor(True).function, B))
+        self.decide = Evaluator(_mapped(determination_function(6), B))
+        self._vt = _columns(self.unit.inputs[0])
+        _, self._s, min_gap = map(_columns, self.decide.inputs)
+        min_gap[0, :] = [r.res.scenario.sensor.min_gap for r in runs]
         self.flow = Evaluator(_mapped(casadi_function("exact_flow"), B))
         self._x, self._u, ell, dt = map(_columns, self.flow.inputs)
         ell[0, :] = [r.robot.params.ell for r in runs]
         dt[...] = runs[0].period
 
-    def bearings(self, active: list[int]) -> tuple[NDArray, NDArray]:
+    def observe(self, active: list[int]) -> list[Bearings | None]:
+        """The observations of the ``active`` runs' current views (None for others).
+
+        Each draws its noise from its own stream, in the single run's order. The
+        bearings come with their design rows, and for IB runs with their fit
+        (:class:`~tt1d_ctrl.runtime.meter.CurrentFit`): each run's SVD (LAPACK, as
+        alone), then the unit tensor, its sign and the determination for all runs
+        at once (the meter's functions, mapped).
+        """
+        theta2, M = self._bearings(active)
+        obs: list[Bearings | None] = [None] * len(self.runs)
+        fitted = [j for j in active if self.fitted[j]]
+        if fitted:
+            for j in fitted:
+                sv, vt = _null_vectors(M[:, 6 * j : 6 * j + 6])
+                self._vt[:, 6 * j : 6 * j + 6] = vt
+                self._s[:, j] = sv
+            T = _fix_signs(_columns(self.unit.run()[0]).T)  # (B, 8), fresh
+            self.decide.inputs[0][...] = T.T.reshape(self.decide.inputs[0].shape)
+            N, gap, determined, degenerate = map(_columns, self.decide.run())
+            for j in fitted:
+                fit = CurrentFit(
+                    T[j], N[:, j], float(gap[0, j]), bool(determined[0, j]),
+                    bool(degenerate[0, j]),
+                )  # fmt: skip
+                obs[j] = Bearings(theta2[j], fit=fit)
+        for j in active:
+            if obs[j] is None:
+                obs[j] = Bearings(theta2[j], M[:, 6 * j : 6 * j + 6])
+        return obs
+
+    def _bearings(self, active: list[int]) -> tuple[NDArray, NDArray]:
         """The current bearings (B, n) of every run and their rows (n, 6 B).
 
-        Only the ``active`` runs draw their noise (each from its own stream, in the
-        single run's order); the others' columns are stale and unused.
+        Only the ``active`` runs draw their noise; the others' columns are stale.
         """
         for j in active:
             run = self.runs[j]
@@ -158,11 +209,11 @@ def _lockstep(runs: list[Run], progress: Callable[[int], None] | None) -> list:
     k = 0
     while active:
         t = k * period
-        theta2, M = group.bearings(active)
+        observations = group.observe(active)
         moving = []
         for j in active:
             run = runs[j]
-            obs = Bearings(theta2[j], M[:, 6 * j : 6 * j + 6])
+            obs = observations[j]
             try:
                 cmd = run.ctrl.step(t, obs, run.robot.u_nominal)
                 if run.act(k, t, cmd):
