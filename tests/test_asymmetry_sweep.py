@@ -136,7 +136,7 @@ def test_an_asymmetry_failure_reproduces_alone(loops, tmp_path):
     # camera.bearings, and gives the same run.
     (failure,) = [f for f in loops["failures"] if f["fy_over_fx"] == 1.05]
     cmd = failure["rerun"]
-    assert "--set camera.focal_px=[130,136.5] --set camera.bearings=centre" in cmd
+    assert "--set camera.focal_px=[130.0,136.5] --set camera.bearings=centre" in cmd
     out = tmp_path / "rerun"
     assert main([*cmd.split()[1:], "--out", str(out), "--quiet"]) == 0
     alone = json.loads((out / "summary.json").read_text())

@@ -132,7 +132,7 @@ def test_calibration_failure_reproduces_alone(tmp_path):
     assert failure["position_error_m"] > 0.03 and failure["stopped"] is None
     cmd = failure["rerun"]
     assert "--set robot.ell_error_m=0.01" in cmd
-    assert "--set camera.center_error_px=[25,0]" in cmd
+    assert "--set camera.center_error_px=[25.0,0.0]" in cmd
     out = tmp_path / "rerun"
     assert main([*cmd.split()[1:], "--out", str(out), "--quiet"]) == 0
     alone = json.loads((out / "summary.json").read_text())

@@ -50,6 +50,11 @@ def percentiles(values: list[float]) -> dict[str, float] | None:
     }
 
 
+def _num(value: float) -> str:
+    """The shortest text that reads back as the same float (``0.2``, not 17 digits)."""
+    return repr(float(value))
+
+
 def rerun_command(run: dict, scenario_path: str, extra: str = "") -> str:
     """The ``tt1d simulate`` command that repeats one run of a campaign alone.
 
@@ -70,21 +75,21 @@ def rerun_command(run: dict, scenario_path: str, extra: str = "") -> str:
         and bearing method), writing into
         its own folder ``runs/<scenario>_seed<seed>`` (``--force`` to repeat it).
     """
-    x, y, phi = run["x0_m_m_deg"]
+    x, y, phi = (_num(v) for v in run["x0_m_m_deg"])
     stem = Path(scenario_path).stem
     cmd = (
         f"tt1d simulate {scenario_path} --seed {run['seed']} "
-        f"--x0 {x:.17g} {y:.17g} {phi:.17g} --noise-deg {run['noise_deg']:.17g}"
+        f"--x0 {x} {y} {phi} --noise-deg {_num(run['noise_deg'])}"
     )
     for key, target in _SETTINGS.items():
         if key in run:
-            cmd += f" --set {target}={run[key]:.17g}"
+            cmd += f" --set {target}={_num(run[key])}"
     if "center_error" in run:
-        du, dv = run["center_error"]
-        cmd += f" --set camera.center_error_px=[{du:.17g},{dv:.17g}]"
+        du, dv = (_num(v) for v in run["center_error"])
+        cmd += f" --set camera.center_error_px=[{du},{dv}]"
     if "focal" in run:
-        fx, fy = run["focal"]
-        cmd += f" --set camera.focal_px=[{fx:.17g},{fy:.17g}]"
+        fx, fy = (_num(v) for v in run["focal"])
+        cmd += f" --set camera.focal_px=[{fx},{fy}]"
     if "bearings" in run:
         cmd += f" --set camera.bearings={run['bearings']}"
     if "camera" in run:
