@@ -17,19 +17,16 @@ The fit itself (SVD, null vector, dimension, degeneracy, covariance) is the one 
 from __future__ import annotations
 
 import math
-from functools import cache
 
-import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from tt1d_ctrl.functions import Evaluator
 from tt1d_ctrl.geometry._linear_fit import NULL_K, _Fit, _fit_system
 from tt1d_ctrl.geometry._ransac import _Options
 from tt1d_ctrl.geometry.bearing_errors import _TH, _points
 from tt1d_ctrl.geometry.estimation import TensorEstimate, _result
 
-__all__ = ["FixedViewsEstimator", "rows_function"]
+__all__ = ["FixedViewsEstimator", "design_rows"]
 
 
 class FixedViewsEstimator:
@@ -62,7 +59,7 @@ class FixedViewsEstimator:
         Fewer features than the method needs (5 or 7).
     """
 
-    __slots__ = ("_opts", "_rows", "inliers", "n")
+    __slots__ = ("_CT", "_opts", "inliers", "n")
 
     def __init__(
         self,
@@ -92,15 +89,15 @@ class FixedViewsEstimator:
         basis = NULL_K if calibrated else np.eye(8)
         K = basis.reshape(2, 2, 2, basis.shape[1])  # (i, j, k, unknown)
         C = np.einsum("ni,nk,ijkc->jnc", x[0], x[2], K)  # (2, n, unknowns)
-        self._rows = Evaluator(rows_function(self.n, basis.shape[1]))
-        self._rows.inputs[1][...], self._rows.inputs[2][...] = C[0], C[1]
+        self._CT = np.ascontiguousarray(C.transpose(0, 2, 1))  # (2, unknowns, n)
+        self._CT.setflags(write=False)
         self.inliers = np.ones(self.n, dtype=bool)
         self.inliers.setflags(write=False)
 
     @property
     def contractions(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """``(C1, C2)``, each (n, unknowns): views 1 and 3 contracted with the basis."""
-        return self._rows.inputs[1], self._rows.inputs[2]
+        return self._CT[0].T, self._CT[1].T
 
     def estimate(self, theta2: NDArray[np.float64]) -> TensorEstimate:
         """Estimate the tensor from the current bearings ``theta2`` (n,), rad.
@@ -175,8 +172,8 @@ class FixedViewsEstimator:
         Returns
         -------
         ndarray, shape (n, 6) or (n, 8)
-            ``A Nk`` (calibrated) or ``A``, in Fortran order (LAPACK takes it without
-            a copy); a view that the next call overwrites.
+            ``A Nk`` (calibrated) or ``A`` (:func:`design_rows`), in Fortran order
+            (LAPACK takes it without a copy).
 
         Raises
         ------
@@ -188,21 +185,29 @@ class FixedViewsEstimator:
                 f"theta2 must be a finite array of shape ({self.n},) (rad), got "
                 f"shape {np.shape(theta2)}"
             )
-        self._rows.inputs[0][...] = theta2
-        return self._rows.run()[0]
+        return design_rows(theta2, self._CT[0], self._CT[1])
 
 
-@cache
-def rows_function(n: int, k: int) -> ca.Function:
-    """``design_rows(theta2, C1, C2) -> M``: the rows from the current bearings.
+def design_rows(
+    theta2: NDArray[np.float64], C1T: NDArray[np.float64], C2T: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """The rows of the current bearings: ``M = sin(theta2) C1 + cos(theta2) C2``.
 
-    ``M = sin(theta2) * C1 + cos(theta2) * C2`` row by row (n, k), with ``C1``,
-    ``C2`` (n, k) the contractions of views 1 and 3 (module docstring): the current
-    point is ``(sin theta2, cos theta2)`` (theory §1).
+    Row by row, the current point being ``(sin theta2, cos theta2)`` (theory §1), with
+    ``C1``, ``C2`` the contractions of views 1 and 3 (module docstring). Batched
+    alike: the batched simulator builds all its runs' rows in one call.
+
+    Parameters
+    ----------
+    theta2 : ndarray, shape (..., n)
+        Current bearings (rad).
+    C1T, C2T : ndarray, shape (..., k, n)
+        The contractions, transposed.
+
+    Returns
+    -------
+    ndarray, shape (..., n, k)
+        The systems, each in Fortran order (LAPACK takes them without a copy).
     """
-    theta = ca.SX.sym("theta2", n)
-    C1, C2 = ca.SX.sym("C1", n, k), ca.SX.sym("C2", n, k)
-    M = ca.repmat(ca.sin(theta), 1, k) * C1 + ca.repmat(ca.cos(theta), 1, k) * C2
-    return ca.Function(
-        "design_rows", [theta, C1, C2], [M], ["theta2", "C1", "C2"], ["M"]
-    )
+    s, c = np.sin(theta2)[..., None, :], np.cos(theta2)[..., None, :]
+    return np.swapaxes(s * C1T + c * C2T, -1, -2)

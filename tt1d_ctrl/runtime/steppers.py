@@ -285,7 +285,6 @@ def _pb_fused_stepper(
     from tt1d_ctrl.filters.fused_ekf import FusedEKF
     from tt1d_ctrl.functions import Evaluator
     from tt1d_ctrl.geometry._linear_fit import _null_vectors
-    from tt1d_ctrl.geometry.fixed_views import rows_function
     from tt1d_ctrl.runtime.pb_step import INPUTS, pb_step_function
 
     p = pb
@@ -293,9 +292,6 @@ def _pb_fused_stepper(
     assert isinstance(ekf, FusedEKF)
     fixed = estimate.meter.fixed_views
     assert fixed is not None
-    pre = Evaluator(rows_function(fixed.n, 6))  # the current bearings' rows
-    theta_arg = pre.inputs[0]
-    pre.inputs[1][...], pre.inputs[2][...] = fixed.contractions
     ev = Evaluator(pb_step_function())
     arg = {name: ev.inputs[i] for i, name in enumerate(INPUTS)}
     fp = ekf.params
@@ -313,8 +309,8 @@ def _pb_fused_stepper(
 
     def step(k: int, t: float, obs: Observation) -> NDArray[np.float64]:
         assert isinstance(obs, Bearings)
-        theta_arg[...] = obs.theta2
-        s, vt = _null_vectors(pre.run()[0])
+        rows = fixed.rows(obs.theta2) if obs.rows is None else obs.rows
+        s, vt = _null_vectors(rows)
         vt_arg[...], s_arg[...] = vt, s
         x_arg[...], P_arg[...] = ekf.mean, ekf.covariance
         u_arg[...], predict[...] = odometry(), k > 0

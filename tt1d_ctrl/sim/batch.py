@@ -31,7 +31,7 @@ from numpy.typing import NDArray
 from tt1d_ctrl.conventions import I121, wrap_angle
 from tt1d_ctrl.functions import Evaluator, casadi_function
 from tt1d_ctrl.geometry._linear_fit import _null_vectors, _unit_tensor
-from tt1d_ctrl.geometry.fixed_views import rows_function
+from tt1d_ctrl.geometry.fixed_views import design_rows
 from tt1d_ctrl.runtime.meter import CurrentFit, determination_function
 from tt1d_ctrl.runtime.observation import Bearings
 from tt1d_ctrl.sim.bearing_sensor import BearingSensor, view_function
@@ -115,13 +115,12 @@ class _Lockstep:
             xy[:, 2 * j : 2 * j + 2] = s.landmarks[:, :2]
             sigma[0, j] = s.params.noise
         self._sensors = sensors
-        self.rows = Evaluator(_mapped(rows_function(n, 6), B))
-        for j, r in enumerate(runs):
+        contractions = []
+        for r in runs:
             fixed = r.measure.estimator.meter.fixed_views
             assert fixed is not None
-            C1, C2 = fixed.contractions
-            self.rows.inputs[1][:, 6 * j : 6 * j + 6] = C1
-            self.rows.inputs[2][:, 6 * j : 6 * j + 6] = C2
+            contractions.append([c.T for c in fixed.contractions])
+        self._CT = np.array(contractions).transpose(1, 0, 2, 3).copy()  # (2, B, 6, n)
         # IB runs: the whole fit, their estimate needs no covariance (PB: the rows)
         self.fitted = [r.res.scenario.scheme == "ib" for r in runs]
         self.unit = Evaluator(_mapped(_unit_tensor(True).function, B))
@@ -148,7 +147,7 @@ class _Lockstep:
         fitted = [j for j in active if self.fitted[j]]
         if fitted:
             for j in fitted:
-                sv, vt = _null_vectors(M[:, 6 * j : 6 * j + 6])
+                sv, vt = _null_vectors(M[j])
                 self._vt[:, 6 * j : 6 * j + 6] = vt
                 self._s[:, j] = sv
             T = _fix_signs(_columns(self.unit.run()[0]).T)  # (B, 8), fresh
@@ -162,11 +161,11 @@ class _Lockstep:
                 obs[j] = Bearings(theta2[j], fit=fit)
         for j in active:
             if obs[j] is None:
-                obs[j] = Bearings(theta2[j], M[:, 6 * j : 6 * j + 6])
+                obs[j] = Bearings(theta2[j], M[j])
         return obs
 
     def _bearings(self, active: list[int]) -> tuple[NDArray, NDArray]:
-        """The current bearings (B, n) of every run and their rows (n, 6 B).
+        """The current bearings (B, n) of every run and their rows (B, n, 6).
 
         Only the ``active`` runs draw their noise; the others' columns are stale.
         """
@@ -176,9 +175,7 @@ class _Lockstep:
             self._sensors[j].draw(self.z[:, j])
         theta = _columns(self.view.run()[0])
         theta2 = wrap_angle(theta.T)  # (B, n): each run's bearings contiguous
-        self.rows.inputs[0][...] = theta2.T.reshape(self.rows.inputs[0].shape)
-        (M,) = self.rows.run()
-        return theta2, M
+        return theta2, design_rows(theta2, self._CT[0], self._CT[1])
 
     def advance(self, moving: list[int]) -> None:
         """Move the ``moving`` runs' robots for one period under their commands."""
