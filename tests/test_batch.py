@@ -105,8 +105,10 @@ def test_which_runs_are_batched():
 
 def test_failures_stay_with_their_run():
     pb = load_scenario(SIMS / "paper_pb.toml").with_overrides(duration=1.0)
-    out = simulate_batch([_landmark_on_camera(pb), pb])
+    ticks: list[int] = []
+    out = simulate_batch([_landmark_on_camera(pb), pb], progress=ticks.append)
     assert isinstance(out[0], ValueError) and "coincide" in str(out[0])
+    assert sum(ticks) == 2  # every run counted, failed or not
     assert isinstance(out[1], SimulationResult) and out[1].stopped is None
 
 

@@ -4,13 +4,16 @@
 :func:`~tt1d_ctrl.sim.simulation.simulate` runs it alone: its own random stream (the
 seed's, drawn in the same order), its own controller, record and summary. What the
 runs have in common is evaluated once per step for all of them, as arrays
-``(B, ...)``: the sensor's projection of every landmark (the generated view function
-mapped over the batch, ``casadi.Function.map``), the design rows of the current
-bearings against each run's fixed views (mapped likewise), and the plant's exact flow.
-What each run decides for itself stays per run: the tensor fit of its rows, the
-runtime controller's step (estimate, law, safety) and the actuators. The mapped
-functions are the single run's functions evaluated column by column, so each run
-equals its single run (bit for bit on this machine; tested within 1e-12 m).
+``(B, ...)``: the sensor's projection of every landmark (the view function mapped
+over the batch, ``casadi.Function.map``), the design rows of the current bearings
+against each run's fixed views (:func:`~tt1d_ctrl.geometry.fixed_views.design_rows`),
+for IB runs the fit after each run's SVD (unit tensor, sign, the meter's
+determination, mapped) and the plant's exact flow (mapped). What each run decides
+for itself stays per run: its SVD (the same LAPACK call as alone), the runtime
+controller's step (estimate, filter, law, safety) and the actuators. The mapped
+functions are the single run's functions evaluated column by column and the NumPy
+parts the same operations element by element, so each run equals its single run
+(bit for bit on this machine; tested within 1e-12 m).
 
 Which scenarios it takes: the ideal sensor seeing every landmark in every view (no
 outliers, no dropped points, no projection-centre error; not the analytic sensor,
@@ -146,8 +149,12 @@ class _Lockstep:
         obs: list[Bearings | None] = [None] * len(self.runs)
         fitted = [j for j in active if self.fitted[j]]
         if fitted:
-            for j in fitted:
-                sv, vt = _null_vectors(M[j])
+            for j in list(fitted):
+                try:
+                    sv, vt = _null_vectors(M[j])
+                except np.linalg.LinAlgError:  # its own step raises it again
+                    fitted.remove(j)
+                    continue
                 self._vt[:, 6 * j : 6 * j + 6] = vt
                 self._s[:, j] = sv
             T = _fix_signs(_columns(self.unit.run()[0]).T)  # (B, 8), fresh
@@ -223,11 +230,14 @@ def _lockstep(runs: list[Run], progress: Callable[[int], None] | None) -> list:
             runs[j].moved(k)
             if k + 1 < runs[j].n:
                 still.append(j)
+        going_on = set(still)
         for j in active:
-            if j not in still and out[j] is None:
+            if j in going_on:
+                continue
+            if out[j] is None:
                 out[j] = runs[j].finish()
-                if progress is not None:
-                    progress(1)
+            if progress is not None:
+                progress(1)
         active = still
         k += 1
     return out
