@@ -191,3 +191,54 @@ def test_a_prepared_fit_is_refused_where_the_covariance_is_needed():
     fit = CurrentFit(np.ones(8) / math.sqrt(8), np.ones(8), 100.0, True, False)
     with pytest.raises(ValueError, match="no covariance"):
         meter.estimate_current(rng.uniform(-3, 3, 8), fit=fit)
+
+
+def test_batched_heading_votes_equal_one_tensor_at_a_time():
+    # The batched simulator preloads camera 1's heading votes computed for all its
+    # runs at once; each row must be the single tensor's, bit for bit, degenerate
+    # tensors (camera 2 at camera 1: no poses) included.
+    from tt1d_ctrl.control.camera1_heading import Camera1Heading, votes_batch
+    from tt1d_ctrl.errors import DegenerateGeometryError
+    from tt1d_ctrl.geometry.recovery import (
+        heading1_candidates,
+        heading1_candidates_batch,
+    )
+    from tt1d_ctrl.geometry.tensor import tensor_from_poses
+
+    rng = np.random.default_rng(7)
+    tensors = []
+    for i in range(200):
+        c1, c2 = rng.uniform(-2, 2, 3), rng.uniform(-2, 2, 3)
+        T = tensor_from_poses(c1, c1 if i % 25 == 0 else c2) * rng.uniform(-3, 3)
+        tensors.append(T + (i % 2) * rng.normal(0, 1e-3, 8))
+    batch = np.array(tensors)
+    phi, count, why = heading1_candidates_batch(batch)
+    votes = votes_batch(batch)
+    degenerate = 0
+    for T, p, c, w, v in zip(tensors, phi, count, why, votes, strict=True):
+        try:
+            alone = heading1_candidates(T)
+        except DegenerateGeometryError:
+            degenerate += 1
+            assert w >= 0 and v is None
+            continue
+        assert np.array_equal(p[:c], alone)
+        one = Camera1Heading(samples=1, minimum=1)
+        one.add(T)
+        assert np.array_equal(one._score, v)  # what add() computes itself
+    assert degenerate == 4  # i = 0, 50, 100, 150: camera 2 at camera 1, no noise
+
+
+def test_a_preloaded_heading_vote_is_used_only_for_its_tensor():
+    from tt1d_ctrl.control.camera1_heading import GRID_POINTS, Camera1Heading
+    from tt1d_ctrl.geometry.tensor import tensor_from_poses
+
+    T = tensor_from_poses([-0.55, -1.35, -0.61], [-0.3, -0.9, -0.35])
+    fake = np.zeros(GRID_POINTS)
+    fake[0] = 1.0  # a vote for the grid's first point, -90 deg
+    h = Camera1Heading(minimum=1)
+    h.preload(T, fake)
+    assert h.add(T) == pytest.approx(-math.pi / 2)  # the preloaded vote was used
+    other = Camera1Heading(minimum=1)
+    other.preload(T, fake)
+    assert other.add(2.0 * T) == pytest.approx(-0.61, abs=0.01)  # not: computed

@@ -21,10 +21,9 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from tt1d_ctrl.errors import DegenerateGeometryError
-from tt1d_ctrl.geometry.recovery import heading1_candidates
+from tt1d_ctrl.geometry.recovery import heading1_candidates_batch
 
-__all__ = ["Camera1Heading"]
+__all__ = ["GRID_POINTS", "Camera1Heading", "votes_batch"]
 
 #: Width (rad) of the kernel that finds the mode of the candidates.
 KERNEL = math.radians(2.0)
@@ -35,6 +34,39 @@ GRID = math.radians(0.25)
 def _half_turn(a: NDArray[np.float64]) -> NDArray[np.float64]:
     """Angles modulo pi, in [-pi/2, pi/2)."""
     return (a + math.pi / 2) % math.pi - math.pi / 2
+
+
+#: The grid on which the mode is searched, [-pi/2, pi/2) by GRID (rad).
+_GRID = np.arange(-math.pi / 2, math.pi / 2, GRID)
+_GRID.setflags(write=False)
+#: Its number of points.
+GRID_POINTS = _GRID.shape[0]
+
+
+def votes_batch(N: NDArray[np.float64]) -> list[NDArray[np.float64] | None]:
+    """The kernel votes on the grid of each tensor's candidates for ``phi1``.
+
+    What :meth:`Camera1Heading.add` adds to its density for one tensor, for many
+    at once (the batched simulator's); element by element the same operations, so
+    each row is what the tensor alone gives, bit for bit.
+
+    Parameters
+    ----------
+    N : ndarray, shape (B, 8)
+        Finite determined tensors (any scale and sign).
+
+    Returns
+    -------
+    list of (ndarray, shape (GRID_POINTS,)) or None
+        Per tensor the sum over its one or two candidates of the Gaussian kernel of
+        width :data:`KERNEL` around each; None where the poses cannot be recovered
+        (a degenerate configuration).
+    """
+    phi, count, why = heading1_candidates_batch(N)
+    d = _half_turn(_GRID[None, :, None] - phi[:, None, :])  # (B, G, 2)
+    e = np.exp(-0.5 * (d / KERNEL) ** 2)
+    votes = e[..., 0] + np.where((count == 2)[:, None], e[..., 1], 0.0)
+    return [None if w >= 0 else v for v, w in zip(votes, why, strict=True)]
 
 
 class Camera1Heading:
@@ -61,8 +93,27 @@ class Camera1Heading:
         self.minimum = minimum
         self._used = 0
         self.value: float | None = None
-        self._grid = np.arange(-math.pi / 2, math.pi / 2, GRID)
+        self._grid = _GRID
         self._score = np.zeros_like(self._grid)  # kernel density of the candidates
+        self._preloaded: tuple[NDArray[np.float64], NDArray | None] | None = None
+
+    def preload(
+        self, N: NDArray[np.float64], votes: NDArray[np.float64] | None
+    ) -> None:
+        """Give the votes of ``N`` computed elsewhere, for :meth:`add` of that ``N``.
+
+        The batched simulator computes the votes of all its runs' tensors at once
+        (:func:`votes_batch`); the next :meth:`add` uses them if it is given the same
+        ``N``, and computes its own otherwise.
+
+        Parameters
+        ----------
+        N : ndarray, shape (8,)
+            The tensor the votes are of.
+        votes : ndarray, shape (G,), or None
+            Its row of :func:`votes_batch` (None: its poses cannot be recovered).
+        """
+        self._preloaded = (N, votes)
 
     @property
     def used(self) -> int:
@@ -91,12 +142,18 @@ class Camera1Heading:
         """
         if self.complete:
             return self.value
-        try:
-            candidates = heading1_candidates(N)  # one vote per root
-        except DegenerateGeometryError:
+        pre = self._preloaded
+        if pre is not None and np.array_equal(pre[0], N):
+            votes = pre[1]
+        else:
+            t = np.asarray(N, dtype=float)
+            if t.shape != (8,) or not np.isfinite(t).all():
+                raise ValueError(f"N must be 8 finite numbers, got shape {t.shape}")
+            votes = votes_batch(t[None])[0]
+        self._preloaded = None
+        if votes is None:  # the poses cannot be recovered: skipped
             return self.value
-        d = _half_turn(self._grid[:, None] - candidates[None, :])
-        self._score += np.exp(-0.5 * (d / KERNEL) ** 2).sum(axis=1)
+        self._score += votes
         self._used += 1
         if self._used >= self.minimum:
             self.value = float(self._grid[int(np.argmax(self._score))])

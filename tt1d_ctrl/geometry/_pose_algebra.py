@@ -32,25 +32,65 @@ def _angle(v: NDArray) -> NDArray:
     return np.arctan2(v[..., 1], v[..., 0])
 
 
+#: Why a tensor's poses are not determined, by :func:`_roots_batch`'s code.
+_DEGENERATE_WHY: Final = (
+    "camera 2 at camera 1 (m = 0)",
+    "camera 1 at the target position (h = 0): phi2 and C2 not separable",
+    "camera 2 at the target position (g = 0): phi1 and C1 not separable",
+    "T = 0",
+)
+
+
+def _roots_batch(T: NDArray) -> tuple[NDArray, NDArray, NDArray, NDArray, NDArray]:
+    """``g``, ``h``, ``m`` (B, 2) of each unit tensor of ``T`` (B, 8), its roots.
+
+    Returns ``(g, h, m, a, beta)`` with the roots ``a`` (B, 2, 2): ``a[:, 0]`` for
+    ``r = 1``, ``a[:, 1]`` for ``r = -1`` (the same root when ``beta <= _ROOT_TOL``),
+    and :func:`_degenerate` tells which rows determine no poses. Element by element
+    the operations of one tensor, so each row is what one tensor alone gives.
+    """
+    T111, T112, T121, T122, T211, T212, T221, T222 = T.T
+    g = 0.5 * np.stack((T111 - T122 + T212 + T221, T112 + T121 + T222 - T211), -1)
+    h = 0.5 * np.stack(
+        ((T212 - T221) - (T111 + T122), (T121 - T112) - (T211 + T222)), -1
+    )
+    m = 0.5 * np.stack(
+        ((T212 - T221) + (T111 + T122), (T121 - T112) + (T211 + T222)), -1
+    )
+    ng, nh, nm = (np.hypot(x[:, 0], x[:, 1]) for x in (g, h, m))
+    with np.errstate(divide="ignore", invalid="ignore"):  # degenerate rows: unused
+        alpha = (nh * nh - ng * ng + nm * nm) / (2.0 * (nm * nm))
+        beta = np.sqrt(np.maximum(nh * nh / (nm * nm) - alpha * alpha, 0.0))
+    jm = np.stack((-m[:, 1], m[:, 0]), -1)
+    beta2 = np.where(beta > _ROOT_TOL, beta, 0.0)  # one root: a[:, 1] = a[:, 0]
+    a = np.stack(
+        (
+            alpha[:, None] * m + beta[:, None] * jm,
+            alpha[:, None] * m + (-beta2)[:, None] * jm,
+        ),
+        1,
+    )
+    a[:, 1] = np.where((beta > _ROOT_TOL)[:, None], a[:, 1], a[:, 0])
+    return g, h, m, a, beta
+
+
+def _degenerate(g: NDArray, h: NDArray, m: NDArray) -> NDArray:
+    """Which rows (B,) determine no poses: -1, else the index in _DEGENERATE_WHY."""
+    why = np.full(g.shape[0], -1)
+    for i, x in reversed(list(enumerate((m, h, g)))):  # the first that holds wins
+        why[np.hypot(x[:, 0], x[:, 1]) <= DEGENERATE_RTOL] = i
+    return why
+
+
 def _roots(T: NDArray) -> tuple[NDArray, NDArray, NDArray, list[NDArray], float]:
     """``g``, ``h``, ``m`` of the tensor, the one or two roots ``a``, relative beta."""
-    T111, T112, T121, T122, T211, T212, T221, T222 = T
-    g = 0.5 * np.array([T111 - T122 + T212 + T221, T112 + T121 + T222 - T211])
-    h = 0.5 * np.array([(T212 - T221) - (T111 + T122), (T121 - T112) - (T211 + T222)])
-    m = 0.5 * np.array([(T212 - T221) + (T111 + T122), (T121 - T112) + (T211 + T222)])
-    ng, nh, nm = (float(np.hypot(*x)) for x in (g, h, m))
-    for norm, what in (
-        (nm, "camera 2 at camera 1 (m = 0)"),
-        (nh, "camera 1 at the target position (h = 0): phi2 and C2 not separable"),
-        (ng, "camera 2 at the target position (g = 0): phi1 and C1 not separable"),
-    ):
-        if norm <= DEGENERATE_RTOL:
-            raise DegenerateGeometryError(f"poses not determined: {what}")
-    alpha = (nh**2 - ng**2 + nm**2) / (2.0 * nm**2)
-    beta = float(np.sqrt(max(nh**2 / nm**2 - alpha**2, 0.0)))  # clip: theory §9
-    jm = np.array([-m[1], m[0]])
-    roots = [alpha * m + r * beta * jm for r in ((1, -1) if beta > _ROOT_TOL else (1,))]
-    return g, h, m, roots, beta
+    g, h, m, a, beta = _roots_batch(T[None])
+    why = int(_degenerate(g, h, m)[0])
+    if why >= 0:
+        raise DegenerateGeometryError(f"poses not determined: {_DEGENERATE_WHY[why]}")
+    b = float(beta[0])
+    roots = [a[0, 0], a[0, 1]] if b > _ROOT_TOL else [a[0, 0]]
+    return g[0], h[0], m[0], roots, b
 
 
 def _heading1(g: NDArray, m: NDArray, a: NDArray) -> float:

@@ -31,12 +31,13 @@ from numpy.typing import ArrayLike, NDArray
 from tt1d_ctrl.conventions import wrap_angle
 from tt1d_ctrl.errors import DegenerateGeometryError
 from tt1d_ctrl.geometry._pose_algebra import (
+    _DEGENERATE_WHY,
     _ROOT_TOL,
     DEGENERATE_RTOL,
     _algebraic,
     _cheirality,
-    _heading1,
-    _roots,
+    _degenerate,
+    _roots_batch,
 )
 from tt1d_ctrl.geometry.estimation import TensorEstimate
 
@@ -45,6 +46,7 @@ __all__ = [
     "PosePrior",
     "PoseRecovery",
     "heading1_candidates",
+    "heading1_candidates_batch",
     "recover_poses",
 ]
 
@@ -366,9 +368,48 @@ def heading1_candidates(T: ArrayLike) -> NDArray[np.float64]:
     t = np.asarray(T, dtype=float)
     if t.shape != (8,) or not np.isfinite(t).all():
         raise ValueError(f"T must be 8 finite numbers, got shape {t.shape}")
-    norm = float(np.linalg.norm(t))
-    if norm == 0.0:
-        raise DegenerateGeometryError("poses not determined: T = 0")
-    g, _, m, roots, _ = _roots(t / norm)
-    phi = np.array([_heading1(g, m, a) for a in roots])
-    return (phi + np.pi / 2) % np.pi - np.pi / 2
+    phi, count, why = heading1_candidates_batch(t[None])
+    if why[0] >= 0:
+        raise DegenerateGeometryError(
+            f"poses not determined: {_DEGENERATE_WHY[why[0]]}"
+        )
+    return phi[0, : count[0]].copy()
+
+
+def heading1_candidates_batch(
+    T: NDArray[np.float64],
+) -> tuple[NDArray[np.float64], NDArray[np.int_], NDArray[np.int_]]:
+    """:func:`heading1_candidates` of many tensors at once (the batched simulator's).
+
+    Parameters
+    ----------
+    T : ndarray, shape (B, 8)
+        Finite tensors, any scale and sign.
+
+    Returns
+    -------
+    phi : ndarray, shape (B, 2)
+        ``phi1`` (rad) of each root in ``[-pi/2, pi/2)`` (with one root, twice).
+    count : ndarray of int, shape (B,)
+        The number of distinct roots (1 or 2).
+    why : ndarray of int, shape (B,)
+        -1, or for a tensor that determines no poses the index of the reason in
+        ``_DEGENERATE_WHY`` (its ``phi`` is meaningless).
+
+    Notes
+    -----
+    Row by row the operations of one tensor (each norm is NumPy's of that tensor),
+    so each row equals :func:`heading1_candidates` of it bit for bit.
+    """
+    norm = np.array([np.linalg.norm(t) for t in T])
+    zero = norm == 0.0
+    unit = T / np.where(zero, 1.0, norm)[:, None]
+    g, h, m, a, beta = _roots_batch(unit)
+    why = np.where(zero, len(_DEGENERATE_WHY) - 1, _degenerate(g, h, m))
+    with np.errstate(invalid="ignore"):
+        d = a - m[:, None]
+        phi = 0.5 * (
+            np.arctan2(g[:, 1], g[:, 0])[:, None] - np.arctan2(d[..., 1], d[..., 0])
+        )
+    count = np.where(beta > _ROOT_TOL, 2, 1)
+    return (phi + np.pi / 2) % np.pi - np.pi / 2, count, why

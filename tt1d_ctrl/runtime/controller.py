@@ -36,6 +36,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
+from tt1d_ctrl.control.camera1_heading import Camera1Heading
 from tt1d_ctrl.control.io_linearizing import PBParams
 from tt1d_ctrl.control.sliding_mode import IBParams
 from tt1d_ctrl.errors import DegenerateGeometryError, TrackingLostError
@@ -201,6 +202,9 @@ class RuntimeController:
                 self._step, self.belief = _pb_stepper(
                     pb, ell, pb_filter, prior, log, odometry, estimator
                 )
+        #: Camera 1's heading estimate of the IB laws (None for PB, or a stated
+        #: heading): how far it is, and where the batched simulator preloads it.
+        self.heading: Camera1Heading | None = getattr(self._step, "heading", None)
         self.k = 0  #: steps given to the law so far
         self._t_last: float | None = None  # time of the last step given to the law
         self._t0 = 0.0  # time of the first step: the laws' clock starts there

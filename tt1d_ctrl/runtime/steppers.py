@@ -144,6 +144,7 @@ def _ib_polar_stepper(
             ctrl.rotate(float(odometry[1]))
 
     step.coast = coast  # type: ignore[attr-defined]
+    step.heading = heading  # type: ignore[attr-defined]
     return step
 
 
@@ -204,6 +205,7 @@ def _ib_sliding_stepper(
         res.events["step2_start_s"] = ctrl.step2_time
         return u
 
+    step.heading = heading  # type: ignore[attr-defined]
     return step
 
 

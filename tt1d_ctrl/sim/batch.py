@@ -31,6 +31,7 @@ import casadi as ca
 import numpy as np
 from numpy.typing import NDArray
 
+from tt1d_ctrl.control.camera1_heading import votes_batch
 from tt1d_ctrl.conventions import I121, wrap_angle
 from tt1d_ctrl.functions import Evaluator, casadi_function
 from tt1d_ctrl.geometry._linear_fit import _null_vectors, _unit_tensor
@@ -160,6 +161,7 @@ class _Lockstep:
             T = _fix_signs(_columns(self.unit.run()[0]).T)  # (B, 8), fresh
             self.decide.inputs[0][...] = T.T.reshape(self.decide.inputs[0].shape)
             N, gap, determined, degenerate = map(_columns, self.decide.run())
+            self._preload_headings(fitted, N, determined, degenerate)
             for j in fitted:
                 fit = CurrentFit(
                     T[j], N[:, j], float(gap[0, j]), bool(determined[0, j]),
@@ -170,6 +172,28 @@ class _Lockstep:
             if obs[j] is None:
                 obs[j] = Bearings(theta2[j], M[j])
         return obs
+
+    def _preload_headings(
+        self, fitted: list[int], N: NDArray, determined: NDArray, degenerate: NDArray
+    ) -> None:
+        """Camera 1's heading votes of the runs that will add this step's tensor.
+
+        The IB steppers add every determined tensor until their estimate is
+        complete; the votes of all of them are computed at once
+        (:func:`~tt1d_ctrl.control.camera1_heading.votes_batch`) and preloaded.
+        """
+        need = []
+        for j in fitted:
+            heading = self.runs[j].ctrl.heading
+            if heading is None or heading.complete:
+                continue
+            if determined[0, j] and not degenerate[0, j]:
+                need.append(j)
+        if not need:
+            return
+        tensors = np.ascontiguousarray(N[:, need].T)  # (k, 8)
+        for j, t, votes in zip(need, tensors, votes_batch(tensors), strict=True):
+            self.runs[j].ctrl.heading.preload(t, votes)  # type: ignore[union-attr]
 
     def _bearings(self, active: list[int]) -> tuple[NDArray, NDArray]:
         """The current bearings (B, n) of every run and their rows (B, n, 6).
