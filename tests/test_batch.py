@@ -242,3 +242,40 @@ def test_a_preloaded_heading_vote_is_used_only_for_its_tensor():
     other = Camera1Heading(minimum=1)
     other.preload(T, fake)
     assert other.add(2.0 * T) == pytest.approx(-0.61, abs=0.01)  # not: computed
+
+
+def test_a_run_failing_as_it_closes_stays_with_its_run(monkeypatch):
+    # The review's case: a run whose record could not be closed took the whole batch
+    # (and its campaign) down; alone it is one error row.
+    from tt1d_ctrl.sim import simulation
+
+    pb = load_scenario(SIMS / "paper_pb.toml").with_overrides(duration=1.0)
+    bad = pb.with_overrides(seed=99)
+    finish = simulation.Run.finish
+
+    def failing(self):
+        if self.res.scenario.seed == 99:
+            raise ArithmeticError("closing failed")
+        return finish(self)
+
+    monkeypatch.setattr(simulation.Run, "finish", failing)
+    out = simulate_batch([pb, bad, pb.with_overrides(seed=3)])
+    assert isinstance(out[1], ArithmeticError)
+    assert all(isinstance(r, SimulationResult) for r in (out[0], out[2]))
+
+
+def test_a_stop_at_the_first_step_says_why():
+    from tt1d_ctrl.runtime.controller import Command
+    from tt1d_ctrl.sim.simulation import Run
+
+    run = Run(load_scenario(SIMS / "paper_pb.toml").with_overrides(duration=1.0))
+    stop = Command(0.0, 0.0, 0.0, "stopped: the law gave a non-finite command", True)
+    with pytest.raises(RuntimeError, match="first step: stopped: the law gave"):
+        run.act(0, 0.0, stop)
+
+
+def test_estimated_measurement_noise_needs_six_landmarks():
+    pb = load_scenario(SIMS / "paper_pb.toml")
+    with pytest.raises(ValueError, match="at least 6 landmarks, got 5"):
+        pb.with_overrides(scene__count=5)
+    assert pb.with_overrides(scene__count=5, pb__measurement_noise="fixed")

@@ -278,14 +278,14 @@ def analyze(
         Also run the scenario over that many seeds (``run.monte_carlo``); skipped
         when the seed changes nothing (no noise, outliers or drops).
     monte_carlo_progress : callable, optional
-        Called with 1 after each Monte Carlo run.
+        Called with the number of Monte Carlo runs finished, as they finish.
     progress : callable, optional
         Called with a line saying each long stage as it starts (and how to skip it).
     basin : BasinConfig, optional
         Also run the basin grid of the scheme (:mod:`tt1d_ctrl.campaigns.basin`;
         ``details["basin"]``, drawn as ``basin.png``).
     basin_progress : callable, optional
-        Called with 1 after each run of the basin grid.
+        Called with the number of basin-grid runs finished, as they finish.
 
     Returns
     -------

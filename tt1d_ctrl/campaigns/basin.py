@@ -70,7 +70,8 @@ def basin_campaigns(
     cfg : BasinConfig
         Grid size, workers, scenario path of the rerun commands.
     progress : callable, optional
-        Called with 1 after each finished run.
+        Called with the number of runs finished, as they finish (a batch at a
+        time).
 
     Returns
     -------

@@ -177,18 +177,27 @@ def _campaign(quick: bool) -> dict[str, float]:
 def _pb_loops(reps: int) -> dict[str, float]:
     """The PB 400-step loop, and the plain NumPy loop doing the same work beside it.
 
-    Timed alternately in the same sitting, so that the ratio ``pb_loop_speedup``
-    (NumPy time over the package's) holds from one machine to another.
+    Timed alternately in the same sitting (after one warm-up run each), medians of
+    ``reps`` runs, so that the ratio ``pb_loop_speedup`` (NumPy time over the
+    package's) holds from one machine to another.
     """
     from tt1d_ctrl.campaigns.numpy_reference import numpy_pb_loop
     from tt1d_ctrl.sim.simulation import simulate
 
     sc = _scenario("pb", 400)
-    own, plain = [], []
+    loops: tuple[Callable[[], object], ...] = (
+        lambda: simulate(sc),
+        lambda: numpy_pb_loop(sc),
+    )
+    times: tuple[list[float], list[float]] = ([], [])
+    for loop in loops:
+        loop()
     for _ in range(reps):
-        own.append(_median_time(lambda: simulate(sc), 1, 1))
-        plain.append(_median_time(lambda: numpy_pb_loop(sc), 1, 1))
-    own_ms, plain_ms = 1e3 * min(own), 1e3 * min(plain)
+        for loop, kept in zip(loops, times, strict=True):
+            t0 = time.perf_counter()
+            loop()
+            kept.append(time.perf_counter() - t0)
+    own_ms, plain_ms = (1e3 * statistics.median(kept) for kept in times)
     return {
         "pb_loop_400_ms": own_ms,
         "pb_numpy_loop_400_ms": plain_ms,

@@ -287,15 +287,10 @@ def _scenario_for(sc: Scenario, run: dict) -> Scenario:
     return sc.with_overrides(**changes)
 
 
-def _one_run(args: tuple[Scenario, dict]) -> dict:
-    """Worker: simulate one run alone; never raises (a failure is a result)."""
-    return _one_batch((args[0], [args[1]]), engine="single")[0]
-
-
 def _one_batch(
     args: tuple[Scenario, list[dict]], engine: str = "batched"
 ) -> list[dict]:
-    """Worker: simulate a batch of runs of one scenario; never raises.
+    """Worker: simulate a batch of runs of one scenario; a run's failure is its row.
 
     With ``engine = "batched"`` the runs the batched engine takes step in lockstep
     (:func:`~tt1d_ctrl.sim.batch.simulate_batch`, each equal to its single run), the
@@ -306,8 +301,9 @@ def _one_batch(
 
     sc, runs = args
     scenarios = [_scenario_for(sc, run) for run in runs]
+    results: list[SimulationResult | Exception]
     if engine == "batched":
-        results = simulate_batch(scenarios)
+        results = list(simulate_batch(scenarios))
     else:
         results = []
         for one in scenarios:
@@ -319,6 +315,11 @@ def _one_batch(
         _result_row(sc, one, run, res)
         for one, run, res in zip(scenarios, runs, results, strict=True)
     ]
+
+
+def _error_row(run: dict, exc: Exception) -> dict:
+    """The row of a run whose scenario could not be made."""
+    return {**run, "error": f"{type(exc).__name__}: {exc}", "converged": False}
 
 
 def _result_row(
@@ -335,7 +336,7 @@ def _result_row(
     if "fy_over_fx" in run:
         run["focal"] = list(focal_lengths(one.camera))
     if isinstance(res, Exception):
-        return {**run, "error": f"{type(res).__name__}: {res}", "converged": False}
+        return _error_row(run, res)
     pos = np.hypot(res.x[:, 0], res.x[:, 1])
     inside = pos <= sc.tolerances.position
     # Convergence time: first instant after which the position stays within tolerance.
@@ -390,7 +391,8 @@ def run_campaign(
     workers : int, optional
         Number of local processes (default 1: in this process).
     progress : callable, optional
-        Called with 1 after each finished run.
+        Called with the number of runs finished, as they finish (a batch at a
+        time).
     scheduler : str, optional
         Address of a Dask scheduler; when given, ``workers`` is ignored.
     engine : {"batched", "single"}, optional

@@ -107,7 +107,8 @@ def noise_monte_carlo(
     workers : int, optional
         Local processes (default 1: in this process).
     progress : callable, optional
-        Called with 1 after each finished run.
+        Called with the number of runs finished, as they finish (a batch at a
+        time).
 
     Returns
     -------

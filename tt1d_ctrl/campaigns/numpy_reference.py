@@ -62,22 +62,61 @@ def _measurement(x, c1):
     return h, (Hm - np.outer(h, d121)) / t121
 
 
+def _unsupported(sc: Scenario) -> str | None:
+    """What of the scenario this loop does not do (None: it follows the package's).
+
+    The PB scheme with the fused EKF (camera 1 the start view, known to the filter
+    as its prior), R estimated from the fit, law (13) alone with the increment
+    feed-forward, the ideal sensor seeing every landmark, the camera offset known
+    exactly, no actuator noise and a new command accepted every control period.
+    """
+    p, r, sensor = sc.pb, sc.robot, sc.sensor
+    checks = (
+        (sc.scheme == "pb", "scheme = 'pb'"),
+        (p.filter == "ekf_fused", "pb.filter = 'ekf_fused'"),
+        (p.camera1_state == "known", "pb.camera1_state = 'known'"),
+        (sc.scene.camera1 == "initial", "scene.camera1 = 'initial'"),
+        (p.orientation_gain == 0, "pb.orientation_gain = 0"),
+        (p.measurement_noise == "estimated", "pb.measurement_noise = 'estimated'"),
+        (p.feedforward == "increment", "pb.feedforward = 'increment'"),
+        (r.ell_error == 0, "robot.ell_error_m = 0"),
+        (r.noise_v == 0 and r.noise_omega == 0, "no actuator noise"),
+        (r.actuation_rate * p.Ts >= 1 - 1e-9, "robot.actuation_rate_hz >= 1 / pb.Ts"),
+        (sensor.mode != "analytic" and sc.camera.mode != "rendered", "ideal sensor"),
+        (
+            sensor.outlier_fraction == 0 and sensor.dropout_fraction == 0,
+            "no outliers or dropped points",
+        ),
+        (not any(sc.camera.center_error), "no projection-centre error"),
+    )
+    for ok, needs in checks:
+        if not ok:
+            return f"needs {needs}"
+    return None
+
+
 def numpy_pb_loop(sc: Scenario) -> NDArray[np.float64]:
     """Run the PB benchmark scenario's closed loop in plain NumPy.
 
     Parameters
     ----------
     sc : Scenario
-        A PB scenario with the ideal sensor seeing every landmark, camera 1 at the
-        start and known to the filter as its prior (``pb.camera1_state =
-        "known"``), law (13) alone (``pb.orientation_gain = 0``), no actuator noise
-        (the benchmark's, :func:`tt1d_ctrl.campaigns.bench._scenario`).
+        A scenario of the kind the benchmark times
+        (:func:`tt1d_ctrl.campaigns.bench._scenario`): see :func:`_unsupported`.
 
     Returns
     -------
     ndarray, shape (n + 1, 3)
         The true poses (m, m, rad), as ``simulate(sc).x``.
+
+    Raises
+    ------
+    ValueError
+        For a scenario outside what this loop does.
     """
+    why = _unsupported(sc)
+    if why is not None:
+        raise ValueError(f"numpy_pb_loop does not cover this scenario: {why}")
     p, r = sc.pb, sc.robot
     period, ell = p.Ts, r.ell
     n = max(1, math.ceil(sc.duration / period - 1e-9))

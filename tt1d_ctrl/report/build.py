@@ -153,7 +153,7 @@ def build_report(
     monte_carlo : MonteCarloConfig, optional
         Passed to :func:`~tt1d_ctrl.analysis.verdicts.analyze` (the seeded noise draws).
     monte_carlo_progress : callable, optional
-        Called with 1 after each Monte Carlo run.
+        Called with the number of Monte Carlo runs finished, as they finish.
     progress : callable, optional
         Called with a short message before each stage.
     basin : BasinConfig, optional

@@ -259,7 +259,10 @@ def _lockstep(runs: list[Run], progress: Callable[[int], None] | None) -> list:
             if j in going_on:
                 continue
             if out[j] is None:
-                out[j] = runs[j].finish()
+                try:
+                    out[j] = runs[j].finish()
+                except _ERRORS as exc:  # as alone: the run's error, not the batch's
+                    out[j] = exc
             if progress is not None:
                 progress(1)
         active = still

@@ -186,6 +186,15 @@ def validate(sc: Scenario) -> Scenario:
             f"{sc.pb.filter!r}); set pb.camera1_state = 'known' for the UKF or the "
             "fused EKF"
         )
+    if sc.scheme == "pb" and sc.pb.measurement_noise == "estimated":
+        n = len(sc.scene.points) if sc.scene.points else sc.scene.count
+        if n <= 5:
+            raise ValueError(
+                f"pb.measurement_noise = 'estimated' needs at least 6 landmarks, got "
+                f"{n}: 5 triplets fit the 5 unknowns of the calibrated tensor "
+                "exactly and leave no residual to estimate R from; add landmarks "
+                "or set pb.measurement_noise = 'fixed'"
+            )
     prior = sc.pb.prior_pose if sc.pb.prior_pose is not None else sc.robot.x0
     if sc.scheme == "pb" and abs(prior[1]) < 1e-9:
         raise ValueError(

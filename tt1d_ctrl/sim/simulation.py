@@ -213,13 +213,16 @@ class Run:
         Raises
         ------
         Exception
-            A stop at the first step raises its error: the run cannot start.
+            A stop at the first step raises its error (or a ``RuntimeError`` with
+            its status): the run cannot start.
         """
         res = self.res
         if cmd.stopped:
             # A stop, not a crash: the loop cannot go on without driving on garbage.
-            if k == 0 and cmd.error is not None:
-                raise cmd.error
+            if k == 0:  # a run that cannot start: no record to keep
+                raise cmd.error or RuntimeError(
+                    f"the run stopped at its first step: {cmd.status}"
+                )
             res.stopped = f"stopped at t = {t:.2f} s: {cmd.error or cmd.status}"
             res.truncate(k)
             self.n = k
