@@ -25,6 +25,8 @@ _ROOT_TOL: Final = 1e-9
 def _rot(phi: NDArray) -> NDArray:
     """Stack of rotation matrices R(phi), shape (..., 2, 2)."""
     c, s = np.cos(phi), np.sin(phi)
+    if np.ndim(phi) == 0:  # one matrix (the candidates' loop): the same numbers, fast
+        return np.array([[c, -s], [s, c]])
     return np.stack((np.stack((c, -s), -1), np.stack((s, c), -1)), -2)
 
 
