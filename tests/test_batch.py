@@ -178,7 +178,12 @@ def test_sweep_engines_from_the_command_line(tmp_path):
         args = ["sweep", str(SIMS / "sweep_ib.toml"), "--runs", "3", "--workers", "1"]
         assert main([*args, "--engine", engine, "--out", str(out), "--quiet"]) == 0
         outs[engine] = json.loads((out / "campaign.json").read_text())
-    assert outs["batched"]["runs"] == outs["single"]["runs"]
+    meta = {engine: outs[engine].pop("meta") for engine in outs}
+    assert outs["batched"] == outs["single"]  # every figure of every run
+    for engine, m in meta.items():  # how each ran is recorded
+        assert m["engine"] == engine and m["workers"] == 1 and m["seed"] == 0
+        assert m["wall_s"] > 0 and m["runs_per_s"] > 0
+        assert m["command"].startswith("tt1d sweep")
 
 
 def test_a_prepared_fit_is_refused_where_the_covariance_is_needed():

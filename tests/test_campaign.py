@@ -176,6 +176,11 @@ def test_campaign_figures_from_a_summary(tmp_path):
     ]
     files = write_campaign_figures({"results": results}, Tolerances(), tmp_path)
     assert files == ["starts.png", "noise.png", "calibration.png"]
+    same_noise = [{**r, "noise_deg": 0.2} for r in results]  # noise not swept
+    other = tmp_path / "same_noise"
+    other.mkdir()
+    kept = write_campaign_figures({"results": same_noise}, Tolerances(), other)
+    assert kept == ["starts.png", "calibration.png"]
     for f in files:
         assert (tmp_path / f).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     # Nothing finished: nothing to draw.

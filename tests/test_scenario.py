@@ -327,3 +327,24 @@ def test_a_run_folder_written_before_new_keys_is_rebuilt_as_it_ran():
     # A complete scenario.json keeps its own values.
     new = scenario_from_dict(dataclasses.asdict(load_scenario(FILES["pb"])))
     assert new.pb.camera1_state == "estimated" and new.pb.orientation_gain == 1.0
+
+
+def test_overrides_check_poses_and_name_the_fields():
+    # A newcomer's findings: a start of 2 or 4 numbers was accepted (the error came
+    # at the run's start), a list failed with a TypeError's text, and an unknown
+    # field gave the dataclass's constructor message.
+    from pathlib import Path
+
+    from tt1d_ctrl.sim.scenario_io import load_scenario
+
+    sc = load_scenario(
+        Path(__file__).resolve().parent.parent / "sims" / "paper_ib.toml"
+    )
+    for bad in ((0.0, 0.0), (1.0, 2.0, 3.0, 4.0)):
+        with pytest.raises(ValueError, match=r"robot\.x0 = .*expected a pose of 3"):
+            sc.with_overrides(robot__x0=bad)
+    assert sc.with_overrides(robot__x0=[0.1, -1.8, 0.2]).robot.x0 == (0.1, -1.8, 0.2)
+    with pytest.raises(ValueError, match=r"robot has no field 'x00' \(x0, ell,"):
+        sc.with_overrides(robot__x00=(0.0, -1.0, 0.0))
+    with pytest.raises(ValueError, match=r"no table 'nope' \(tables: robot,"):
+        sc.with_overrides(nope__x=1)

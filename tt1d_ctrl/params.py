@@ -184,6 +184,11 @@ def check_fields(obj: Any, prefix: str) -> None:
             if isinstance(value, bool) or not isinstance(value, int):
                 raise ValueError(f"{where} = {value!r}: expected an integer")
             number(value, where, meta)
+        elif meta.get("pose") and not (isinstance(value, tuple) and len(value) == 3):
+            raise ValueError(
+                f"{where} = {value!r}: expected a pose of 3 numbers (x, y, phi) in "
+                "m, m, rad"
+            )
         elif meta.get("points"):
             for p in value:
                 for v in p:

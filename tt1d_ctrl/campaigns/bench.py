@@ -21,7 +21,8 @@ resolution does not matter), on one thread. Figures (keys of :func:`run_benchmar
 * ``campaign_1000_s``, ``runs_per_s``: 1000 ideal-sensor IB runs of
   ``sims/sweep_ib.toml`` (random starts and noise) on 2 worker processes with the
   batched engine (quick: 200 runs, and the time of 1000 at that rate);
-  ``campaign_single_1000_s`` the same runs one by one; ``basin_10000_s`` a
+  ``campaign_single_1000_s`` the same runs one by one and ``campaign_speedup`` the
+  ratio (which carries from machine to machine); ``basin_10000_s`` a
   10^4-start basin map of ``sims/basin_ib.toml`` (polar law, 25 s runs) at the rate
   of 500 of its starts (quick: 100);
 * ``render_frame_ms``, ``track_frame_ms``: one 800x600 rendered omnidirectional
@@ -136,7 +137,8 @@ def _campaign(quick: bool) -> dict[str, float]:
 
     ``campaign_1000_s`` and ``runs_per_s``: 1000 runs of ``sims/sweep_ib.toml`` with
     the batched engine (quick: 200, and the time of 1000 at their rate);
-    ``campaign_single_1000_s`` the same runs one by one (the per-run engine);
+    ``campaign_single_1000_s`` the same runs one by one (the per-run engine) and
+    ``campaign_speedup`` the ratio;
     ``basin_10000_s``: a 10^4-start basin map of ``sims/basin_ib.toml`` (the polar
     law, 25 s runs), timed on 500 of its starts (quick: 100) and scaled to 10^4.
     """
@@ -170,6 +172,7 @@ def _campaign(quick: bool) -> dict[str, float]:
         "campaign_1000_s": 1000.0 / batched,
         "runs_per_s": batched,
         "campaign_single_1000_s": 1000.0 / single,
+        "campaign_speedup": batched / single,
         "basin_10000_s": 1e4 / basin,
     }
 

@@ -74,6 +74,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     selected = next((a for a in args_list if a in COMMANDS), None)
     parser = _build_parser(selected)
     args = parser.parse_args(args_list)
+    args.argv = args_list  # the command line as given (campaigns record it)
     if args.command is None:
         parser.print_help()
         return 2

@@ -6,9 +6,12 @@ import argparse
 import json
 import math
 import os
+import shlex
 import sys
+import time
 from pathlib import Path
 
+from tt1d_ctrl import __version__
 from tt1d_ctrl.cli.common import add_settings_argument, new_parser, parse_settings
 
 HELP = """\
@@ -16,8 +19,9 @@ Run many closed loops of a scenario, varying what its [sweep] table says, in
 parallel, and write into the output folder:
   campaign.json    success rate (also per camera mode when swept), percentiles of
                    final errors, convergence time and chattering, every run's
-                   figures, and each failure with the 'tt1d simulate' command that
-                   reruns it alone
+                   figures, each failure with the 'tt1d simulate' command that
+                   reruns it alone, and how it ran (meta: command, engine,
+                   workers, wall time, runs per second)
   starts.png       final position error over the start positions (failures marked)
   noise.png        final position error against bearing noise
   calibration.png  final errors against the calibration errors (when swept)
@@ -63,7 +67,9 @@ def add_parser(sub: argparse._SubParsersAction, name: str, help_text: str) -> No
         "--runs",
         type=int,
         default=None,
-        help="number of runs (random mode: 100; grid mode: the whole grid once)",
+        help="number of runs (random mode: 100; grid mode: the whole grid once; a "
+        "grid's first N starts in its order, more than the grid repeating it with "
+        "new seeds)",
     )
     p.add_argument(
         "--workers",
@@ -86,7 +92,12 @@ def add_parser(sub: argparse._SubParsersAction, name: str, help_text: str) -> No
         "single: one by one",
     )
     add_settings_argument(p, "--set ib.law=sliding_mode; the rerun commands carry it")
-    p.add_argument("--out", type=Path, default=Path("runs/sweep"), help="output folder")
+    p.add_argument(
+        "--out",
+        type=Path,
+        default=Path("runs/sweep"),
+        help="output folder (default runs/sweep)",
+    )
     p.add_argument("--force", action="store_true", help="overwrite the output folder")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(run=run)
@@ -119,6 +130,7 @@ def run(args: argparse.Namespace) -> int:
     planned = plan_runs(sc, spec, runs, args.seed)
     prepare_out(args.out, args.force)
     bar = None
+    started = time.perf_counter()
     if not args.quiet:
         from tqdm import tqdm
 
@@ -133,6 +145,7 @@ def run(args: argparse.Namespace) -> int:
     )
     if bar is not None:
         bar.close()
+    wall = time.perf_counter() - started
     tol = sc.tolerances
     extra = "".join(f" --set {item}" for item in args.set)  # reruns keep them
     summary = summarize_campaign(
@@ -141,6 +154,17 @@ def run(args: argparse.Namespace) -> int:
         (tol.position, math.degrees(tol.orientation)),
         extra=extra,
     )
+    summary["meta"] = {
+        "command": shlex.join(["tt1d", *getattr(args, "argv", ["sweep"])]),
+        "version": __version__,
+        "engine": args.engine,
+        "workers": None if args.scheduler else args.workers,
+        "scheduler": args.scheduler,
+        "seed": args.seed,
+        "settings": list(args.set),
+        "wall_s": wall,
+        "runs_per_s": len(planned) / wall if wall > 0 else None,
+    }
     (args.out / "campaign.json").write_text(json.dumps(summary, indent=2) + "\n")
     from tt1d_ctrl.report.figures_campaign import write_campaign_figures
 
@@ -155,6 +179,7 @@ def run(args: argparse.Namespace) -> int:
             else f"; worst error over the last second p50 {100 * pe['p50']:.2f} cm "
             f"{ae['p50']:.2f} deg, p95 {100 * pe['p95']:.2f} cm {ae['p95']:.2f} deg"
         )
-        + f"; wrote {args.out}/"
+        + f"; {wall:.1f} s ({len(planned) / max(wall, 1e-9):.1f} runs/s, "
+        f"{args.engine}); wrote {args.out}/"
     )
     return 0

@@ -104,7 +104,8 @@ def write_campaign_figures(
 ) -> list[str]:
     """Write ``starts.png``, ``noise.png``, ``calibration.png`` and ``basin.png``.
 
-    ``calibration.png`` when calibration errors were swept; ``basin.png``
+    ``noise.png`` when the bearing noise was swept, ``calibration.png`` when
+    calibration errors were; ``basin.png``
     (:func:`basin_figure`) for a grid over the start position whose results carry
     their outcome.
 
@@ -150,18 +151,21 @@ def write_campaign_figures(
     files.append("starts.png")
 
     noise = np.array([r["noise_deg"] for r in ok])
-    fig, axes = new_figure(2, height=2.4, width=6.4, sharex=True)
     rows = ((env, tol_cm, "position [cm]"), (env_deg, tol_deg, "heading [deg]"))
-    for ax, (y, line, label) in zip(axes[:, 0], rows, strict=True):
-        _scatter(ax, noise, y, ok)
-        ax.axhline(line, color="black", ls="--", lw=1, label="tolerance")
-        ax.set_ylabel(f"worst {label}")
-        ax.grid(alpha=0.3)
-    add_legend(axes[0, 0], loc="upper left")
-    axes[1, 0].set_xlabel("bearing noise std [deg]")
-    axes[0, 0].set_title(f"Worst error {window} against bearing noise")
-    save_figure(fig, out / "noise.png")
-    files.append("noise.png")
+    if np.ptp(noise) > 0:  # only when the noise was swept
+        fig, axes = new_figure(2, height=2.4, width=6.4, sharex=True)
+        for ax, (y, line, label) in zip(axes[:, 0], rows, strict=True):
+            _scatter(ax, noise, y, ok)
+            ax.axhline(line, color="black", ls="--", lw=1, label="tolerance")
+            if (y > 0).all():  # misses metres away, successes under the line
+                ax.set_yscale("log")
+            ax.set_ylabel(f"worst {label}")
+            ax.grid(alpha=0.3)
+        add_legend(axes[0, 0], loc="upper left")
+        axes[1, 0].set_xlabel("bearing noise std [deg]")
+        axes[0, 0].set_title(f"Worst error {window} against bearing noise")
+        save_figure(fig, out / "noise.png")
+        files.append("noise.png")
 
     panels = []
     if "ell_error_m" in ok[0]:

@@ -43,7 +43,7 @@ from tt1d_ctrl.sim.result import SimulationResult
 from tt1d_ctrl.sim.scenario import Scenario
 from tt1d_ctrl.sim.simulation import Run, control_period, simulate
 
-__all__ = ["batch_reason", "simulate_batch"]
+__all__ = ["RunError", "batch_reason", "simulate_batch"]
 
 #: What a run that could not be set up or started gives instead of its record
 #: (the exceptions a campaign reports as a failed run).
@@ -291,9 +291,10 @@ def simulate_batch(
     -------
     list
         In the order of ``scenarios``: each run's record, equal to ``simulate`` of
-        it alone, or the exception its single run raises (an invalid scenario, or a
-        run stopped at its first step), so that one failing run does not lose the
-        others.
+        it alone (but for the wall-clock timings of rendered runs, which run alone
+        anyway), or the exception its single run raises (:data:`RunError`: an
+        invalid scenario, a run stopped at its first step), so that one failing run
+        does not lose the others.
     """
     out: list[SimulationResult | RunError | None] = [None] * len(scenarios)
     groups: dict[tuple[float, int], list[int]] = {}

@@ -19,7 +19,7 @@ expected.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field, fields, replace
 from typing import Any
 
 import numpy as np
@@ -120,6 +120,8 @@ class Scenario:
         top: dict[str, Any] = {}
         nested: dict[str, dict[str, Any]] = {}
         for name, value in changes.items():
+            if isinstance(value, list):  # a sequence of numbers, stored as a tuple
+                value = tuple(value)
             if "__" in name:
                 table, key = name.split("__", 1)
                 nested.setdefault(table, {})[key] = value
@@ -128,8 +130,13 @@ class Scenario:
         try:
             for table, values in nested.items():
                 if table not in TABLES:
-                    raise TypeError(f"no table {table!r}")
-                top[table] = replace(getattr(self, table), **values)
+                    raise TypeError(f"no table {table!r} (tables: {', '.join(TABLES)})")
+                current = getattr(self, table)
+                unknown = sorted(set(values) - {f.name for f in fields(current)})
+                if unknown:
+                    known = ", ".join(f.name for f in fields(current))
+                    raise TypeError(f"{table} has no field {unknown[0]!r} ({known})")
+                top[table] = replace(current, **values)
             new = replace(self, **top)
         except TypeError as exc:
             raise ValueError(f"bad override {sorted(changes)}: {exc}") from None
