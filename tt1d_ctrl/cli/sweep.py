@@ -171,8 +171,10 @@ def run(args: argparse.Namespace) -> int:
     write_campaign_figures(summary, sc.tolerances, args.out, grid=spec.mode == "grid")
     pe, ae = summary["envelope_position_m"], summary["envelope_orientation_deg"]
     print(
-        f"{summary['runs']} runs: success {100 * summary['success_rate']:.1f} %, "
-        f"{len(summary['failures'])} failed"
+        f"{summary['runs']} runs: success {100 * summary['success_rate']:.1f} % "
+        f"(within {100 * tol.position:g} cm / {math.degrees(tol.orientation):g} deg "
+        f"over the last {tol.window:g} s), {len(summary['failures'])} failed "
+        f"({summary['stopped']} of them stopped)"
         + (
             ""
             if pe is None
