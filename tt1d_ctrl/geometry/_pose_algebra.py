@@ -95,9 +95,14 @@ def _roots(T: NDArray) -> tuple[NDArray, NDArray, NDArray, list[NDArray], float]
     return g[0], h[0], m[0], roots, b
 
 
+def _headings1(g: NDArray, m: NDArray, a: NDArray) -> NDArray:
+    """Camera 1's heading (rad) of each root ``a`` (..., 2), modulo pi, broadcast."""
+    return 0.5 * (_angle(g) - _angle(a - m))
+
+
 def _heading1(g: NDArray, m: NDArray, a: NDArray) -> float:
     """Camera 1's heading (rad) of the root ``a``, modulo pi."""
-    return float(0.5 * (_angle(g) - _angle(a - m)))
+    return float(_headings1(g, m, a))
 
 
 def _algebraic(T: NDArray) -> tuple[list, float]:

@@ -37,6 +37,7 @@ from tt1d_ctrl.geometry._pose_algebra import (
     _algebraic,
     _cheirality,
     _degenerate,
+    _headings1,
     _roots_batch,
 )
 from tt1d_ctrl.geometry.estimation import TensorEstimate
@@ -407,9 +408,6 @@ def heading1_candidates_batch(
     g, h, m, a, beta = _roots_batch(unit)
     why = np.where(zero, len(_DEGENERATE_WHY) - 1, _degenerate(g, h, m))
     with np.errstate(invalid="ignore"):
-        d = a - m[:, None]
-        phi = 0.5 * (
-            np.arctan2(g[:, 1], g[:, 0])[:, None] - np.arctan2(d[..., 1], d[..., 0])
-        )
+        phi = _headings1(g[:, None], m[:, None], a)  # (B, 2)
     count = np.where(beta > _ROOT_TOL, 2, 1)
     return (phi + np.pi / 2) % np.pi - np.pi / 2, count, why
