@@ -130,6 +130,27 @@ def test_bench_quick_runs(capsys):
         assert math.isfinite(figures[key]) and figures[key] > 0
     # None only when no re-detection came within the cycle's frame limit
     assert figures["redetect_frame_ms"] is None or figures["redetect_frame_ms"] > 0
+    from tt1d_ctrl.cli.bench import MEANINGS
+
+    assert set(figures) == set(MEANINGS)  # the table explains every figure
+
+
+def test_bench_table_gives_each_target_its_verdict(capsys, monkeypatch):
+    import tt1d_ctrl.campaigns.bench as bench
+
+    made_up = {
+        "pb_loop_400_ms": 10.0,  # < 15: met
+        "pb_loop_speedup": 2.0,  # >= 4: not met
+        "campaign_1000_s": 7.0,  # < 1: not met
+        "runs_per_s": 140.0,  # no target
+    }
+    monkeypatch.setattr(bench, "run_benchmark", lambda **kw: made_up)
+    assert main(["bench"]) == 0
+    lines = {ln.split()[0]: ln for ln in capsys.readouterr().out.splitlines()[2:]}
+    assert " met " in lines["pb_loop_400_ms"] + " "
+    assert "NOT met" in lines["pb_loop_speedup"] and ">= 4" in lines["pb_loop_speedup"]
+    assert "NOT met" in lines["campaign_1000_s"]
+    assert "met" not in lines["runs_per_s"] and "their rate" in lines["runs_per_s"]
 
 
 def test_scheduler_without_dask_is_a_clear_error(tmp_path, capsys, monkeypatch):

@@ -34,6 +34,32 @@ TARGETS = {
 }
 
 
+#: What each figure is, for the table's last column.
+MEANINGS = {
+    "tensor_estimate_us": "tensor from 20 bearing triplets",
+    "ransac_estimate_us": "the same with RANSAC, 30 % outliers",
+    "ib_step_us": "one IB step, sliding-mode law",
+    "ib_polar_step_us": "one IB step, polar law (default)",
+    "pb_step_us": "one PB step, fused EKF and law (13)",
+    "pb_step_filterpy_us": "the same with filterpy's EKF",
+    "ib_loop_400_ms": "400-step IB loop, sliding mode",
+    "ib_polar_loop_400_ms": "400-step IB loop, polar law",
+    "pb_loop_400_ms": "400-step PB loop (fused)",
+    "pb_numpy_loop_400_ms": "the same loop in plain NumPy",
+    "pb_loop_speedup": "NumPy loop / package loop",
+    "campaign_1000_s": "1000 IB runs, 2 workers, batched",
+    "runs_per_s": "their rate",
+    "campaign_single_1000_s": "the same runs one by one",
+    "campaign_speedup": "one by one / batched",
+    "basin_10000_s": "10^4-start basin map, batched",
+    "render_frame_ms": "one rendered 800x600 frame",
+    "track_frame_ms": "one tracked frame (mean)",
+    "track_frame_median_ms": "a frame without re-detection",
+    "redetect_frame_ms": "a frame with re-detection",
+    "render_track_frame_ms": "rendered and tracked (mean)",
+}
+
+
 def add_parser(sub: argparse._SubParsersAction, name: str, help_text: str) -> None:
     """Register the ``bench`` subcommand."""
     p = new_parser(sub, name, help_text, HELP)
@@ -59,7 +85,7 @@ def run(args: argparse.Namespace) -> int:
         f"on {host['cpu']}, {host['cores']} cores, Python {host['python']}, "
         f"NumPy {host['numpy']} ({host['blas']})"
     )
-    print(f"{'figure':<24}{'value':>10}  target")
+    print(f"{'figure':<24}{'value':>10}  {'target':<10}{'verdict':<9}what")
     if args.quick:
         print(
             "(--quick: few repetitions; campaign_1000_s: 1000 runs at 200's rate, "
@@ -68,11 +94,11 @@ def run(args: argparse.Namespace) -> int:
     for key, value in figures.items():
         shown = "n/a" if value is None else f"{value:.1f}"
         target = TARGETS.get(key)
-        if target is None:
-            print(f"{key:<24}{shown:>10}")
-            continue
-        op, bound = target
-        met = value is not None and (value < bound if op == "<" else value >= bound)
-        verdict = "meets" if met else "MISSES"
-        print(f"{key:<24}{shown:>10}  {op} {bound:g}  {verdict}")
+        aim, verdict = "", ""
+        if target is not None:
+            op, bound = target
+            met = value is not None and (value < bound if op == "<" else value >= bound)
+            aim, verdict = f"{op} {bound:g}", "met" if met else "NOT met"
+        meaning = MEANINGS.get(key, "")
+        print(f"{key:<24}{shown:>10}  {aim:<10}{verdict:<9}{meaning}".rstrip())
     return 0
