@@ -232,6 +232,10 @@ def test_batched_heading_votes_equal_one_tensor_at_a_time():
         one.add(T)
         assert np.array_equal(one._score, v)  # what add() computes itself
     assert degenerate == 4  # i = 0, 50, 100, 150: camera 2 at camera 1, no noise
+    # a row that is not finite is reported, not turned into NaN votes
+    broken = batch[1:4].copy()
+    broken[1, 2] = np.nan
+    assert votes_batch(broken)[1] is None and votes_batch(broken)[0] is not None
 
 
 def test_a_preloaded_heading_vote_is_used_only_for_its_tensor():

@@ -335,15 +335,24 @@ def test_overrides_check_poses_and_name_the_fields():
     # field gave the dataclass's constructor message.
     from pathlib import Path
 
+    import numpy as np
+
     from tt1d_ctrl.sim.scenario_io import load_scenario
 
-    sc = load_scenario(
-        Path(__file__).resolve().parent.parent / "sims" / "paper_ib.toml"
-    )
+    root = Path(__file__).resolve().parent.parent
+    sc = load_scenario(root / "sims" / "paper_ib.toml")
     for bad in ((0.0, 0.0), (1.0, 2.0, 3.0, 4.0)):
         with pytest.raises(ValueError, match=r"robot\.x0 = .*expected a pose of 3"):
             sc.with_overrides(robot__x0=bad)
     assert sc.with_overrides(robot__x0=[0.1, -1.8, 0.2]).robot.x0 == (0.1, -1.8, 0.2)
+    start = np.array([0.1, -1.8, 0.2])  # NumPy arrays too, points as well
+    assert sc.with_overrides(robot__x0=start).robot.x0 == (0.1, -1.8, 0.2)
+    pts = np.array([[2.0, 1.0, 0.0], [-2.0, 1.5, 0.0], [1.0, 3.0, 0.0]] * 3)
+    pts[:, 0] += np.arange(9)  # nine distinct landmarks
+    pb = load_scenario(root / "sims" / "paper_pb.toml").with_overrides(
+        scene__points=pts
+    )
+    assert len(pb.scene.landmarks()) == 9
     with pytest.raises(ValueError, match=r"robot has no field 'x00' \(x0, ell,"):
         sc.with_overrides(robot__x00=(0.0, -1.0, 0.0))
     with pytest.raises(ValueError, match=r"no table 'nope' \(tables: robot,"):

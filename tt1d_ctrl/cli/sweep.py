@@ -23,7 +23,7 @@ parallel, and write into the output folder:
                    reruns it alone, and how it ran (meta: command, engine,
                    workers, wall time, runs per second)
   starts.png       final position error over the start positions (failures marked)
-  noise.png        final position error against bearing noise
+  noise.png        final position error against bearing noise (when swept)
   calibration.png  final errors against the calibration errors (when swept)
   basin.png        the basin of attraction (grid mode over x_m and y_m): each start
                    coloured by its outcome (converged, T121 crossed zero, stopped,

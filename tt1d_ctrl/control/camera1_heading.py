@@ -53,14 +53,14 @@ def votes_batch(N: NDArray[np.float64]) -> list[NDArray[np.float64] | None]:
     Parameters
     ----------
     N : ndarray, shape (B, 8)
-        Finite determined tensors (any scale and sign).
+        Determined tensors (any scale and sign).
 
     Returns
     -------
     list of (ndarray, shape (GRID_POINTS,)) or None
         Per tensor the sum over its one or two candidates of the Gaussian kernel of
         width :data:`KERNEL` around each; None where the poses cannot be recovered
-        (a degenerate configuration).
+        (a degenerate configuration, or a tensor that is not finite).
     """
     phi, count, why = heading1_candidates_batch(N)
     d = _half_turn(_GRID[None, :, None] - phi[:, None, :])  # (B, G, 2)

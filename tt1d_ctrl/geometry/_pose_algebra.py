@@ -40,6 +40,7 @@ _DEGENERATE_WHY: Final = (
     "camera 1 at the target position (h = 0): phi2 and C2 not separable",
     "camera 2 at the target position (g = 0): phi1 and C1 not separable",
     "T = 0",
+    "T not finite",
 )
 
 

@@ -385,7 +385,8 @@ def heading1_candidates_batch(
     Parameters
     ----------
     T : ndarray, shape (B, 8)
-        Finite tensors, any scale and sign.
+        Tensors, any scale and sign (a row that is not finite is reported in
+        ``why``).
 
     Returns
     -------
@@ -394,19 +395,25 @@ def heading1_candidates_batch(
     count : ndarray of int, shape (B,)
         The number of distinct roots (1 or 2).
     why : ndarray of int, shape (B,)
-        -1, or for a tensor that determines no poses the index of the reason in
-        ``_DEGENERATE_WHY`` (its ``phi`` is meaningless).
+        -1, or for a tensor that determines no poses (or is not finite) the index
+        of the reason in ``_DEGENERATE_WHY`` (its ``phi`` is meaningless).
 
     Notes
     -----
     Row by row the operations of one tensor (each norm is NumPy's of that tensor),
-    so each row equals :func:`heading1_candidates` of it bit for bit.
+    so each row equals :func:`heading1_candidates` of it bit for bit. (Since this
+    batched form, squares are products, ``x * x``, not ``x ** 2``, which the C
+    ``pow`` does not always round correctly: against the earlier code the
+    candidates move by an ulp on about 0.1 % of tensors, and where ``beta`` is at
+    round-off, near ``_ROOT_TOL``, their count may differ.)
     """
     norm = np.array([np.linalg.norm(t) for t in T])
-    zero = norm == 0.0
-    unit = T / np.where(zero, 1.0, norm)[:, None]
-    g, h, m, a, beta = _roots_batch(unit)
-    why = np.where(zero, len(_DEGENERATE_WHY) - 1, _degenerate(g, h, m))
+    zero, finite = norm == 0.0, np.isfinite(norm)
+    with np.errstate(invalid="ignore"):
+        unit = T / np.where(zero | ~finite, 1.0, norm)[:, None]
+        g, h, m, a, beta = _roots_batch(unit)
+    why = np.where(zero, _DEGENERATE_WHY.index("T = 0"), _degenerate(g, h, m))
+    why = np.where(finite, why, _DEGENERATE_WHY.index("T not finite"))
     with np.errstate(invalid="ignore"):
         phi = _headings1(g[:, None], m[:, None], a)  # (B, 2)
     count = np.where(beta > _ROOT_TOL, 2, 1)

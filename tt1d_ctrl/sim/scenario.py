@@ -120,8 +120,10 @@ class Scenario:
         top: dict[str, Any] = {}
         nested: dict[str, dict[str, Any]] = {}
         for name, value in changes.items():
-            if isinstance(value, list):  # a sequence of numbers, stored as a tuple
-                value = tuple(value)
+            if isinstance(value, np.ndarray):  # numbers (or points) as given
+                value = value.tolist()
+            if isinstance(value, list):  # a sequence, stored as a tuple
+                value = tuple(tuple(v) if isinstance(v, list) else v for v in value)
             if "__" in name:
                 table, key = name.split("__", 1)
                 nested.setdefault(table, {})[key] = value
@@ -194,7 +196,8 @@ def validate(sc: Scenario) -> Scenario:
             "fused EKF"
         )
     if sc.scheme == "pb" and sc.pb.measurement_noise == "estimated":
-        n = len(sc.scene.points) if sc.scene.points else sc.scene.count
+        points = sc.scene.points
+        n = len(points) if points is not None and len(points) else sc.scene.count
         if n <= 5:
             raise ValueError(
                 f"pb.measurement_noise = 'estimated' needs at least 6 landmarks, got "
