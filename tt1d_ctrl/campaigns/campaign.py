@@ -296,8 +296,7 @@ def _one_batch(
     (:func:`~tt1d_ctrl.sim.batch.simulate_batch`, each equal to its single run), the
     others alone; ``"single"`` runs each alone.
     """
-    from tt1d_ctrl.sim.batch import simulate_batch
-    from tt1d_ctrl.sim.simulation import simulate
+    from tt1d_ctrl.sim.batch import simulate_alone, simulate_batch
 
     sc, runs = args
     scenarios = [_scenario_for(sc, run) for run in runs]
@@ -305,12 +304,7 @@ def _one_batch(
     if engine == "batched":
         results = list(simulate_batch(scenarios))
     else:
-        results = []
-        for one in scenarios:
-            try:
-                results.append(simulate(one))
-            except (ValueError, RuntimeError, ArithmeticError) as exc:
-                results.append(exc)
+        results = [simulate_alone(one) for one in scenarios]
     return [
         _result_row(sc, one, run, res)
         for one, run, res in zip(scenarios, runs, results, strict=True)

@@ -22,7 +22,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from tt1d_ctrl.control.references import path_point
-from tt1d_ctrl.conventions import I121, MEASURED_ELEMENTS
+from tt1d_ctrl.conventions import I121, MEASURED_ELEMENTS, wrap_angle
 from tt1d_ctrl.geometry._linear_fit import NULL_K
 from tt1d_ctrl.sim.scenario import Scenario
 from tt1d_ctrl.sim.simulation import prior_of_start
@@ -32,14 +32,10 @@ __all__ = ["numpy_pb_loop"]
 _Z = list(MEASURED_ELEMENTS)
 
 
-def _wrap(a):
-    return np.pi - np.mod(np.pi - a, 2.0 * np.pi)
-
-
 def _bearings(pose, xy, sigma, z):
     c, s = math.cos(pose[2]), math.sin(pose[2])
     dx, dy = xy[:, 0] - pose[0], xy[:, 1] - pose[1]
-    return _wrap(np.arctan2(c * dx + s * dy, c * dy - s * dx) + sigma * z)
+    return wrap_angle(np.arctan2(c * dx + s * dy, c * dy - s * dx) + sigma * z)
 
 
 def _measurement(x, c1):
@@ -93,6 +89,11 @@ def _unsupported(sc: Scenario) -> str | None:
         if not ok:
             return f"needs {needs}"
     return None
+
+
+def _heading(a: float) -> NDArray[np.float64]:
+    """The unit vector of heading ``a`` (rad): (-sin a, cos a)."""
+    return np.array([-math.sin(a), math.cos(a)])
 
 
 def numpy_pb_loop(sc: Scenario) -> NDArray[np.float64]:
@@ -183,7 +184,7 @@ def numpy_pb_loop(sc: Scenario) -> NDArray[np.float64]:
             x_hat = x_hat + G @ y
             ikh = np.eye(3) - G @ H
             P = ikh @ P @ ikh.T + G @ R @ G.T
-        x_hat[2] = _wrap(x_hat[2])
+        x_hat[2] = wrap_angle(x_hat[2])
         xd, yd, _, _ = path_point(t, x0d, y0d, p.tau, p.path_exponent)
         xn, yn, _, _ = path_point(t + period, x0d, y0d, p.tau, p.path_exponent)
         nu = np.array([(xn - xd) / period, (yn - yd) / period])
@@ -192,15 +193,14 @@ def numpy_pb_loop(sc: Scenario) -> NDArray[np.float64]:
         cmd = np.array([-s * nu[0] + c * nu[1], -(c * nu[0] + s * nu[1]) / ell])
         u = np.clip(cmd, [-r.v_max, -r.omega_max], [r.v_max, r.omega_max])
         v, w = u  # the exact flow of eq. (1) over the period
-        heading = lambda a: np.array([-math.sin(a), math.cos(a)])  # noqa: E731
         a = w * period / 2
         sinc = math.sin(a) / a if a != 0 else 1.0
         centre = (
             pose[:2]
-            - ell * heading(pose[2])
-            + v * period * sinc * heading(pose[2] + a)
-            + ell * heading(pose[2] + w * period)
+            - ell * _heading(pose[2])
+            + v * period * sinc * _heading(pose[2] + a)
+            + ell * _heading(pose[2] + w * period)
         )
-        pose = np.array([centre[0], centre[1], _wrap(pose[2] + w * period)])
+        pose = np.array([centre[0], centre[1], wrap_angle(pose[2] + w * period)])
         poses[k + 1] = pose
     return poses

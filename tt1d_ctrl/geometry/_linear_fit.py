@@ -74,8 +74,16 @@ def _minimal_null_vectors(M: NDArray) -> NDArray:
 
 
 def _fix_sign(T: NDArray) -> NDArray:
+    """``T`` (8,) with the sign making T121 positive (or, if it is 0, the largest)."""
     ref = T[I121] if T[I121] != 0.0 else T[np.argmax(np.abs(T))]
     return -T if ref < 0.0 else T
+
+
+def _fix_signs(T: NDArray) -> NDArray:
+    """:func:`_fix_sign` of each row of ``T`` (B, 8), in a new array."""
+    big = T[np.arange(T.shape[0]), np.argmax(np.abs(T), axis=1)]
+    ref = np.where(T[:, I121] != 0.0, T[:, I121], big)
+    return np.where((ref < 0.0)[:, None], -T, T)
 
 
 class _Fit(NamedTuple):

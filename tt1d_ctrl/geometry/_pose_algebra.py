@@ -65,15 +65,14 @@ def _roots_batch(T: NDArray) -> tuple[NDArray, NDArray, NDArray, NDArray, NDArra
         alpha = (nh * nh - ng * ng + nm * nm) / (2.0 * (nm * nm))
         beta = np.sqrt(np.maximum(nh * nh / (nm * nm) - alpha * alpha, 0.0))
     jm = np.stack((-m[:, 1], m[:, 0]), -1)
-    beta2 = np.where(beta > _ROOT_TOL, beta, 0.0)  # one root: a[:, 1] = a[:, 0]
     a = np.stack(
         (
             alpha[:, None] * m + beta[:, None] * jm,
-            alpha[:, None] * m + (-beta2)[:, None] * jm,
+            alpha[:, None] * m + (-beta)[:, None] * jm,
         ),
         1,
     )
-    a[:, 1] = np.where((beta > _ROOT_TOL)[:, None], a[:, 1], a[:, 0])
+    a[:, 1] = np.where((beta > _ROOT_TOL)[:, None], a[:, 1], a[:, 0])  # one root
     return g, h, m, a, beta
 
 

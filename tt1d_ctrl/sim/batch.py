@@ -32,18 +32,18 @@ import numpy as np
 from numpy.typing import NDArray
 
 from tt1d_ctrl.control.camera1_heading import votes_batch
-from tt1d_ctrl.conventions import I121, wrap_angle
+from tt1d_ctrl.conventions import wrap_angle
 from tt1d_ctrl.functions import Evaluator, casadi_function
-from tt1d_ctrl.geometry._linear_fit import _null_vectors, _unit_tensor
+from tt1d_ctrl.geometry._linear_fit import _fix_signs, _null_vectors, _unit_tensor
 from tt1d_ctrl.geometry.fixed_views import design_rows
 from tt1d_ctrl.runtime.meter import CurrentFit, determination_function
 from tt1d_ctrl.runtime.observation import Bearings
 from tt1d_ctrl.sim.bearing_sensor import BearingSensor, view_function
 from tt1d_ctrl.sim.result import SimulationResult
 from tt1d_ctrl.sim.scenario import Scenario
-from tt1d_ctrl.sim.simulation import Run, control_period, simulate
+from tt1d_ctrl.sim.simulation import Run, simulate
 
-__all__ = ["RunError", "batch_reason", "simulate_batch"]
+__all__ = ["RunError", "batch_reason", "simulate_alone", "simulate_batch"]
 
 #: What a run that could not be set up or started gives instead of its record
 #: (the exceptions a campaign reports as a failed run).
@@ -86,17 +86,6 @@ def _columns(a: NDArray) -> NDArray:
     return a.reshape((a.shape[0], -1), order="F")
 
 
-def _fix_signs(T: NDArray) -> NDArray:
-    """:func:`~tt1d_ctrl.geometry._linear_fit._fix_sign` of each row of ``T`` (B, 8).
-
-    Each row's sign makes its T121 positive, or when T121 is 0 its largest element.
-    """
-    rows = np.arange(T.shape[0])
-    big = T[rows, np.argmax(np.abs(T), axis=1)]
-    ref = np.where(T[:, I121] != 0.0, T[:, I121], big)
-    return np.where((ref < 0.0)[:, None], -T, T)
-
-
 def _bearing_sensor(run: Run) -> BearingSensor:
     sensor = run.measure.sensor
     assert isinstance(sensor, BearingSensor), "batch_reason() admits the ideal sensor"
@@ -111,7 +100,6 @@ class _Lockstep:
         B = len(runs)
         sensors = [_bearing_sensor(r) for r in runs]
         n = sensors[0].landmarks.shape[0]
-        self.n = n
         self.view = Evaluator(_mapped(view_function(n), B))
         pose, xy, sigma, self.z, _ = map(_columns, self.view.inputs)  # offset 0
         self.pose = pose
@@ -221,9 +209,23 @@ class _Lockstep:
             self.runs[j].robot.arrive(x_next[:, j], period)
 
 
-def _start(sc: Scenario, fused: bool) -> Run | RunError:
+def simulate_alone(sc: Scenario, *, fused: bool = True) -> SimulationResult | RunError:
+    """:func:`~tt1d_ctrl.sim.simulation.simulate`, its :data:`RunError` returned.
+
+    Parameters
+    ----------
+    sc : Scenario
+        The run.
+    fused : bool, optional
+        As :func:`~tt1d_ctrl.sim.simulation.simulate`.
+
+    Returns
+    -------
+    SimulationResult or RunError
+        The record, or the exception the run raised (a campaign's failed run).
+    """
     try:
-        return Run(sc, fused=fused)
+        return simulate(sc, fused=fused)
     except _ERRORS as exc:
         return exc
 
@@ -297,31 +299,24 @@ def simulate_batch(
         does not lose the others.
     """
     out: list[SimulationResult | RunError | None] = [None] * len(scenarios)
-    groups: dict[tuple[float, int], list[int]] = {}
+    groups: dict[tuple[float, int], list[tuple[int, Run]]] = {}
     for i, sc in enumerate(scenarios):
         if batch_reason(sc) is not None:
+            out[i] = simulate_alone(sc, fused=fused)
+        else:
             try:
-                out[i] = simulate(sc, fused=fused)
+                run = Run(sc, fused=fused)
             except _ERRORS as exc:
                 out[i] = exc
-            if progress is not None:
-                progress(1)
-            continue
-        key = (control_period(sc), len(sc.scene.landmarks()))
-        groups.setdefault(key, []).append(i)
+            else:  # runs step together with those of their period and landmarks
+                key = (run.period, _bearing_sensor(run).landmarks.shape[0])
+                groups.setdefault(key, []).append((i, run))
+                continue
+        if progress is not None:
+            progress(1)
     for members in groups.values():
-        runs, where = [], []
-        for i in members:
-            run = _start(scenarios[i], fused)
-            if isinstance(run, Run):
-                runs.append(run)
-                where.append(i)
-            else:
-                out[i] = run
-                if progress is not None:
-                    progress(1)
-        if runs:
-            for i, r in zip(where, _lockstep(runs, progress), strict=True):
-                out[i] = r
+        where, runs = zip(*members, strict=True)
+        for i, r in zip(where, _lockstep(list(runs), progress), strict=True):
+            out[i] = r
     assert all(r is not None for r in out)
     return out  # type: ignore[return-value]
