@@ -122,6 +122,9 @@ def test_bench_quick_runs(capsys):
         "pb_loop_400_ms",
         "campaign_1000_s",
         "runs_per_s",
+        "campaign_svd_floor_s",
+        "basin_svd_floor_s",
+        "pb_loop_speedup_bound",
         "render_frame_ms",
         "track_frame_ms",
         "track_frame_median_ms",
@@ -133,6 +136,10 @@ def test_bench_quick_runs(capsys):
     from tt1d_ctrl.cli.bench import MEANINGS
 
     assert set(figures) == set(MEANINGS)  # the table explains every figure
+    # a floor is part of its figure's time, a bound at least its figure
+    assert figures["campaign_svd_floor_s"] < figures["campaign_1000_s"]
+    assert figures["basin_svd_floor_s"] < figures["basin_10000_s"]
+    assert figures["pb_loop_speedup_bound"] > figures["pb_loop_speedup"]
 
 
 def test_bench_table_gives_each_target_its_verdict(capsys, monkeypatch):
@@ -143,6 +150,9 @@ def test_bench_table_gives_each_target_its_verdict(capsys, monkeypatch):
         "pb_loop_speedup": 2.0,  # >= 4: not met
         "campaign_1000_s": 7.0,  # < 1: not met
         "runs_per_s": 140.0,  # no target
+        "campaign_svd_floor_s": 1.2,  # the target of campaign_1000_s below it
+        "basin_svd_floor_s": 9.0,  # below 15: the target is within reach
+        "pb_loop_speedup_bound": 3.0,  # below 4: out of reach
     }
     monkeypatch.setattr(bench, "run_benchmark", lambda **kw: made_up)
     assert main(["bench"]) == 0
@@ -151,6 +161,11 @@ def test_bench_table_gives_each_target_its_verdict(capsys, monkeypatch):
     assert "NOT met" in lines["pb_loop_speedup"] and ">= 4" in lines["pb_loop_speedup"]
     assert "NOT met" in lines["campaign_1000_s"]
     assert "met" not in lines["runs_per_s"] and "their rate" in lines["runs_per_s"]
+    assert "OUT of reach" in lines["campaign_svd_floor_s"]
+    assert "< 1" in lines["campaign_svd_floor_s"]
+    assert "in reach" in lines["basin_svd_floor_s"]
+    assert "OUT of reach" not in lines["basin_svd_floor_s"]
+    assert "OUT of reach" in lines["pb_loop_speedup_bound"]
 
 
 def test_scheduler_without_dask_is_a_clear_error(tmp_path, capsys, monkeypatch):

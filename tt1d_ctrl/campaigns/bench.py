@@ -17,14 +17,20 @@ resolution does not matter), on one thread. Figures (keys of :func:`run_benchmar
   :mod:`tt1d_ctrl.runtime.pb_step`;
 * ``pb_numpy_loop_400_ms``: the same PB loop written in plain NumPy
   (:mod:`tt1d_ctrl.campaigns.numpy_reference`), timed beside it;
-  ``pb_loop_speedup`` the ratio of the two (the target: at least 4);
+  ``pb_loop_speedup`` the ratio of the two (the target: at least 4) and
+  ``pb_loop_speedup_bound`` the most it can be while each step makes its SVD and
+  the fused step: the NumPy loop's time over 400 of those two, timed alone;
 * ``campaign_1000_s``, ``runs_per_s``: 1000 ideal-sensor IB runs of
   ``sims/sweep_ib.toml`` (random starts and noise) on 2 worker processes with the
   batched engine (quick: 200 runs, and the time of 1000 at that rate);
   ``campaign_single_1000_s`` the same runs one by one and ``campaign_speedup`` the
   ratio (which carries from machine to machine); ``basin_10000_s`` a
   10^4-start basin map of ``sims/basin_ib.toml`` (polar law, 25 s runs) at the rate
-  of 500 of its starts (quick: 100);
+  of 500 of its starts (quick: 100); ``campaign_svd_floor_s`` and
+  ``basin_svd_floor_s`` the time the SVDs alone of those runs' steps take on 2
+  workers (every step's SVD of its ``n`` x 6 system, ``n`` the scene's landmarks,
+  timed alone: LAPACK's cost, which no engine whose runs equal their single runs
+  avoids): the least either figure can be;
 * ``render_frame_ms``, ``track_frame_ms``: one 800x600 rendered omnidirectional
   frame (median), and one tracked frame (LK, verification and re-detection; the
   mean over whole re-detection cycles in steady state, see :func:`_rendering`);
@@ -149,7 +155,8 @@ def _campaign(quick: bool) -> dict[str, float]:
         run_campaign,
     )
 
-    def rate(name: str, runs: int, engine: str = "batched") -> float:
+    def rate(name: str, runs: int, engine: str = "batched") -> tuple[float, float]:
+        """Runs per second, and the SVD time alone of their steps on 2 workers (s)."""
         path = _SIMS / name
         if not path.is_file():
             raise ValueError(f"benchmark scenario {path} not found (need a checkout)")
@@ -161,20 +168,68 @@ def _campaign(quick: bool) -> dict[str, float]:
         else:
             planned = plan_runs(sc, spec, runs, 0)
         t0 = time.perf_counter()
-        run_campaign(sc, planned, workers=2, engine=engine)
-        return runs / (time.perf_counter() - t0)
+        rows = run_campaign(sc, planned, workers=2, engine=engine)
+        wall = time.perf_counter() - t0
+        steps = sum(r.get("steps", 0) for r in rows)
+        svd = _svd_us(sc.scene.count, 200, 5 if quick else 15)
+        return runs / wall, 1e-6 * steps * svd / 2
 
     runs = 200 if quick else 1000
-    batched = rate("sweep_ib.toml", runs)
-    single = rate("sweep_ib.toml", runs, "single")
-    basin = rate("basin_ib.toml", 100 if quick else 500)
+    batched, floor = rate("sweep_ib.toml", runs)
+    single, _ = rate("sweep_ib.toml", runs, "single")
+    starts = 100 if quick else 500
+    basin, basin_floor = rate("basin_ib.toml", starts)
     return {
         "campaign_1000_s": 1000.0 / batched,
         "runs_per_s": batched,
+        "campaign_svd_floor_s": floor * 1000.0 / runs,
         "campaign_single_1000_s": 1000.0 / single,
         "campaign_speedup": batched / single,
         "basin_10000_s": 1e4 / basin,
+        "basin_svd_floor_s": basin_floor * 1e4 / starts,
     }
+
+
+def _svd_us(n: int, number: int, repeats: int) -> float:
+    """One SVD of a current view's ``n`` x 6 system against fixed views (us).
+
+    The LAPACK call every IB and PB step makes (its single run's, so the batched
+    engine's too: each run equals its single run bit for bit), on the rows of
+    ``n`` noisy bearings.
+    """
+    from tt1d_ctrl.geometry._linear_fit import _null_vectors
+    from tt1d_ctrl.geometry.fixed_views import FixedViewsEstimator
+
+    th = _triplets(np.random.default_rng(n), n)
+    rows = FixedViewsEstimator(th[0], th[2]).rows(th[1])
+    return 1e6 * _median_time(lambda: _null_vectors(rows), number, repeats)
+
+
+def _fused_step_us(number: int, repeats: int) -> float:
+    """One evaluation of the fused PB step (:mod:`tt1d_ctrl.runtime.pb_step`) (us).
+
+    Timed alone on the SVD of 20 noisy bearings' system and a plausible belief
+    (the CasADi virtual machine's time does not depend on the values).
+    """
+    from tt1d_ctrl.functions import Evaluator
+    from tt1d_ctrl.geometry._linear_fit import _null_vectors
+    from tt1d_ctrl.geometry.fixed_views import FixedViewsEstimator
+    from tt1d_ctrl.runtime.pb_step import INPUTS, pb_step_function
+
+    th = _triplets(np.random.default_rng(20), 20)
+    s, vt = _null_vectors(FixedViewsEstimator(th[0], th[2]).rows(th[1]))
+    ev = Evaluator(pb_step_function())
+    values = {
+        "vt": vt, "s": s, "n": 20, "x": [-0.6, -1.8, 0.0], "P": 1e-2 * np.eye(3),
+        "u": [0.05, 0.01], "predict": 1, "Q": 1e-6 * np.eye(3), "Ts": 0.1,
+        "ell": 0.1, "use_cov": 1, "R": 1e-4 * np.eye(3), "floor": 1e-8 * np.eye(3),
+        "min_gap": 2.5, "gate": math.inf, "c1": [-0.6, -1.8, 0.0], "ref": [0.0, 0.0],
+        "rate": [0.0, 0.0], "k": [1.0, 1.0],
+    }  # fmt: skip
+    for i, name in enumerate(INPUTS):
+        value = np.asarray(values[name], dtype=float)
+        ev.inputs[i][...] = value.reshape(ev.inputs[i].shape, order="F")
+    return 1e6 * _median_time(ev.run, number, repeats)
 
 
 def _pb_loops(reps: int) -> dict[str, float]:
@@ -201,10 +256,13 @@ def _pb_loops(reps: int) -> dict[str, float]:
             loop()
             kept.append(time.perf_counter() - t0)
     own_ms, plain_ms = (1e3 * statistics.median(kept) for kept in times)
+    number = 200 if reps > 3 else 50
+    least_ms = 0.4 * (_svd_us(20, number, reps) + _fused_step_us(number, reps))
     return {
         "pb_loop_400_ms": own_ms,
         "pb_numpy_loop_400_ms": plain_ms,
         "pb_loop_speedup": plain_ms / own_ms,
+        "pb_loop_speedup_bound": plain_ms / least_ms,
     }
 
 

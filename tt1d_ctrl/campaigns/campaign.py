@@ -341,6 +341,7 @@ def _result_row(
         **run,
         "converged": s["converged"],
         "stopped": s["stopped"],
+        "steps": int(res.u.shape[0]),
         "final_pose_m_m_deg": s["final_pose_m_m_deg"],
         "position_error_m": s["position_error_m"],
         "orientation_error_deg": s["orientation_error_deg"],
@@ -400,7 +401,8 @@ def run_campaign(
     list of dict
         One result per run, in plan order: the plan's values, the start
         ``x0_m_m_deg``, ``noise_deg`` (and the swept calibration: ``center_error``
-        and ``focal`` (px)), ``converged``, ``stopped``,
+        and ``focal`` (px)), ``converged``, ``stopped``, ``steps`` (the control
+        steps it ran: fewer than the duration's when it stopped),
         ``final_pose_m_m_deg``, final errors (``position_error_m``,
         ``orientation_error_deg``) and their envelope, ``convergence_time_s``,
         chattering figures and, for rendered runs, the tracked bearings' error

@@ -17,7 +17,10 @@ campaigns on 2 worker processes (1000 IB runs with the batched engine and one by
 one; a 10^4-start basin map, timed on 500 starts), one rendered and one tracked 800x600
 omnidirectional frame (tracking: the mean over whole re-detection cycles, and the
 median frame and the re-detection frame apart). Prints the machine (CPU, cores,
-BLAS) and a table with each target and whether it is met, or JSON with --json.
+BLAS) and a table with each target and whether it is met, or JSON with --json;
+the floors (the SVDs alone of a campaign's steps, LAPACK's cost that an engine
+whose runs equal their single runs cannot avoid) and the PB loop's best speed-up
+(its SVD and fused step alone) say whether a target is within reach at all.
 --quick uses few repetitions (noisier).
 """
 
@@ -31,6 +34,14 @@ TARGETS = {
     "campaign_1000_s": ("<", 1.0),
     "basin_10000_s": ("<", 15.0),
     "render_track_frame_ms": ("<", 1.5),
+}
+
+#: Figures that bound a target's figure (what it can be at best on this machine):
+#: their verdict says whether the target is within reach.
+BOUNDS = {
+    "pb_loop_speedup_bound": "pb_loop_speedup",
+    "campaign_svd_floor_s": "campaign_1000_s",
+    "basin_svd_floor_s": "basin_10000_s",
 }
 
 
@@ -47,11 +58,14 @@ MEANINGS = {
     "pb_loop_400_ms": "400-step PB loop (fused)",
     "pb_numpy_loop_400_ms": "the same loop in plain NumPy",
     "pb_loop_speedup": "NumPy loop / package loop",
+    "pb_loop_speedup_bound": "its best: NumPy loop / (SVD + fused step) x 400",
     "campaign_1000_s": "1000 IB runs, 2 workers, batched",
     "runs_per_s": "their rate",
+    "campaign_svd_floor_s": "its floor: their steps' SVDs alone, 2 workers",
     "campaign_single_1000_s": "the same runs one by one",
     "campaign_speedup": "one by one / batched",
     "basin_10000_s": "10^4-start basin map, batched",
+    "basin_svd_floor_s": "its floor: its steps' SVDs alone, 2 workers",
     "render_frame_ms": "one rendered 800x600 frame",
     "track_frame_ms": "one tracked frame (mean)",
     "track_frame_median_ms": "a frame without re-detection",
@@ -93,12 +107,17 @@ def run(args: argparse.Namespace) -> int:
         )
     for key, value in figures.items():
         shown = "n/a" if value is None else f"{value:.1f}"
-        target = TARGETS.get(key)
+        bounded = BOUNDS.get(key)
+        target = TARGETS.get(key if bounded is None else bounded)
         aim, verdict = "", ""
         if target is not None:
             op, bound = target
             met = value is not None and (value < bound if op == "<" else value >= bound)
-            aim, verdict = f"{op} {bound:g}", "met" if met else "NOT met"
+            aim = f"{op} {bound:g}"
+            if bounded is None:
+                verdict = "met" if met else "NOT met"
+            else:  # the best the figure can be: is its target within reach?
+                verdict = "in reach" if met else "OUT of reach"
         meaning = MEANINGS.get(key, "")
         print(f"{key:<24}{shown:>10}  {aim:<10}{verdict:<9}{meaning}".rstrip())
     return 0
