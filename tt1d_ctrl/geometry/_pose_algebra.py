@@ -7,7 +7,6 @@ cheirality test that picks the one placing the triangulated points in front.
 
 from __future__ import annotations
 
-import itertools
 from typing import Final
 
 import numpy as np
@@ -106,19 +105,40 @@ def _heading1(g: NDArray, m: NDArray, a: NDArray) -> float:
 
 
 def _algebraic(T: NDArray) -> tuple[list, float]:
-    """All 16 candidates (phi1, phi2, c1, c2, root) and the relative beta."""
+    """All 16 candidates (phi1, phi2, c1, c2, root) and the relative beta.
+
+    In the order root, sign of the translation, then ``phi1`` and ``phi2`` or
+    their turns by pi; computed for all candidates at once.
+    """
     g, h, m, roots, beta = _roots(T)
-    out = []
-    for (root, a), sign, f1, f2 in itertools.product(
-        zip((1, -1), roots, strict=False), (1.0, -1.0), (0, 1), (0, 1)
-    ):
-        phi2 = float(wrap_angle(0.5 * (_angle(h) - _angle(a)) + f2 * np.pi))
-        phi1 = float(wrap_angle(_heading1(g, m, a) + f1 * np.pi))
-        r1, r2 = _rot(np.array(phi1)), _rot(np.array(phi2))
-        c1 = -r1 @ (r2.T @ (sign * h))
-        c2 = -r2 @ (r1.T @ (sign * g))
-        out.append((phi1, phi2, c1, c2, root))
+    r = len(roots)
+    # one root at a time: arctan2 of a vector may differ by an ulp from a scalar's
+    half2 = np.array([0.5 * (_angle(h) - _angle(a)) for a in roots])
+    half1 = np.array([_heading1(g, m, a) for a in roots])
+    # candidate axes: (root, sign, f1, f2), flattened in this order
+    phi2 = half2[:, None, None, None] + np.pi * _TURN2
+    phi1 = half1[:, None, None, None] + np.pi * _TURN1
+    shape = (r, 2, 2, 2)
+    phi1 = wrap_angle(np.broadcast_to(phi1, shape)).ravel()
+    phi2 = wrap_angle(np.broadcast_to(phi2, shape)).ravel()
+    sign = np.broadcast_to(_SIGN, shape).ravel()[:, None, None]
+    r1, r2 = _rot(phi1), _rot(phi2)  # (K, 2, 2)
+    # stacked products: the same numbers as one candidate's matrix products
+    c1 = (-r1 @ (np.swapaxes(r2, 1, 2) @ (sign * h[:, None])))[..., 0]
+    c2 = (-r2 @ (np.swapaxes(r1, 1, 2) @ (sign * g[:, None])))[..., 0]
+    root = (1, -1)
+    out = [
+        (float(phi1[i]), float(phi2[i]), c1[i], c2[i], root[i // 8])
+        for i in range(8 * r)
+    ]
     return out, beta
+
+
+#: The candidates' choices on the axes (root, sign, f1, f2): the sign of the
+#: translation (+1, -1), and the half turns (0, 1) of phi1 and of phi2.
+_SIGN: Final = np.array((1.0, -1.0))[None, :, None, None]
+_TURN1: Final = np.array((0.0, 1.0))[None, None, :, None]
+_TURN2: Final = np.array((0.0, 1.0))[None, None, None, :]
 
 
 def _cheirality(cands: list, p: NDArray) -> tuple[NDArray, NDArray]:
@@ -129,24 +149,20 @@ def _cheirality(cands: list, p: NDArray) -> tuple[NDArray, NDArray]:
     """
     phi = np.array([[c[0], c[1], 0.0] for c in cands])  # (K, 3)
     centres = np.array([[c[2], c[3], np.zeros(2)] for c in cands])  # (K, 3, 2)
-    d = np.einsum("kvab,vnb->kvna", _rot(phi), p)  # global ray directions (K, 3, n, 2)
-    nrm = np.stack((-d[..., 1], d[..., 0]), -1)
-    M = np.einsum("kvna,kvnb->knab", nrm, nrm)
-    b = np.einsum("kvna,kvn->kna", nrm, np.einsum("kvna,kva->kvn", nrm, centres))
-    det = M[..., 0, 0] * M[..., 1, 1] - M[..., 0, 1] ** 2
-    trace = M[..., 0, 0] + M[..., 1, 1]
+    cos, sin = np.cos(phi)[..., None], np.sin(phi)[..., None]  # (K, 3, 1)
+    p0, p1 = p[..., 0], p[..., 1]  # (3, n)
+    d = np.stack((cos * p0 - sin * p1, sin * p0 + cos * p1), -1)  # rays (K, 3, n, 2)
+    n0, n1 = -d[..., 1], d[..., 0]  # the rays' normals (K, 3, n)
+    nrm = np.stack((n0, n1), -1)
+    # normal equations of each point, summed over the views: M (2 x 2) and b
+    m00, m11, m01 = (n0 * n0).sum(1), (n1 * n1).sum(1), (n0 * n1).sum(1)  # (K, n)
+    offset = n0 * centres[:, :, None, 0] + n1 * centres[:, :, None, 1]  # (K, 3, n)
+    b0, b1 = (n0 * offset).sum(1), (n1 * offset).sum(1)
+    det = m00 * m11 - m01**2
+    trace = m00 + m11
     ok = det > 1e-10 * trace**2  # rays not all parallel: the point is informative
     safe = np.where(ok, det, 1.0)
-    P = (
-        np.stack(
-            (
-                M[..., 1, 1] * b[..., 0] - M[..., 0, 1] * b[..., 1],
-                M[..., 0, 0] * b[..., 1] - M[..., 0, 1] * b[..., 0],
-            ),
-            -1,
-        )
-        / safe[..., None]
-    )
+    P = np.stack((m11 * b0 - m01 * b1, m00 * b1 - m01 * b0), -1) / safe[..., None]
     rel = P[:, None] - centres[:, :, None]  # (K, 3, n, 2)
     depth = (d * rel).sum(-1)
     front = (depth > 0).all(axis=1) & ok
