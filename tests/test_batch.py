@@ -238,6 +238,21 @@ def test_batched_heading_votes_equal_one_tensor_at_a_time():
     assert votes_batch(broken)[1] is None and votes_batch(broken)[0] is not None
 
 
+def test_the_votes_half_turn_without_fmod_is_numpys_bit_for_bit():
+    # votes_batch wraps grid - candidate differences, all in (-pi, pi), by one
+    # exact subtraction or one addition instead of NumPy's %: the same numbers,
+    # the edges (zeros of either sign, the half turns, near -pi and pi) included.
+    from tt1d_ctrl.control.camera1_heading import _half_turn, _half_turn_near
+
+    rng = np.random.default_rng(3)
+    edges = [0.0, -0.0, math.pi / 2, -math.pi / 2, np.nextafter(math.pi / 2, 0)]
+    edges += [np.nextafter(-math.pi, 0), np.nextafter(math.pi, 0), 1e-300, -1e-300]
+    a = np.concatenate((rng.uniform(-math.pi, math.pi, 10**6), edges))
+    a = a[np.abs(a) < math.pi]
+    assert np.array_equal(_half_turn_near(a), _half_turn(a))
+    assert np.array_equal(np.signbit(_half_turn_near(a)), np.signbit(_half_turn(a)))
+
+
 def test_a_preloaded_heading_vote_is_used_only_for_its_tensor():
     from tt1d_ctrl.control.camera1_heading import GRID_POINTS, Camera1Heading
     from tt1d_ctrl.geometry.tensor import tensor_from_poses

@@ -36,6 +36,20 @@ def _half_turn(a: NDArray[np.float64]) -> NDArray[np.float64]:
     return (a + math.pi / 2) % math.pi - math.pi / 2
 
 
+def _half_turn_near(a: NDArray[np.float64]) -> NDArray[np.float64]:
+    """:func:`_half_turn` of angles in (-pi, pi), the same numbers without fmod.
+
+    NumPy's ``%`` is ``fmod`` (slow: a few tens of ns an element) plus the divisor
+    for a negative remainder; in this range that is one exact subtraction
+    (Sterbenz) or that addition. A new array.
+    """
+    r = a + math.pi / 2  # in (-pi/2, 3 pi/2)
+    r -= math.pi * (r >= math.pi)
+    r += math.pi * (r < 0.0)
+    r -= math.pi / 2
+    return r
+
+
 #: The grid on which the mode is searched, [-pi/2, pi/2) by GRID (rad).
 _GRID = np.arange(-math.pi / 2, math.pi / 2, GRID)
 _GRID.setflags(write=False)
@@ -62,10 +76,15 @@ def votes_batch(N: NDArray[np.float64]) -> list[NDArray[np.float64] | None]:
         width :data:`KERNEL` around each; None where the poses cannot be recovered
         (a degenerate configuration, or a tensor that is not finite).
     """
-    phi, count, why = heading1_candidates_batch(N)
-    d = _half_turn(_GRID[None, :, None] - phi[:, None, :])  # (B, G, 2)
-    e = np.exp(-0.5 * (d / KERNEL) ** 2)
-    votes = e[..., 0] + np.where((count == 2)[:, None], e[..., 1], 0.0)
+    phi, count, why = heading1_candidates_batch(N)  # in [-pi/2, pi/2)
+    d = _half_turn_near(_GRID[None, None, :] - phi[:, :, None])  # (B, 2, G)
+    d /= KERNEL
+    np.square(d, out=d)
+    d *= -0.5
+    np.exp(d, out=d)
+    votes = d[:, 0]
+    two = count == 2
+    votes[two] += d[two, 1]
     return [None if w >= 0 else v for v, w in zip(votes, why, strict=True)]
 
 
