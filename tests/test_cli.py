@@ -247,3 +247,38 @@ def test_estimate_warns_on_implausible_residuals(tmp_path, capsys, rng):
     )
     assert main(["estimate", str(csv)]) == 0
     assert "plausible" not in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    ("path", "law", "columns"),
+    [
+        ("paper_ib.toml", "sliding_mode", ["xi1", "xi2", "xi1_ref", "s1", "det_D"]),
+        ("ib_polar.toml", "polar", ["rho", "alpha_deg", "phi2_deg", "gamma_deg"]),
+        ("paper_pb.toml", None, ["ref_x_m", "error_y_m", "x_hat_m", "sigma_phi_deg"]),
+    ],
+)
+def test_trajectory_csv_names_the_laws_columns(tmp_path, path, law, columns):
+    # trajectory.csv names what each law logs (no generic output1 / s1 for the
+    # polar law's rho and heading), angles in degrees, and the values are the run's.
+    from tt1d_ctrl.sim.outputs import write_trajectory
+    from tt1d_ctrl.sim.scenario_io import load_scenario
+    from tt1d_ctrl.sim.simulation import simulate
+
+    sc = load_scenario(ROOT / "sims" / path).with_overrides(duration=3.0)
+    res = simulate(sc)
+    assert law is None or sc.ib.law == law
+    write_trajectory(res, tmp_path / "t.csv")
+    header = (tmp_path / "t.csv").read_text().splitlines()[0].split(",")
+    assert set(columns) <= set(header)
+    assert not {"output1", "ref1"} & set(header)
+    rows = np.loadtxt(tmp_path / "t.csv", delimiter=",", skiprows=1)
+    col = dict(zip(header, rows.T, strict=True))
+    if law == "polar":
+        np.testing.assert_allclose(col["rho"], res.outputs[:, 0], rtol=1e-8)
+        np.testing.assert_allclose(
+            col["phi2_deg"], np.degrees(res.s[:, 0]), rtol=1e-8, atol=1e-9
+        )
+    elif law == "sliding_mode":
+        np.testing.assert_allclose(col["det_D"], res.det, rtol=1e-8)
+    else:
+        np.testing.assert_allclose(col["error_y_m"], res.s[:, 1], rtol=1e-8, atol=1e-15)

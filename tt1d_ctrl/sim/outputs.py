@@ -36,8 +36,9 @@ def trajectory_table(res: SimulationResult) -> tuple[list[str], np.ndarray]:
     -------
     names : list of str
         Column names, each with its unit where it has one (``t_s``, ``x_m``,
-        ``phi_deg``, ``v_mps``, ``omega_radps``, ...; the PB estimate columns only
-        when the run has an estimate).
+        ``phi_deg``, ``v_mps``, ``omega_radps``, the law's columns named for the
+        law (:func:`_law_columns`), ...; the PB estimate columns only when the run
+        has an estimate).
     rows : ndarray, shape (n, len(names))
         The values, one row per control step.
     """
@@ -49,13 +50,7 @@ def trajectory_table(res: SimulationResult) -> tuple[list[str], np.ndarray]:
         "phi_deg": np.degrees(res.x[:n, 2]),
         "v_mps": res.u[:, 0],
         "omega_radps": res.u[:, 1],
-        "output1": res.outputs[:, 0],
-        "output2": res.outputs[:, 1],
-        "ref1": res.refs[:, 0],
-        "ref2": res.refs[:, 1],
-        "s1": res.s[:, 0],
-        "s2": res.s[:, 1],
-        "det_D": res.det,
+        **_law_columns(res),
         "phase": res.phase.astype(float),
         "determined": res.determined.astype(float),
     }
@@ -70,6 +65,33 @@ def trajectory_table(res: SimulationResult) -> tuple[list[str], np.ndarray]:
         }
     cols |= {f"N{label[1:]}": res.N[:, i] for i, label in enumerate(TENSOR_LABELS)}
     return list(cols), np.column_stack(list(cols.values()))
+
+
+def _law_columns(res: SimulationResult) -> dict[str, np.ndarray]:
+    """What the law logged at each step, named for the run's law.
+
+    The sliding mode: its outputs ``xi``, their references, the surfaces ``s`` and
+    ``det D``; the polar law: ``rho`` (in units of camera 1's distance), the
+    target's bearing ``alpha``, the heading ``phi2`` and the line of sight
+    ``gamma``; PB: the reference of law (13) and its tracking error (the estimate
+    has its own columns).
+    """
+    o, r, s = res.outputs, res.refs, res.s
+    sc = res.scenario
+    if sc.scheme == "pb":
+        return {
+            "ref_x_m": r[:, 0], "ref_y_m": r[:, 1],
+            "error_x_m": s[:, 0], "error_y_m": s[:, 1],
+        }  # fmt: skip
+    if sc.ib.law == "polar":
+        return {
+            "rho": o[:, 0], "alpha_deg": np.degrees(o[:, 1]),
+            "phi2_deg": np.degrees(s[:, 0]), "gamma_deg": np.degrees(s[:, 1]),
+        }  # fmt: skip
+    return {
+        "xi1": o[:, 0], "xi2": o[:, 1], "xi1_ref": r[:, 0], "xi2_ref": r[:, 1],
+        "s1": s[:, 0], "s2": s[:, 1], "det_D": res.det,
+    }  # fmt: skip
 
 
 def write_trajectory(res: SimulationResult, path: Path) -> None:
