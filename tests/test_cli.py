@@ -282,3 +282,29 @@ def test_trajectory_csv_names_the_laws_columns(tmp_path, path, law, columns):
         np.testing.assert_allclose(col["det_D"], res.det, rtol=1e-8)
     else:
         np.testing.assert_allclose(col["error_y_m"], res.s[:, 1], rtol=1e-8, atol=1e-15)
+
+
+def test_video_is_never_overwritten_without_force(tmp_path, capsys):
+    video = tmp_path / "precious.webm"
+    video.write_text("important")
+    args = ["simulate", str(ROOT / "sims" / "ib_polar.toml"), "--camera", "rendered"]
+    args += ["--duration", "0.1", "--video", str(video), "--out", str(tmp_path / "o")]
+    assert main([*args, "--quiet"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--video" in err[0] and "--force" in err[0]
+    assert video.read_text() == "important" and not (tmp_path / "o").exists()
+
+
+def test_force_removes_the_earlier_outputs_and_nothing_else(tmp_path):
+    # A folder of an earlier rendered run (frames/) and a user's own file: with
+    # --force the new ideal run's folder has no stale frames, the user's file stays.
+    out = tmp_path / "run"
+    (out / "frames").mkdir(parents=True)
+    (out / "frames" / "000000.png").write_bytes(b"old")
+    (out / "summary.json").write_text("{}")
+    (out / "notes.txt").write_text("mine")
+    args = ["simulate", str(ROOT / "sims" / "ib_polar.toml"), "--duration", "0.3"]
+    assert main([*args, "--out", str(out), "--quiet"]) == 2  # not empty
+    assert main([*args, "--out", str(out), "--quiet", "--force"]) == 0
+    assert not (out / "frames").exists() and (out / "notes.txt").read_text() == "mine"
+    assert json.loads((out / "summary.json").read_text())["steps"] == 3

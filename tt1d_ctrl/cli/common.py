@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import argparse
+import shutil
 import sys
 import tomllib
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
+from pathlib import Path
 from typing import Any
 
 
@@ -19,6 +21,35 @@ def new_parser(
         description=description,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
+
+
+def prepare_out(out: Path, force: bool, own: Sequence[str]) -> None:
+    """Create the output folder; a non-empty one only with ``force``.
+
+    With ``force``, what the command writes there (``own``: names or glob
+    patterns, files or folders) is removed first, and nothing else, so that no
+    output of an earlier run (a figure, a frames folder) survives beside the new
+    ones.
+
+    Raises
+    ------
+    ValueError
+        If ``out`` is a file, or a non-empty folder without ``force``.
+    """
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"--out {out} exists and is not a folder")
+    if out.is_dir() and any(out.iterdir()):
+        if not force:
+            raise ValueError(
+                f"output folder {out} is not empty; pass --force to overwrite"
+            )
+        for pattern in own:
+            for path in out.glob(pattern):
+                if path.is_dir() and not path.is_symlink():
+                    shutil.rmtree(path)
+                else:
+                    path.unlink()
+    out.mkdir(parents=True, exist_ok=True)
 
 
 def step_progress(

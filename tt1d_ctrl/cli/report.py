@@ -8,7 +8,7 @@ import sys
 import time
 from pathlib import Path
 
-from tt1d_ctrl.cli.common import new_parser, step_progress
+from tt1d_ctrl.cli.common import new_parser, prepare_out, step_progress
 
 #: Default share of the Monte Carlo (as tt1d_ctrl.campaigns.monte_carlo.DEFAULT_SHARE;
 #: not imported from there, to keep 'tt1d --help' free of the package's heavy imports).
@@ -64,7 +64,11 @@ def add_parser(sub: argparse._SubParsersAction, name: str, help_text: str) -> No
         type=Path,
         help="output folder (default: RUN_DIR/report, or runs/<scenario>_report)",
     )
-    p.add_argument("--force", action="store_true", help="overwrite the output folder")
+    p.add_argument(
+        "--force",
+        action="store_true",
+        help="overwrite the output folder (its earlier outputs removed first)",
+    )
     p.add_argument(
         "--publish",
         action="store_true",
@@ -106,22 +110,6 @@ def add_parser(sub: argparse._SubParsersAction, name: str, help_text: str) -> No
     p.set_defaults(run=run)
 
 
-def _prepare_out(out: Path, force: bool) -> None:
-    if out.exists() and not out.is_dir():
-        raise ValueError(f"--out {out} exists and is not a folder")
-    if out.is_dir() and any(out.iterdir()):
-        if not force:
-            raise ValueError(
-                f"output folder {out} is not empty; pass --force to overwrite"
-            )
-        # Remove what an earlier report wrote (never anything else), so that no
-        # stale figure survives.
-        for f in [*out.glob("*.png"), *(out / n for n in _OWN_FILES)]:
-            if f.is_file():
-                f.unlink()
-    out.mkdir(parents=True, exist_ok=True)
-
-
 def _say(args: argparse.Namespace, msg: str) -> None:
     if not args.quiet:
         from tqdm import tqdm
@@ -157,10 +145,10 @@ def _one(args: argparse.Namespace, source: Path, out: Path | None) -> int:
         out = out or source / "report"
         rec = RunRecord.from_folder(source)
         stopped = rec.summary.get("stopped")
-        _prepare_out(out, args.force)
+        prepare_out(out, args.force, ("*.png", *_OWN_FILES))
     elif source.is_file() and source.suffix == ".toml":
         out = out or Path("runs") / f"{source.stem}_report"
-        _prepare_out(out, args.force)
+        prepare_out(out, args.force, ("*.png", *_OWN_FILES))
         rec, stopped = _simulate(args, source, out)
     elif source.exists():
         raise ValueError(f"{source}: expected a run folder or a .toml scenario file")

@@ -12,6 +12,7 @@ from tt1d_ctrl.cli.common import (
     add_settings_argument,
     new_parser,
     parse_settings,
+    prepare_out,
     step_progress,
 )
 
@@ -93,7 +94,14 @@ def add_parser(sub: argparse._SubParsersAction, name: str, help_text: str) -> No
         required=True,
         help="output folder (created; an existing one needs --force)",
     )
-    p.add_argument("--force", action="store_true", help="overwrite the output folder")
+    p.add_argument(
+        "--force",
+        action="store_true",
+        help=(
+            "overwrite the output folder (its earlier outputs removed first) and "
+            "the --video and --bag files"
+        ),
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bar, no summary")
     p.set_defaults(run=run)
 
@@ -122,13 +130,8 @@ def _overrides(args: argparse.Namespace) -> dict:
     return changes
 
 
-def prepare_out(out: Path, force: bool) -> None:
-    """Create ``out``; refuse a non-empty folder unless ``force`` (``ValueError``)."""
-    if out.exists() and not out.is_dir():
-        raise ValueError(f"--out {out} exists and is not a folder")
-    if out.is_dir() and any(out.iterdir()) and not force:
-        raise ValueError(f"output folder {out} is not empty; pass --force to overwrite")
-    out.mkdir(parents=True, exist_ok=True)
+#: What ``tt1d simulate`` writes into its folder (``--force`` removes these first).
+OWN = ("summary.json", "trajectory.csv", "arrays.npz", "scenario.json", "frames")
 
 
 def _warn_outside_design(sc) -> None:
@@ -171,6 +174,8 @@ def run(args: argparse.Namespace) -> int:
         from tt1d_ctrl.sim.rendered_sensor import check_video
 
         check_video(args.video)
+        if args.video.exists() and not args.force:
+            raise ValueError(f"--video {args.video} exists; pass --force to overwrite")
     if args.bag is not None:  # refused before anything runs
         from tt1d_ctrl.bags.messages import typestore
 
@@ -179,7 +184,7 @@ def run(args: argparse.Namespace) -> int:
         if args.bag.exists() and not args.force:
             raise ValueError(f"--bag {args.bag} exists; pass --force to overwrite")
         typestore()
-    prepare_out(args.out, args.force)
+    prepare_out(args.out, args.force, OWN)
     _warn_outside_design(sc)
     writer = None
     if args.save_frames or args.video:

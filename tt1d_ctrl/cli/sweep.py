@@ -98,7 +98,11 @@ def add_parser(sub: argparse._SubParsersAction, name: str, help_text: str) -> No
         default=Path("runs/sweep"),
         help="output folder (default runs/sweep)",
     )
-    p.add_argument("--force", action="store_true", help="overwrite the output folder")
+    p.add_argument(
+        "--force",
+        action="store_true",
+        help="overwrite the output folder (its earlier outputs removed first)",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(run=run)
 
@@ -116,7 +120,7 @@ def run(args: argparse.Namespace) -> int:
         run_campaign,
     )
     from tt1d_ctrl.campaigns.summary import summarize_campaign
-    from tt1d_ctrl.cli.simulate import prepare_out
+    from tt1d_ctrl.cli.common import prepare_out
 
     if args.scheduler is not None:
         from tt1d_ctrl.campaigns.campaign import require_dask
@@ -128,7 +132,7 @@ def run(args: argparse.Namespace) -> int:
     if runs is None:
         runs = grid_size(spec) if spec.mode == "grid" else 100
     planned = plan_runs(sc, spec, runs, args.seed)
-    prepare_out(args.out, args.force)
+    prepare_out(args.out, args.force, ("campaign.json", "*.png"))
     bar = None
     started = time.perf_counter()
     if not args.quiet:
