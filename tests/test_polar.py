@@ -87,12 +87,14 @@ def test_polar_verdicts_pass_and_fail_for_their_reasons(paper_start):
     assert not cond.passed and cond.numbers["margin"] < 0
     assert "condition fails" in cond.detail
     # The camera 0.2 m ahead of the axle, which the law does not model (the proof
-    # assumes ell = 0): the condition holds, V does not fall as designed (measured
-    # V_end / V_start 0.30 > 0.1).
+    # assumes ell = 0): the gains' inequality still holds, but it guarantees
+    # nothing with an offset, so the condition fails for that reason; and V does
+    # not fall as designed (measured V_end / V_start 0.30 > 0.1).
     off = RunRecord.from_result(simulate(paper_start.with_overrides(robot__ell=0.2)))
     (cond, lyap), _, _ = polar_stability(off)
-    assert cond.passed and not lyap.passed
-    assert lyap.numbers["V_end_over_start"] > 0.1
+    assert not cond.passed and cond.numbers["margin"] > 0
+    assert "ell = 0.2 m is not 0" in cond.detail
+    assert not lyap.passed and lyap.numbers["V_end_over_start"] > 0.1
 
 
 @pytest.mark.parametrize("heading_deg", [135.0, 180.0, -150.0])

@@ -357,3 +357,15 @@ def test_overrides_check_poses_and_name_the_fields():
         sc.with_overrides(robot__x00=(0.0, -1.0, 0.0))
     with pytest.raises(ValueError, match=r"no table 'nope' \(tables: robot,"):
         sc.with_overrides(nope__x=1)
+
+
+def test_a_duration_beyond_the_step_limit_is_refused_before_allocating():
+    # 10^9 s at 10 Hz would need arrays of tens of GiB: a one-line ValueError naming
+    # duration_s and the limit, not a MemoryError from NumPy.
+    from tt1d_ctrl.sim.scenario import MAX_STEPS
+
+    sc = load_scenario(SIMS / "ib_polar.toml")
+    with pytest.raises(ValueError, match=r"duration_s = 1e\+09 s is 1e\+10 control"):
+        sc.with_overrides(duration=1e9)
+    longest = sc.with_overrides(duration=MAX_STEPS * sc.period)  # the limit itself
+    assert longest.duration / longest.period == pytest.approx(MAX_STEPS)

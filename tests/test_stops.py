@@ -81,3 +81,20 @@ def test_cli_warns_when_the_target_is_behind_camera_1(tmp_path, capsys):
     args = ["simulate", str(SIMS / "paper_ib.toml"), "--out", str(tmp_path / "ok")]
     assert main([*args, "--quiet"]) == 0
     assert capsys.readouterr().err == ""
+
+
+def test_cli_warns_of_law_8_only_for_the_law_that_has_it(tmp_path, capsys):
+    # The same start under the polar law (no law (8), theory §13): no sign-condition
+    # warning (it converges from there); an offset ell, which the polar law does not
+    # model, is warned of instead.
+    args = ["simulate", str(SIMS / "ib_polar.toml"), "--x0", "0.783", "-1.321", "-66.9"]
+    args += ["--duration", "0.5", "--quiet"]
+    assert main([*args, "--out", str(tmp_path / "a")]) == 0
+    assert capsys.readouterr().err == ""
+    sliding = [*args, "--set", "ib.law=sliding_mode", "--out", str(tmp_path / "b")]
+    assert main(sliding) == 0
+    assert "ty1 cos(phi2)" in capsys.readouterr().err
+    offset = [*args, "--set", "robot.ell_m=0.1", "--out", str(tmp_path / "c")]
+    assert main(offset) == 0
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "polar law assumes the camera on the axle" in err[0]

@@ -66,10 +66,24 @@ def polar_stability(rec: RunRecord) -> tuple[list[Verdict], dict[str, Any], dict
         end = float(V[steps[-1]] / v0) if v0 > 0 else 0.0
     else:
         v0 = growth = end = math.nan
+    ell = rec.scenario.robot.ell  # the proof's camera is on the axle
+    if ell != 0.0:
+        why = (
+            f"the run's camera offset ell = {ell:g} m is not 0: the condition is "
+            "proven for the camera on the axle only, so it guarantees nothing here"
+        )
+    elif margin > 0:
+        why = "the gains guarantee V' <= 0 at this distance"
+    else:
+        why = (
+            "the condition fails: with this |C1| the stand-in L is too far from it "
+            "for k_alpha, so V' <= 0 is no longer guaranteed (the run may still "
+            "converge)"
+        )
     cond = Verdict(
         "ib.polar_condition",
         "Polar law: the stability condition of theory §13 for this run",
-        margin > 0,
+        margin > 0 and ell == 0.0,
         f"k_alpha > (k_v/rho_s)|1/|C1| - 1/L| with the run's true |C1| = {rho1:.3g} m "
         "(sufficient for V' <= 0 with ell = 0 and unsaturated commands)",
         {
@@ -77,11 +91,9 @@ def polar_stability(rec: RunRecord) -> tuple[list[Verdict], dict[str, Any], dict
             "k_alpha": p.polar_k_alpha,
             "condition_bound": bound,
             "margin": margin,
+            "ell_m": ell,
         },
-        "the gains guarantee V' <= 0 at this distance"
-        if margin > 0
-        else "the condition fails: with this |C1| the stand-in L is too far from it "
-        "for k_alpha, so V' <= 0 is no longer guaranteed (the run may still converge)",
+        why,
     )
     ok = bool(steps.size) and growth <= V_GROWTH and end <= V_END
     numbers = {

@@ -145,6 +145,15 @@ def _warn_outside_design(sc) -> None:
         )
     if sc.scheme != "ib":
         return
+    if sc.ib.law == "polar":
+        if sc.robot.ell != 0:
+            print(
+                f"tt1d simulate: warning: robot.ell_m = {sc.robot.ell:g}: the polar "
+                "law assumes the camera on the axle (ell = 0, theory §13); with an "
+                "offset it is not proven to converge, and may end centimetres off",
+                file=sys.stderr,
+            )
+        return  # the sign condition below is law (8)'s
     from tt1d_ctrl.geometry.tensor import sign_condition
 
     value = sign_condition(sc.camera1(), sc.robot.x0)
@@ -190,7 +199,7 @@ def run(args: argparse.Namespace) -> int:
     if args.save_frames or args.video:
         from tt1d_ctrl.sim.rendered_sensor import FrameWriter
 
-        period = 1.0 / sc.ib.rate if sc.scheme == "ib" else sc.pb.Ts
+        period = sc.period
         folder = args.out / "frames" if args.save_frames else None
         writer = FrameWriter(folder, args.video, fps=1.0 / period)
 

@@ -204,8 +204,7 @@ class RunRecord:
     @property
     def period(self) -> float:
         """Control period (s): ``1 / ib.rate`` or ``pb.Ts``."""
-        sc = self.scenario
-        return 1.0 / sc.ib.rate if sc.scheme == "ib" else sc.pb.Ts
+        return self.scenario.period
 
     @property
     def n(self) -> int:

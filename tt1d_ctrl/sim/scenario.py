@@ -66,6 +66,11 @@ class Tolerances:
         check_fields(self, "tolerances.")
 
 
+#: The most control steps a run takes (10^7: 11.6 days at 10 Hz; each step keeps
+#: about 0.8 kB of records).
+MAX_STEPS = 10**7
+
+
 @dataclass(frozen=True, slots=True)
 class Scenario:
     """A whole closed-loop run: ``scheme`` "ib" or "pb", ``duration`` (s), ``seed``."""
@@ -80,6 +85,19 @@ class Scenario:
     ib: IBParams = field(default_factory=IBParams)
     pb: PBParams = field(default_factory=PBParams)
     tolerances: Tolerances = field(default_factory=Tolerances)
+
+    def __post_init__(self) -> None:
+        steps = self.duration / self.period
+        if steps > MAX_STEPS:  # its arrays would not fit in memory: say so first
+            raise ValueError(
+                f"duration_s = {self.duration:g} s is {steps:.3g} control steps of "
+                f"{self.period:g} s; at most {MAX_STEPS:.0e} steps are run"
+            )
+
+    @property
+    def period(self) -> float:
+        """The controller's period (s): ``1 / ib.rate`` (IB) or ``pb.Ts`` (PB)."""
+        return 1.0 / self.ib.rate if self.scheme == "ib" else self.pb.Ts
 
     def camera1(self) -> np.ndarray:
         """True pose of camera 1 (m, m, rad): the start view, or ``scene.camera1_pose``.

@@ -131,7 +131,7 @@ def control_period(sc: Scenario) -> float:
     float
         ``1 / ib.rate`` (IB) or ``pb.Ts`` (PB), in seconds.
     """
-    return 1.0 / sc.ib.rate if sc.scheme == "ib" else sc.pb.Ts
+    return sc.period
 
 
 class Run:
