@@ -292,3 +292,37 @@ def test_a_non_finite_command_stops_the_robot():
     cmd = ctrl.step(0.0, m(np.array(sc.robot.x0)), np.zeros(2))
     assert cmd.stopped and (cmd.v, cmd.omega) == (0.0, 0.0)
     assert "non-finite command" in cmd.status
+
+
+def test_frames_faster_than_the_period_do_not_step_the_law(running):
+    # A 30 Hz camera under the 10 Hz law: the frames between two periods keep the
+    # last command (status BETWEEN, not a fault); the law steps on the period grid.
+    from tt1d_ctrl.runtime.controller import BETWEEN
+
+    ctrl, m, pose, last = running  # its last step at 2.9 s, k = 30
+    for t in (2.9 + 1 / 30, 2.9 + 2 / 30):
+        cmd = ctrl.step(t, m(pose), np.zeros(2))
+        assert cmd.status == BETWEEN and (cmd.v, cmd.omega) == (last.v, last.omega)
+    assert ctrl.k == 30
+    assert ctrl.step(3.0, m(pose), np.zeros(2)).status == "ok" and ctrl.k == 31
+    # an early frame (camera jitter) waits; a late one steps, on the grid's phase
+    assert ctrl.step(3.09, m(pose), np.zeros(2)).status == BETWEEN
+    assert ctrl.step(3.12, m(pose), np.zeros(2)).status == "ok" and ctrl.k == 32
+    assert ctrl.step(3.18, m(pose), np.zeros(2)).status == BETWEEN  # 3.2 is due
+    assert ctrl.step(3.2 - 1e-9, m(pose), np.zeros(2)).status == "ok"
+
+
+def test_a_pb_law_at_half_a_second_steps_twice_a_second_on_10_hz_frames():
+    # The audit's replay: a PB scenario (Ts = 0.5 s) over frames at 10 Hz predicted
+    # and stepped law (13) at every frame, five times too often.
+    sc = load_scenario(SIMS / "paper_pb.toml")
+    m = simulation.Measure(sc, sc.camera1(), np.random.default_rng(0), sc.pb.Ts)
+    ctrl = _controller(sc, (m.sensor.theta1, m.sensor.theta3))
+    pose = np.array(sc.robot.x0)
+    stepped = []
+    for k in range(21):  # 0 to 2 s
+        k_before = ctrl.k
+        cmd = ctrl.step(0.1 * k, m(pose), np.zeros(2))
+        assert not cmd.stopped, cmd.status
+        stepped.append(ctrl.k > k_before)
+    assert np.flatnonzero(stepped).tolist() == [0, 5, 10, 15, 20]

@@ -561,7 +561,7 @@ def _report(result: ReplayResult) -> str:
         ]
     if not lines:
         return ""
-    stops = [s for s in result.status if s != "ok"]
+    stops = [s for s in result.status if not s.startswith("ok")]
     head = [
         f"# tt1d replay ({result.scheme})",
         "",

@@ -75,7 +75,7 @@ def run(args: argparse.Namespace) -> int:
     for warning in result.warnings:
         print(f"tt1d replay: warning: {warning}", file=sys.stderr)
     files = write_replay(result, args.out)  # replaces --out only once all is written
-    stops = sum(s != "ok" for s in result.status)
+    stops = sum(not s.startswith("ok") for s in result.status)
     print(
         f"replayed {len(result.t)} frames ({stops} not ok); wrote "
         f"{', '.join(files)} to {args.out}/"

@@ -23,6 +23,13 @@ Faults are handled, and said, in the command's ``status``:
 * geometry the law cannot go on with (T121 crossing zero for the sliding mode, too
   few tracks): stopped, for good, with the reason.
 
+Frames faster than the control period (a camera at 30 Hz under a law at 10 Hz, or
+a PB law at ``Ts = 0.5 s``) do not step the law: a frame before the next step is
+due (on the grid of periods from the first step, to 0.1 % of a period) keeps the
+last command, with the status :data:`BETWEEN`, so that the laws and the PB filter
+step at their period (a step comes at most one frame late, never early, and the
+grid keeps its phase).
+
 The laws' clock starts at the first step: the time given may be any clock (a ROS
 time since the epoch included).
 """
@@ -52,7 +59,11 @@ from tt1d_ctrl.runtime.steppers import (
     _pb_stepper,
 )
 
-__all__ = ["Command", "RuntimeController", "SafetyParams"]
+__all__ = ["BETWEEN", "Command", "RuntimeController", "SafetyParams"]
+
+#: The status of a frame that came between two control periods (the last command
+#: stands; not a fault).
+BETWEEN = "ok: between control periods"
 
 
 @dataclass(frozen=True, slots=True)
@@ -208,6 +219,7 @@ class RuntimeController:
         self.k = 0  #: steps given to the law so far
         self._t_last: float | None = None  # time of the last step given to the law
         self._t0 = 0.0  # time of the first step: the laws' clock starts there
+        self._due = -math.inf  # when the next step is due (s, the client's clock)
         tracker = estimator.tracker
         self._image_shape = None if tracker is None else tuple(tracker.mask.shape)
         self._last = Command(0.0, 0.0, 0.0, "stopped: no step yet")
@@ -259,6 +271,9 @@ class RuntimeController:
                 last = self._last
                 return Command(t, last.v, last.omega, f"holding: {fault}")
             return self._halt(t, f"{fault}, for {since:.3g} s")
+        if t < self._due - 1e-3 * self.period:  # a frame faster than the law
+            last = self._last
+            return Command(t, last.v, last.omega, BETWEEN)
         if last_t is None:
             self._t0 = t  # the laws' clock starts at the first step
         else:  # periods passed without a step: the motion since still counts
@@ -277,6 +292,8 @@ class RuntimeController:
             return self._halt(t, f"the law gave a non-finite command {u.tolist()}")
         self.k += 1
         self._t_last = t
+        slot = round((t - self._t0) / self.period)  # the period this step filled
+        self._due = self._t0 + (slot + 1) * self.period
         self._last = Command(t, float(u[0]), float(u[1]))
         return self._last
 
