@@ -271,7 +271,7 @@ def test_trajectory_csv_names_the_laws_columns(tmp_path, path, law, columns):
     header = (tmp_path / "t.csv").read_text().splitlines()[0].split(",")
     assert set(columns) <= set(header)
     assert not {"output1", "ref1"} & set(header)
-    rows = np.loadtxt(tmp_path / "t.csv", delimiter=",", skiprows=1)
+    rows = np.loadtxt(tmp_path / "t.csv", delimiter=",", skiprows=1)[:-1]  # steps
     col = dict(zip(header, rows.T, strict=True))
     if law == "polar":
         np.testing.assert_allclose(col["rho"], res.outputs[:, 0], rtol=1e-8)
@@ -308,3 +308,25 @@ def test_force_removes_the_earlier_outputs_and_nothing_else(tmp_path):
     assert main([*args, "--out", str(out), "--quiet", "--force"]) == 0
     assert not (out / "frames").exists() and (out / "notes.txt").read_text() == "mine"
     assert json.loads((out / "summary.json").read_text())["steps"] == 3
+
+
+def test_trajectory_csv_ends_with_the_pose_the_summary_judges(tmp_path):
+    # The last row is the end of the run (t = n periods): the final pose of the
+    # summary, NaN where no step was taken; the PB estimate there too.
+    from tt1d_ctrl.sim.outputs import write_trajectory
+    from tt1d_ctrl.sim.scenario_io import load_scenario
+    from tt1d_ctrl.sim.simulation import simulate
+
+    res = simulate(load_scenario(ROOT / "sims" / "paper_pb.toml").with_overrides(
+        duration=3.0))  # fmt: skip
+    write_trajectory(res, tmp_path / "t.csv")
+    header = (tmp_path / "t.csv").read_text().splitlines()[0].split(",")
+    rows = np.loadtxt(tmp_path / "t.csv", delimiter=",", skiprows=1)
+    assert rows.shape[0] == res.u.shape[0] + 1
+    end = dict(zip(header, rows[-1], strict=True))
+    x, y, phi = res.summary["final_pose_m_m_deg"]
+    assert end["t_s"] == pytest.approx(3.0)
+    assert (end["x_m"], end["y_m"], end["phi_deg"]) == pytest.approx((x, y, phi))
+    assert end["x_hat_m"] == pytest.approx(res.x_hat[-1, 0])
+    assert np.isnan(end["v_mps"]) and np.isnan(end["N111"])
+    assert header.index("determined") < header.index("x_hat_m") < header.index("N111")

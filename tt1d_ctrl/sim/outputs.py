@@ -23,9 +23,13 @@ __all__ = [
 
 
 def trajectory_table(res: SimulationResult) -> tuple[list[str], np.ndarray]:
-    """Column names and rows (one per control step) of ``trajectory.csv``.
+    """Column names and rows (one per control step, and the end) of ``trajectory.csv``.
 
-    Angles are converted to degrees here, at the output boundary (names ``*_deg``).
+    Row ``k`` is step ``k``: its time and the pose there, the command and what the
+    law logged. A last row holds the pose where the run ended (``t = n`` periods,
+    the pose the summary's final errors and envelope read; the PB estimate there),
+    with NaN for what no step made. Angles are converted to degrees here, at the
+    output boundary (names ``*_deg``).
 
     Parameters
     ----------
@@ -39,15 +43,17 @@ def trajectory_table(res: SimulationResult) -> tuple[list[str], np.ndarray]:
         ``phi_deg``, ``v_mps``, ``omega_radps``, the law's columns named for the
         law (:func:`_law_columns`), ...; the PB estimate columns only when the run
         has an estimate).
-    rows : ndarray, shape (n, len(names))
-        The values, one row per control step.
+    rows : ndarray, shape (n + 1, len(names))
+        The values: one row per control step, then the end.
     """
     n = res.u.shape[0]
-    cols: dict[str, np.ndarray] = {
-        "t_s": res.t[:n],
-        "x_m": res.x[:n, 0],
-        "y_m": res.x[:n, 1],
-        "phi_deg": np.degrees(res.x[:n, 2]),
+    poses: dict[str, np.ndarray] = {  # n + 1 rows: the end too
+        "t_s": res.t[: n + 1],
+        "x_m": res.x[: n + 1, 0],
+        "y_m": res.x[: n + 1, 1],
+        "phi_deg": np.degrees(res.x[: n + 1, 2]),
+    }
+    steps: dict[str, np.ndarray] = {  # n rows
         "v_mps": res.u[:, 0],
         "omega_radps": res.u[:, 1],
         **_law_columns(res),
@@ -55,16 +61,23 @@ def trajectory_table(res: SimulationResult) -> tuple[list[str], np.ndarray]:
         "determined": res.determined.astype(float),
     }
     if res.x_hat is not None and res.sigma is not None:
-        cols |= {
-            "x_hat_m": res.x_hat[:n, 0],
-            "y_hat_m": res.x_hat[:n, 1],
-            "phi_hat_deg": np.degrees(res.x_hat[:n, 2]),
-            "sigma_x_m": res.sigma[:n, 0],
-            "sigma_y_m": res.sigma[:n, 1],
-            "sigma_phi_deg": np.degrees(res.sigma[:n, 2]),
+        poses |= {
+            "x_hat_m": res.x_hat[: n + 1, 0],
+            "y_hat_m": res.x_hat[: n + 1, 1],
+            "phi_hat_deg": np.degrees(res.x_hat[: n + 1, 2]),
+            "sigma_x_m": res.sigma[: n + 1, 0],
+            "sigma_y_m": res.sigma[: n + 1, 1],
+            "sigma_phi_deg": np.degrees(res.sigma[: n + 1, 2]),
         }
-    cols |= {f"N{label[1:]}": res.N[:, i] for i, label in enumerate(TENSOR_LABELS)}
-    return list(cols), np.column_stack(list(cols.values()))
+    steps |= {f"N{label[1:]}": res.N[:, i] for i, label in enumerate(TENSOR_LABELS)}
+    end = np.full(len(steps), np.nan)
+    step_rows = np.vstack((np.column_stack(list(steps.values())), end))
+    names = [*poses, *steps]
+    tensor = [k for k in steps if k.startswith("N")]
+    order = [*list(poses)[:4], *(k for k in steps if k not in tensor)]
+    order += [*list(poses)[4:], *tensor]  # the estimate, then the tensor
+    table = np.column_stack((np.column_stack(list(poses.values())), step_rows))
+    return order, table[:, [names.index(k) for k in order]]
 
 
 def _law_columns(res: SimulationResult) -> dict[str, np.ndarray]:
