@@ -6,6 +6,7 @@ import math
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from tt1d_ctrl.cli.main import main
 from tt1d_ctrl.geometry.tensor import tensor_from_poses
@@ -98,3 +99,19 @@ def test_cli_warns_of_law_8_only_for_the_law_that_has_it(tmp_path, capsys):
     assert main(offset) == 0
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "polar law assumes the camera on the axle" in err[0]
+
+
+def test_an_undetermined_stop_names_both_causes_with_the_runs_figures():
+    # At 3 deg of bearing noise the estimate never becomes determined although the
+    # robot leaves camera 1: the stop names the noise beside the degenerate
+    # configurations, with the bootstrap's distance and the last gap; a noise std of
+    # 90 deg or more (bearings uniform on the circle) is refused up front.
+    sc = load_scenario(SIMS / "ib_polar.toml")
+    sc = sc.with_overrides(sensor__noise=math.radians(3))
+    res = simulate(sc)
+    assert res.stopped is not None and "still undetermined after 9.4 s" in res.stopped
+    assert "0.94 m of straight bootstrap" in res.stopped
+    assert "bearing noise hides the geometry" in res.stopped
+    assert "< sensor.min_gap = 2.5" in res.stopped
+    with pytest.raises(ValueError, match=r"noise_deg = 90: expected a value < 90"):
+        sc.with_overrides(sensor__noise=math.radians(90))

@@ -95,7 +95,7 @@ def number(value: Any, where: str, meta: dict[str, Any]) -> float:
             continue
         ok = {"gt": value > bound, "ge": value >= bound, "lt": value < bound}[op]
         if not ok:
-            raise ValueError(f"{where} = {value}: expected a value {text} {bound}")
+            raise ValueError(f"{where} = {value:.12g}: expected a value {text} {bound}")
     return float(value)
 
 

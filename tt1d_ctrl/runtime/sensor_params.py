@@ -32,7 +32,9 @@ class SensorParams:
         default="estimated",
         metadata=key("mode", None, choices=("estimated", "analytic")),
     )
-    noise: float = field(default=0.0, metadata=key("noise_deg", "deg", scale=DEG, ge=0))
+    noise: float = field(
+        default=0.0, metadata=key("noise_deg", "deg", scale=DEG, ge=0, lt=90)
+    )
     outlier_fraction: float = field(
         default=0.0, metadata=key("outlier_fraction", None, ge=0, lt=0.5)
     )

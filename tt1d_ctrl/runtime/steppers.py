@@ -43,7 +43,7 @@ from tt1d_ctrl.control.sliding_mode import IBParams, Phase, SlidingModeControlle
 from tt1d_ctrl.conventions import MEASURED_ELEMENTS
 from tt1d_ctrl.errors import DegenerateGeometryError
 from tt1d_ctrl.runtime.estimator import Estimator
-from tt1d_ctrl.runtime.meter import T121_ZERO
+from tt1d_ctrl.runtime.meter import T121_ZERO, TensorMeasurement
 from tt1d_ctrl.runtime.observation import Bearings, Observation
 
 __all__ = ["ALIGNED", "MEASURED", "StepLog"]
@@ -80,6 +80,24 @@ MEASURED = np.array(MEASURED_ELEMENTS)
 _MEASURED_BLOCK = np.ix_(MEASURED, MEASURED)
 
 
+def _undetermined(
+    first: str, m: TensorMeasurement, t: float, ib: IBParams, min_gap: float
+) -> DegenerateGeometryError:
+    """The stop of an IB run whose tensor was never determined by ``tau``.
+
+    Two causes look alike to the meter, and the message names both with what the
+    controller knows: the bootstrap's straight drive (odometry) and the last
+    estimate's singular-value gap against the determination's ratio.
+    """
+    return DegenerateGeometryError(
+        f"{first}: {ib.bootstrap_v * t:.2g} m of "
+        f"straight bootstrap, and the last estimate's singular-value gap "
+        f"{m.gap:.3g} < sensor.min_gap = {min_gap:g}: either camera 2 never left a "
+        "degenerate configuration (theory §8: camera 2 at camera 1, or camera 1 at "
+        "the target) or the bearing noise hides the geometry (sensor.noise_deg)"
+    )
+
+
 def _ib_stepper(
     ib: IBParams,
     ell: float,
@@ -104,6 +122,7 @@ def _ib_polar_stepper(
     """The polar law's step: straight bootstrap until ``phi1`` is known, then §13."""
     ctrl = PolarController(ib, period)
     heading = Camera1Heading()
+    min_gap = estimate.meter.params.min_gap
     res.events.update(loop_closed_s=None)
     nan2 = np.full(2, np.nan)
 
@@ -120,11 +139,15 @@ def _ib_polar_stepper(
                 ctrl.vote(estimate.bearings)
             if heading.value is None or heading.used < ib.polar_min_tensors:
                 if t >= ib.tau:
-                    raise DegenerateGeometryError(
-                        f"the tensor is still undetermined after {ib.tau:g} s "
-                        "(ib.tau_s): camera 2 never left a degenerate configuration "
-                        "(theory §8: camera 2 at camera 1, or camera 1 at the target)"
+                    first = (
+                        f"only {heading.used} of the {ib.polar_min_tensors} "
+                        "determined tensors the polar law starts from "
+                        f"(ib.polar_min_tensors) after {ib.tau:g} s (ib.tau_s)"
+                        if heading.used
+                        else f"the tensor is still undetermined after {ib.tau:g} s "
+                        "(ib.tau_s)"
                     )
+                    raise _undetermined(first, m, t, ib, min_gap)
                 res.phase[k] = Phase.BOOTSTRAP
                 return np.array([ib.bootstrap_v, 0.0])
             ctrl.start(heading.value)
@@ -159,6 +182,7 @@ def _ib_sliding_stepper(
     """The IB step: bootstrap, optional turn, then laws (7)-(9) with offset ``ell``."""
     ctrl = SlidingModeController(ib, ell)
     heading = Camera1Heading() if ib.phi1_source == "recovered" else None
+    min_gap = estimate.meter.params.min_gap
     res.events.update(loop_closed_s=None)
     remaining: list[float] = []  # the bearing still to turn, once measured
 
@@ -174,12 +198,11 @@ def _ib_sliding_stepper(
         if ctrl.t0 is None:
             if not m.determined:
                 if t >= ib.tau:  # the first step could no longer start
-                    raise DegenerateGeometryError(
-                        f"the tensor is still undetermined at the end of the first "
-                        f"step (tau = {ib.tau:g} s): camera 2 never left a "
-                        "degenerate configuration (theory §8: camera 2 at camera 1, "
-                        "or camera 1 at the target)"
+                    first = (
+                        "the tensor is still undetermined at the end of the first "
+                        f"step (tau = {ib.tau:g} s)"
                     )
+                    raise _undetermined(first, m, t, ib, min_gap)
                 res.phase[k] = Phase.BOOTSTRAP
                 return np.array([ib.bootstrap_v, 0.0])
             if ib.align:
