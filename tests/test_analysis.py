@@ -373,6 +373,10 @@ def test_monte_carlo_verdict_against_independent_runs(ib_draws):
     ranked = [int(k) for k in np.argsort(-excess) if not within[k]]
     assert [o["seed"] for o in n["outside"]] == ranked[: len(n["outside"])]
     assert len(n["outside"]) == min(5, len(ranked))
+    # the text says how many ran outside, and that the list is cut when it is
+    cut = f"({len(n['outside'])} worst listed)"
+    assert f"{len(ranked)} of 20 runs end outside" in v.detail
+    assert (cut in v.detail) is (len(ranked) > 5)
     worst = ranked[0]
     assert n["outside"][0]["envelope_position_cm"] == pytest.approx(e[worst, 0])
     # Measured (the printed law): 9 of 20 keep 2 cm and 1 deg over the last second.
@@ -427,3 +431,17 @@ def test_monte_carlo_randomness_rule():
     assert is_random(quiet.with_overrides(robot__noise_v=0.01))
     # the rendered camera draws patterns, image noise and occlusions from the seed
     assert is_random(quiet.with_overrides(camera__mode="rendered"))
+
+
+def test_the_chattering_text_is_the_runs_laws():
+    # Without the variants' comparison the section says which switching function
+    # the sliding-mode run used (it said the polar law has none, for any IB run).
+    from tt1d_ctrl.report.content import chattering_blocks
+
+    for name, says in (
+        ("paper_ib", "with its switching function `sign`"),
+        ("ib_polar", "the polar law has no switching function"),
+    ):
+        rec = run(name, duration=2.0)
+        a = analyze(rec, compare_variants=False, counterexample=False)
+        assert says in chattering_blocks(a)[0].text

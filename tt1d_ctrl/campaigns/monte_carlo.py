@@ -206,7 +206,8 @@ def monte_carlo_verdict(
             else f"envelope {worst['envelope_position_cm']:.3g} cm, "
             f"{worst['envelope_orientation_deg']:.3g} deg"
         )
-        detail = f"{n - within} of {n} runs end outside; the worst is seed "
+        shown = "" if len(listed) == n - within else f" ({len(listed)} worst listed)"
+        detail = f"{n - within} of {n} runs end outside{shown}; the worst is seed "
         detail += f"{worst['seed']} ({what})"
         detail += f": `{worst['rerun']}`." if "rerun" in worst else "."
     return Verdict(

@@ -244,10 +244,16 @@ def chattering_blocks(a: Analysis) -> list[Block]:
             "bearing noise and without. " + intro + " Bold: the largest value of its "
             "(rate, noise) group."
         )
-    elif a.record.scheme == "ib":
+    elif a.record.scheme == "ib" and a.record.scenario.ib.law == "polar":
         intro = (
             "This run's own figures (the polar law has no switching function; the "
             "sliding-mode law's are compared in its report, reports/paper_ib). " + intro
+        )
+    elif a.record.scheme == "ib":
+        intro = (
+            "This run's own figures, with its switching function "
+            f"`{a.record.scenario.ib.switching}` (the report without --no-variants "
+            "compares all of them). " + intro
         )
     else:
         intro = (
