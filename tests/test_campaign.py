@@ -233,3 +233,18 @@ def test_sweep_sets_scenario_keys_and_reruns_keep_them(tmp_path):
     data = json.loads((out / "campaign.json").read_text())
     assert all("--set ib.law=polar" in r["rerun"] for r in data["results"])
     assert main([*args, "--set", "ib.law=nope", "--out", str(tmp_path / "t")]) == 2
+
+
+def test_set_reaches_the_sweep_table_and_not_the_reruns(tmp_path, capsys):
+    # --set sweep.KEY sets the [sweep] table's range (it was refused as an unknown
+    # scenario key); the rerun commands, which run one scenario, do not carry it.
+    out = tmp_path / "c"
+    args = ["sweep", str(SWEEP), "--runs", "2", "--out", str(out), "--quiet"]
+    assert main([*args, "--set", "sweep.x_m=[1,0]"]) == 2
+    assert "sweep.x_m = [1, 0]: low must not exceed high" in capsys.readouterr().err
+    fixed = ["--set", "sweep.x_m=[0.25,0.25]", "--set", "ib.tau_s=9.0"]
+    assert main([*args, *fixed]) == 0
+    runs = json.loads((out / "campaign.json").read_text())["results"]
+    assert all(r["x0_m_m_deg"][0] == 0.25 for r in runs)
+    assert all("--set ib.tau_s=9.0" in r["rerun"] for r in runs)
+    assert not any("sweep." in r["rerun"] for r in runs)

@@ -112,7 +112,8 @@ def load_sweep(
         docstring).
     settings : dict, optional
         Scenario keys set as the file would (``{"ib.law": "sliding_mode"}``), as
-        ``tt1d sweep --set`` gives them.
+        ``tt1d sweep --set`` gives them; ``sweep.*`` keys set the ``[sweep]``
+        table's (``{"sweep.x_m": [-1.0, 1.0]}``).
 
     Returns
     -------
@@ -127,10 +128,13 @@ def load_sweep(
     ValueError
         If the table is missing, or a key, range, mode or ``grid_points`` is invalid.
     """
+    settings = dict(settings or {})
+    swept = {k[6:]: settings.pop(k) for k in list(settings) if k.startswith("sweep.")}
     sc = load_scenario(path, settings)
     table = tomllib.loads(Path(path).read_text()).get("sweep")
     if not isinstance(table, dict):
         raise ValueError(f"{path}: no [sweep] table (see 'tt1d sweep --help')")
+    table |= swept
     mode = table.get("mode", "random")
     if mode not in ("random", "grid"):
         raise ValueError(f"sweep.mode = {mode!r}: expected 'random' or 'grid'")

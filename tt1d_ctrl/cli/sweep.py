@@ -91,7 +91,11 @@ def add_parser(sub: argparse._SubParsersAction, name: str, help_text: str) -> No
         help="batched: runs in lockstep where the scenario allows (default); "
         "single: one by one",
     )
-    add_settings_argument(p, "--set ib.law=sliding_mode; the rerun commands carry it")
+    add_settings_argument(
+        p,
+        "--set ib.law=sliding_mode (the rerun commands carry it), or a key of the "
+        "[sweep] table: --set sweep.x_m=[-1,1]",
+    )
     p.add_argument(
         "--out",
         type=Path,
@@ -151,7 +155,9 @@ def run(args: argparse.Namespace) -> int:
         bar.close()
     wall = time.perf_counter() - started
     tol = sc.tolerances
-    extra = "".join(f" --set {item}" for item in args.set)  # reruns keep them
+    extra = "".join(  # reruns keep the scenario's (a run has no [sweep] table)
+        f" --set {item}" for item in args.set if not item.strip().startswith("sweep.")
+    )
     summary = summarize_campaign(
         results,
         str(args.scenario),
