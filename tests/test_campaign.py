@@ -248,3 +248,15 @@ def test_set_reaches_the_sweep_table_and_not_the_reruns(tmp_path, capsys):
     assert all(r["x0_m_m_deg"][0] == 0.25 for r in runs)
     assert all("--set ib.tau_s=9.0" in r["rerun"] for r in runs)
     assert not any("sweep." in r["rerun"] for r in runs)
+
+
+def test_a_sweep_range_whose_end_is_no_run_is_refused_before_running(tmp_path, capsys):
+    # A negative noise std at one end: refused at once, naming sweep.noise_deg
+    # (it failed mid-campaign, naming a drawn value of sensor.noise_deg).
+    text = SWEEP.read_text().replace("= [0.0, 0.5]", "= [-0.5, 0.5]")
+    bad = tmp_path / "bad.toml"
+    bad.write_text(text)
+    assert main(["sweep", str(bad), "--runs", "2", "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "sweep.noise_deg = [-0.5, 0.5]: sensor.noise_deg" in err[0]
+    assert not (tmp_path / "o").exists()

@@ -167,6 +167,12 @@ def load_sweep(
         raise ValueError(f"sweep.grid_points = {points!r}: expected an integer >= 1")
     if "fy_over_fx" in ranges:
         _check_asymmetry(sc, ranges["fy_over_fx"], choices)
+    for key, bounds in ranges.items():  # each end makes a run, before any starts
+        for end in bounds:
+            try:
+                _scenario_for(sc, {"seed": sc.seed, key: end})
+            except ValueError as exc:
+                raise ValueError(f"sweep.{key} = {list(bounds)}: {exc}") from None
     return sc, SweepSpec(mode, ranges, points, choices)
 
 
