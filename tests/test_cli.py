@@ -330,3 +330,20 @@ def test_trajectory_csv_ends_with_the_pose_the_summary_judges(tmp_path):
     assert end["x_hat_m"] == pytest.approx(res.x_hat[-1, 0])
     assert np.isnan(end["v_mps"]) and np.isnan(end["N111"])
     assert header.index("determined") < header.index("x_hat_m") < header.index("N111")
+
+
+def test_unreadable_inputs_are_named_in_one_line(tmp_path, capsys):
+    # A scenario file that is not UTF-8 and a run folder with a broken
+    # scenario.json: one line naming the file (was the decoder's message alone).
+    bad = tmp_path / "latin.toml"
+    bad.write_bytes(b"scheme = 'ib'\n# \xff\xfe\n")
+    assert main(["simulate", str(bad), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and f"{bad}: not valid TOML" in err[0]
+    run = tmp_path / "run"
+    args = ["simulate", str(ROOT / "sims" / "ib_polar.toml"), "--duration", "0.2"]
+    assert main([*args, "--out", str(run), "--quiet"]) == 0
+    (run / "scenario.json").write_text("{'not': json}")
+    assert main(["report", str(run), "--out", str(tmp_path / "r")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and f"{run / 'scenario.json'}: not valid JSON" in err[0]

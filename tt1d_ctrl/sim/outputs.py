@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import zipfile
 from pathlib import Path
 from typing import Any
 
@@ -196,7 +197,8 @@ def load_run(
     Raises
     ------
     ValueError
-        If one of ``summary.json``, ``scenario.json``, ``arrays.npz`` is missing.
+        If one of ``summary.json``, ``scenario.json``, ``arrays.npz`` is missing or
+        cannot be read (the message names it).
     """
     folder = Path(folder)
     missing = [
@@ -209,8 +211,16 @@ def load_run(
             f"{folder} is not a run folder of 'tt1d simulate' "
             f"(missing {', '.join(missing)})"
         )
-    summary = json.loads((folder / "summary.json").read_text())
-    scenario = json.loads((folder / "scenario.json").read_text())
-    with np.load(folder / "arrays.npz") as data:
-        arrays = {k: data[k] for k in data.files}
-    return summary, scenario, arrays
+    parsed = []
+    for name in ("summary.json", "scenario.json"):
+        try:
+            parsed.append(json.loads((folder / name).read_text(encoding="utf-8")))
+        except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+            raise ValueError(f"{folder / name}: not valid JSON ({exc})") from None
+    try:
+        with np.load(folder / "arrays.npz") as data:
+            arrays = {k: data[k] for k in data.files}
+    except (OSError, ValueError, zipfile.BadZipFile) as exc:
+        where = folder / "arrays.npz"
+        raise ValueError(f"{where}: not a NumPy archive ({exc})") from None
+    return parsed[0], parsed[1], arrays

@@ -101,8 +101,8 @@ def load_scenario(
     if not p.is_file():
         raise ValueError(f"{p}: no such scenario file")
     try:
-        data = tomllib.loads(p.read_text())
-    except tomllib.TOMLDecodeError as exc:
+        data = tomllib.loads(p.read_text(encoding="utf-8"))
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise ValueError(f"{p}: not valid TOML ({exc})") from None
     data.pop("sweep", None)  # the campaign table, read by tt1d_ctrl.campaigns.campaign
     for key, value in (settings or {}).items():
