@@ -115,3 +115,20 @@ def test_an_undetermined_stop_names_both_causes_with_the_runs_figures():
     assert "< sensor.min_gap = 2.5" in res.stopped
     with pytest.raises(ValueError, match=r"noise_deg = 90: expected a value < 90"):
         sc.with_overrides(sensor__noise=math.radians(90))
+
+
+def test_a_duration_between_periods_is_said_and_durations_read_clean(tmp_path, capsys):
+    # 0.15 s at 10 Hz: the run takes 2 steps (0.2 s), and says so in one line; the
+    # summary's duration is the sum of the periods without its round-off
+    # (14 s read 13.999999999999966).
+    import json
+
+    args = ["simulate", str(SIMS / "ib_polar.toml"), "--quiet"]
+    assert main([*args, "--duration", "0.15", "--out", str(tmp_path / "a")]) == 0
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "the run takes 2 steps (0.2 s)" in err[0]
+    summary = json.loads((tmp_path / "a" / "summary.json").read_text())
+    assert summary["duration_s"] == 0.2
+    assert main([*args, "--duration", "14", "--out", str(tmp_path / "b")]) == 0
+    assert capsys.readouterr().err == ""
+    assert json.loads((tmp_path / "b" / "summary.json").read_text())["duration_s"] == 14

@@ -135,7 +135,20 @@ OWN = ("summary.json", "trajectory.csv", "arrays.npz", "scenario.json", "frames"
 
 
 def _warn_outside_design(sc) -> None:
-    """One line on stderr when a start or a robot is outside the schemes' design."""
+    """One line on stderr when a start or a robot is outside the schemes' design.
+
+    Also when the duration is not a whole number of control periods (the run takes
+    the next whole number).
+    """
+    steps = sc.duration / sc.period
+    if abs(steps - round(steps)) > 1e-9 * max(1.0, steps):
+        n = sc.steps
+        print(
+            f"tt1d simulate: warning: duration_s = {sc.duration:g} s is not a whole "
+            f"number of control periods of {sc.period:g} s: the run takes {n} steps "
+            f"({n * sc.period:g} s)",
+            file=sys.stderr,
+        )
     if sc.robot.ell < 0:
         print(
             f"tt1d simulate: warning: robot.ell_m = {sc.robot.ell:g} < 0 puts the "

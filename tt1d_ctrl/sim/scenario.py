@@ -99,6 +99,11 @@ class Scenario:
         """The controller's period (s): ``1 / ib.rate`` (IB) or ``pb.Ts`` (PB)."""
         return 1.0 / self.ib.rate if self.scheme == "ib" else self.pb.Ts
 
+    @property
+    def steps(self) -> int:
+        """The control steps the run takes: the duration's periods, rounded up."""
+        return max(1, math.ceil(self.duration / self.period - 1e-9))
+
     def camera1(self) -> np.ndarray:
         """True pose of camera 1 (m, m, rad): the start view, or ``scene.camera1_pose``.
 

@@ -173,7 +173,7 @@ class Run:
         fused: bool = True,
     ) -> None:
         self.period = period = control_period(sc)
-        self.n = n = max(1, math.ceil(sc.duration / period - 1e-9))
+        self.n = n = sc.steps
         rng = np.random.default_rng(sc.seed)
         self.robot = Robot(sc.robot, rng)
         self.measure = Measure(sc, sc.camera1(), rng, period, frames)
@@ -404,7 +404,7 @@ def summarize(res: SimulationResult, period: float) -> dict:
     pos_err, ang_err = pose_error(final)
     tol = sc.tolerances
     env_pos, env_ang = envelope(res.t, res.x, tol.window)
-    dur = float(res.t[-1])
+    dur = float(f"{res.t[-1]:.12g}")  # the sum of the periods, without its round-off
     out = {
         "scheme": sc.scheme,
         "x0_m_m_deg": [sc.robot.x0[0], sc.robot.x0[1], math.degrees(sc.robot.x0[2])],
