@@ -347,3 +347,26 @@ def test_unreadable_inputs_are_named_in_one_line(tmp_path, capsys):
     assert main(["report", str(run), "--out", str(tmp_path / "r")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and f"{run / 'scenario.json'}: not valid JSON" in err[0]
+
+
+@pytest.mark.parametrize(
+    ("views", "says"),
+    [
+        (((0.0, 0.0, 0.3), C2, ORIGIN), "camera 1 at the target position"),
+        ((C1, C1, ORIGIN), "camera 2 at camera 1"),
+        ((C1, C1, C1), "too few distinct points, or on a line"),
+    ],
+)
+def test_estimate_warns_of_an_undetermined_tensor(tmp_path, rng, capsys, views, says):
+    # The JSON reports the degeneracy; stderr says it in one line (exit 0: the
+    # estimate is printed, and what every member shares is still meaningful).
+    P = rng.uniform(-6, 6, (12, 2))
+    th = np.column_stack([bearings(np.array(c, float), P) for c in views])
+    csv = tmp_path / "t.csv"
+    csv.write_text("theta1,theta2,theta3\n" + "\n".join(
+        ",".join(repr(float(x)) for x in row) for row in th) + "\n")  # fmt: skip
+    assert main(["estimate", str(csv)]) == 0
+    out = capsys.readouterr()
+    assert json.loads(out.out)["null_space_dim"] > 1
+    err = out.err.strip().splitlines()
+    assert len(err) == 1 and "the tensor is not determined" in err[0] and says in err[0]

@@ -410,6 +410,21 @@ def test_camera2_at_target_position_is_detected(rng, calibrated):
     )
 
 
+@pytest.mark.parametrize("calibrated", [True, False])
+def test_camera1_at_target_position_is_detected(rng, calibrated):
+    # Camera 1 at the target (any heading): every null-space member has h = 0, the
+    # forms of pose recovery that fix phi2 and C2 (theory §9); it was "unknown".
+    from tt1d_ctrl.geometry._linear_fit import _H_FORMS
+    from tt1d_ctrl.geometry._pose_algebra import _roots_batch
+
+    P = rng.uniform(-6, 6, (20, 2))
+    th = [bearings(c, P) for c in ((0.0, 0.0, 0.3), (-0.4, -1.2, 0.2), ORIGIN)]
+    est = estimate_tensor(*th, calibrated=calibrated)
+    assert est.null_space_dim == 2 and est.degeneracy == "camera1_at_target"
+    T = rng.standard_normal((5, 8))  # the forms are recovery's h
+    np.testing.assert_allclose(T @ _H_FORMS.T, _roots_batch(T)[1], atol=1e-15)
+
+
 def test_near_degenerate_noisy_data_is_not_flagged(rng):
     for c2 in ((0.01, 0.0, 0.4), (1e-6, 0.0, 0.4)):
         c1, _, th = scene(rng, 20)

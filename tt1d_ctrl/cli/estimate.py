@@ -103,6 +103,15 @@ def read_triplets(path: Path, *, deg: bool) -> tuple[list[float], ...]:
 IMPLAUSIBLE_RESIDUAL = math.radians(3.0)
 
 
+#: What each degenerate family means (theory §8), for the warning.
+_DEGENERACY = {
+    "camera2_at_camera1": "camera 2 at camera 1",
+    "camera2_at_target": "camera 2 at the target position",
+    "camera1_at_target": "camera 1 at the target position",
+    "unknown": "the triplets do not fix it: too few distinct points, or on a line",
+}
+
+
 def _warn_implausible(est) -> None:
     """One line on stderr when the fit's residuals are beyond any plausible noise."""
     import numpy as np
@@ -152,6 +161,14 @@ def run(args: argparse.Namespace) -> int:
     text = json.dumps(est.to_dict(), indent=2)
     print(text)
     _warn_implausible(est)
+    if est.null_space_dim > 1:
+        why = _DEGENERACY.get(str(est.degeneracy), "the triplets do not fix it")
+        print(
+            f"tt1d estimate: warning: the tensor is not determined: its solution "
+            f"space has dimension {est.null_space_dim} ({why}); 'normalized' is one "
+            "member of it",
+            file=sys.stderr,
+        )
     if args.out is not None:
         args.out.write_text(text + "\n")
     return 0

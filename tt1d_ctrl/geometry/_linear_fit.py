@@ -39,6 +39,11 @@ _ANTISYM: Final = np.array(
 # Linear forms xi1 = T112 + T121 and xi2 = T212 + T221; they vanish on every
 # null-space member when camera 2 is at the target position (theory §3, §8).
 _XI_FORMS: Final = np.array([[0, 1, 1, 0, 0, 0, 0, 0], [0, 0, 0, 0, 0, 1, 1, 0]], float)
+# Linear forms h of pose recovery (theory §9; its h = R2 t1 up to scale): they vanish
+# on every null-space member when camera 1 is at the target position.
+_H_FORMS: Final = 0.5 * np.array(
+    [[-1, 0, 0, -1, 0, 1, -1, 0], [0, -1, 1, 0, -1, 0, 0, -1]], float
+)
 
 
 @cache
@@ -137,6 +142,8 @@ def _fit_system(
             degeneracy = "camera2_at_camera1"
         elif np.linalg.norm(_XI_FORMS @ Q) <= tol:
             degeneracy = "camera2_at_target"
+        elif np.linalg.norm(_H_FORMS @ Q) <= tol:
+            degeneracy = "camera1_at_target"
         else:
             degeneracy = "unknown"
     return _Fit(_fix_sign(T.copy()), s, dim, degeneracy, vt, cov, n)

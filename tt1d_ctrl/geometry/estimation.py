@@ -84,8 +84,9 @@ class TensorEstimate:
     null_space_dim : int
         Numerical dimension of the solution space, at least 1 (module docstring).
     degeneracy : str or None
-        ``None``; ``"camera2_at_camera1"``; ``"camera2_at_target"``; or ``"unknown"``
-        for another solution space of dimension > 1.
+        ``None``; ``"camera2_at_camera1"``; ``"camera2_at_target"``;
+        ``"camera1_at_target"``; or ``"unknown"`` for another solution space of
+        dimension > 1 (e.g. identical or collinear bearings).
     iterations : int
         RANSAC hypotheses evaluated, 0 without RANSAC.
     covariance : ndarray, shape (8, 8), or None
@@ -106,6 +107,9 @@ class TensorEstimate:
     @property
     def normalized(self) -> NDArray[np.float64]:
         """Normalised tensor ``N = T / T121``, shape (8,) (theory §2).
+
+        Of an undetermined estimate (``null_space_dim > 1``), one member of the
+        solution space: only what every member shares is meaningful (theory §8).
 
         Raises
         ------
