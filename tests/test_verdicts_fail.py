@@ -62,6 +62,17 @@ def test_regulation_fails_for_a_run_stopped_short(ib):
     assert not v.passed and v.numbers["envelope_position_cm"] > 2.0
 
 
+def test_regulation_is_not_established_by_a_run_shorter_than_its_window():
+    # From the target itself, 0.2 s: the bootstrap drives off at 0.1 m/s, 2 cm
+    # away at the end, within the 3 cm tolerance; but 0.2 s is no last second. It
+    # passed, and the summary said converged.
+    rec = record("paper_ib", duration=0.2, robot__x0=(0.0, 0.0, 0.0))
+    v = regulation_verdict(rec)
+    assert v.numbers["envelope_position_cm"] < 3.0 and not v.passed
+    assert "shorter than the 1 s window" in v.detail
+    assert rec.summary["converged"] is False
+
+
 def test_regulation_fails_for_a_limit_cycle_whatever_its_last_sample():
     # The printed law, seed 0: its last sample is 1.01 cm from the target, but over
     # the last second its limit cycle reaches 2.62 cm.

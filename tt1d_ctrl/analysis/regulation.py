@@ -36,11 +36,19 @@ def regulation_verdict(rec: RunRecord) -> Verdict:
     final_pos, final_ang = pose_error(xs[-1])
     x = xs[-1]
     stopped = rec.summary.get("stopped")
+    whole = float(t[-1] - t[0]) >= tol.window - 1e-9  # a window to judge
+    if stopped:
+        why = f"The run stopped early: {stopped}."
+    elif not whole:
+        why = f"The run is shorter than the {tol.window:g} s window it is judged over."
+    else:
+        why = ""
     return Verdict(
         "run.regulation",
         "Pose regulation: the pose settles at the target",
-        stopped is None and pos <= tol.position and ang <= tol.orientation,
-        f"the run was not stopped, and over its last {tol.window:g} s its worst "
+        stopped is None and whole and pos <= tol.position and ang <= tol.orientation,
+        f"the run was not stopped, lasted its window, and over its last "
+        f"{tol.window:g} s its worst "
         f"|position| ≤ {100 * tol.position:g} cm and worst |φ| ≤ "
         f"{math.degrees(tol.orientation):g} deg (scenario tolerances, true pose)",
         {
@@ -53,5 +61,5 @@ def regulation_verdict(rec: RunRecord) -> Verdict:
             "duration_s": float(t[-1]),
             "stopped": stopped,
         },
-        f"The run stopped early: {stopped}." if stopped else "",
+        why,
     )

@@ -250,6 +250,8 @@ def run(args: argparse.Namespace) -> int:
     if not args.quiet:
         s = res.summary
         verdict = "converged" if s["converged"] else "did NOT converge"
+        if s["duration_s"] < s["envelope_window_s"]:
+            verdict = "is not judged (shorter than its envelope window)"
         print(
             f"{sc.scheme.upper()} {verdict}: worst error over the last "
             f"{s['envelope_window_s']:g} s {100 * s['envelope_position_m']:.2f} cm, "

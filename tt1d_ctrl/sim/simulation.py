@@ -418,8 +418,9 @@ def summarize(res: SimulationResult, period: float) -> dict:
         "envelope_position_m": env_pos,
         "envelope_orientation_deg": math.degrees(env_ang),
         "envelope_window_s": tol.window,
-        "converged": bool(
+        "converged": bool(  # judged over a whole window: a shorter run is not
             res.stopped is None
+            and dur >= tol.window - 1e-9
             and env_pos <= tol.position
             and env_ang <= tol.orientation
         ),
