@@ -323,3 +323,25 @@ def test_a_ros1_bag_replays_the_same(rendered, tmp_path):
     sent, _ = _sent(out)
     np.testing.assert_allclose(sent, np.load(base / "run" / "arrays.npz")["u"],
                                atol=1e-9)  # fmt: skip
+
+
+def test_options_a_bearings_bag_cannot_use_are_said(tmp_path, capsys):
+    # --camera, --target and --image-topic on a bag of bearings, and an IB scenario
+    # over a PB bag: each said in one warning line (they were silently ignored).
+    from tt1d_ctrl.bags.replay import replay_bag
+
+    bag = _recorded_run(tmp_path, "paper_pb.toml", "2")
+    res = replay_bag(
+        bag,
+        camera=tmp_path / "none.yml",
+        target=tmp_path / "none.png",
+        image_topic="/nope",
+    )
+    assert res.warnings == [
+        "--camera, --target, --image-topic ignored: the bag holds the ideal "
+        "sensor's bearings (/tt1d/bearings), not images"
+    ]
+    res = replay_bag(bag, scenario=SIMS / "ib_polar.toml")
+    assert res.warnings == [
+        "--scenario is IB but the bag was recorded with the PB scheme"
+    ]

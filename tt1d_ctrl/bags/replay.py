@@ -192,13 +192,17 @@ def _side_channels(reader, odom_topic: str) -> _Side:
     return side
 
 
+#: The camera topic replay reads unless told otherwise.
+_IMAGE_TOPIC = "/camera/image_raw"
+
+
 def replay_bag(
     path: Path,
     *,
     scenario: Path | None = None,
     camera: Path | None = None,
     target: Path | None = None,
-    image_topic: str = "/camera/image_raw",
+    image_topic: str = _IMAGE_TOPIC,
     odom_topic: str = "/odom",
 ) -> ReplayResult:
     """Run the runtime controller over the images of a bag.
@@ -233,7 +237,22 @@ def replay_bag(
         topics = {c.topic for c in reader.connections}
         kinds = {c.topic: c.msgtype for c in reader.connections}
         if image_topic not in topics and "/tt1d/bearings" in topics:
-            return _replay_bearings(reader, path, scenario, odom_topic)
+            out = _replay_bearings(reader, path, scenario, odom_topic)
+            ignored = [
+                option
+                for option, given in (
+                    ("--camera", camera is not None),
+                    ("--target", target is not None),
+                    ("--image-topic", image_topic != _IMAGE_TOPIC),
+                )
+                if given
+            ]
+            if ignored:
+                out.warnings.append(
+                    f"{', '.join(ignored)} ignored: the bag holds the ideal sensor's "
+                    "bearings (/tt1d/bearings), not images"
+                )
+            return out
         for name, topic in (
             ("--image-topic", image_topic),
             ("--odom-topic", odom_topic),
@@ -333,12 +352,7 @@ def replay_bag(
             _step(out, ctrl, side, t, Image(img))
         out.final_true_pose = side.last("truth")
         if scenario is not None and "/tt1d/scenario" in first:
-            recorded = json.loads(first["/tt1d/scenario"][1].data)
-            if recorded.get("scheme") != sc.scheme:
-                out.warnings.append(
-                    f"--scenario is {sc.scheme.upper()} but the bag was recorded "
-                    f"with the {str(recorded.get('scheme')).upper()} scheme"
-                )
+            out.warnings += _scheme_mismatch(sc, first["/tt1d/scenario"][1].data)
         if ctrl is None:
             raise ValueError(f"{path}: no message on {image_topic}")
         return out
@@ -365,6 +379,17 @@ def _step(out: ReplayResult, ctrl: RuntimeController, side: _Side, t: float,
         out.covariance.append(np.array(cov))
     out.true_pose.append(side.at("truth", t, np.full(3, np.nan)))
     out.recorded_cmd.append(tuple(side.at("cmd", t, np.full(2, np.nan))))
+
+
+def _scheme_mismatch(sc: Scenario, recorded: str) -> list[str]:
+    """The warning when ``--scenario``'s scheme is not the one the bag recorded."""
+    scheme = str(json.loads(recorded).get("scheme"))
+    if scheme == sc.scheme:
+        return []
+    return [
+        f"--scenario is {sc.scheme.upper()} but the bag was recorded with the "
+        f"{scheme.upper()} scheme"
+    ]
 
 
 def _replay_bearings(reader, path: Path, scenario: Path | None, odom_topic: str):
@@ -413,6 +438,8 @@ def _replay_bearings(reader, path: Path, scenario: Path | None, odom_topic: str)
     out.final_true_pose = side.last("truth")
     if not out.t:
         raise ValueError(f"{path}: no message on /tt1d/bearings")
+    if scenario is not None and "/tt1d/scenario" in first:
+        out.warnings += _scheme_mismatch(sc, first["/tt1d/scenario"].data)
     return out
 
 
