@@ -260,3 +260,22 @@ def test_a_sweep_range_whose_end_is_no_run_is_refused_before_running(tmp_path, c
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "sweep.noise_deg = [-0.5, 0.5]: sensor.noise_deg" in err[0]
     assert not (tmp_path / "o").exists()
+
+
+def test_rerun_angles_are_the_runs_radians_exactly():
+    # A row's degrees (start heading, noise) go back through the CLI's
+    # math.radians to the very radians the run used: reruns start bit for bit
+    # where the campaign's run did (about 5 % of the plain round trips miss an ulp).
+    from tt1d_ctrl.campaigns.campaign import _result_row
+    from tt1d_ctrl.conventions import degrees_exact
+
+    rng = np.random.default_rng(5)
+    for d in rng.uniform(-180.0, 180.0, 20000):
+        r = math.radians(float(d))
+        assert math.radians(degrees_exact(r)) == r
+    sc, spec = load_sweep(SWEEP)
+    for run in plan_runs(sc, spec, 40, 0):
+        one = _scenario_for(sc, run)
+        row = _result_row(sc, one, run, ValueError("not run"))
+        assert math.radians(row["x0_m_m_deg"][2]) == one.robot.x0[2]
+        assert math.radians(row["noise_deg"]) == one.sensor.noise

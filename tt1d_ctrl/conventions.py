@@ -52,6 +52,7 @@ __all__ = [
     "bearing_to_point",
     "bearings",
     "camera_coordinates",
+    "degrees_exact",
     "point_to_bearing",
     "rotation",
     "trifocal_rows",
@@ -106,6 +107,35 @@ def wrap_angle(angle: ArrayLike) -> NDArray[np.float64]:
     a = np.asarray(angle, dtype=float)
     wrapped = np.pi - np.mod(np.pi - a, 2.0 * np.pi)
     return wrapped
+
+
+def degrees_exact(angle: float) -> float:
+    """Degrees that :func:`math.radians` turns back into ``angle`` (rad) exactly.
+
+    ``math.degrees`` then ``math.radians`` misses about 5 % of angles by an ulp;
+    for the figures a user types back (a rerun command's ``--x0``), the nearest
+    float to ``math.degrees(angle)`` that round-trips is returned (within a few
+    ulps; an angle that came from degrees always has one), or
+    ``math.degrees(angle)`` when none does.
+
+    Parameters
+    ----------
+    angle : float
+        An angle (rad).
+
+    Returns
+    -------
+    float
+        The angle in degrees.
+    """
+    d = math.degrees(angle)
+    below = above = d
+    for _ in range(8):  # outwards from math.degrees, nearest first
+        for cand in (below, above):
+            if math.radians(cand) == angle:
+                return cand
+        below, above = math.nextafter(below, -math.inf), math.nextafter(above, math.inf)
+    return d
 
 
 def rotation(phi: float) -> NDArray[np.float64]:

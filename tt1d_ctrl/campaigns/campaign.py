@@ -45,6 +45,7 @@ from typing import Any
 
 import numpy as np
 
+from tt1d_ctrl.conventions import degrees_exact
 from tt1d_ctrl.params import number
 from tt1d_ctrl.sim.result import SimulationResult
 from tt1d_ctrl.sim.scenario import Scenario
@@ -332,8 +333,14 @@ def _result_row(
     """The campaign's row of one run: its plan, start and figures, or its error."""
     run = {
         **run,
-        "x0_m_m_deg": [one.robot.x0[0], one.robot.x0[1], math.degrees(one.robot.x0[2])],
-        "noise_deg": math.degrees(one.sensor.noise),
+        # in degrees that the rerun command's --x0 and --noise-deg turn back
+        # into the very radians of the run
+        "x0_m_m_deg": [
+            one.robot.x0[0],
+            one.robot.x0[1],
+            degrees_exact(one.robot.x0[2]),
+        ],
+        "noise_deg": degrees_exact(one.sensor.noise),
     }
     if any(one.camera.center_error):
         run["center_error"] = list(one.camera.center_error)
