@@ -103,16 +103,16 @@ def test_a_missing_frame_holds_then_stops(running):
 
 def test_unusable_frames_are_held_and_named(running):
     ctrl, m, pose, last = running
-    # the last good step was at 2.9 s; hold_s = 0.25 s
-    bad = ctrl.step(2.95, Image(np.zeros((4, 4))), np.zeros(2))  # float, not uint8
+    # the last good step was at 2.9 s, the next is due at 3.0; hold_s = 0.25 s
+    bad = ctrl.step(3.0, Image(np.zeros((4, 4))), np.zeros(2))  # float, not uint8
     assert bad.status.startswith("holding: undecodable image")
-    bad = ctrl.step(3.0, Bearings(np.full(60, np.nan)), np.zeros(2))
+    bad = ctrl.step(3.1, Bearings(np.full(60, np.nan)), np.zeros(2))
     assert bad.status == "holding: bearings not finite, or not 1-D"
     short = Triplets(np.zeros(5), np.zeros(4), np.zeros(5))
-    bad = ctrl.step(3.05, short, np.zeros(2))
+    bad = ctrl.step(3.15, short, np.zeros(2))  # still due (since 3.0)
     assert bad.status.startswith("holding: bearings of unequal")
     assert (bad.v, bad.omega) == (last.v, last.omega)
-    ok = ctrl.step(3.1, m(pose), np.zeros(2))
+    ok = ctrl.step(3.2, m(pose), np.zeros(2))
     assert ok.status == "ok"
 
 
@@ -277,8 +277,8 @@ def test_holds_scale_with_the_period_and_odometry_is_checked():
     ctrl = _controller(sc, (m.sensor.theta1, m.sensor.theta3))
     pose = np.array(sc.robot.x0)
     assert ctrl.step(0.0, m(pose), np.zeros(2)).status == "ok"
-    same = ctrl.step(0.0, m(pose), np.zeros(2))
-    assert same.status == "holding: a second frame at the same time"
+    same = ctrl.step(0.0, m(pose), np.zeros(2))  # a repeated frame: no step due
+    assert same.status == "ok: between control periods"
     bad = ctrl.step(0.1, m(pose), np.array([np.nan, 0.0]))
     assert bad.status.startswith("holding: odometry") and not bad.stopped
 
@@ -305,11 +305,28 @@ def test_frames_faster_than_the_period_do_not_step_the_law(running):
         assert cmd.status == BETWEEN and (cmd.v, cmd.omega) == (last.v, last.omega)
     assert ctrl.k == 30
     assert ctrl.step(3.0, m(pose), np.zeros(2)).status == "ok" and ctrl.k == 31
-    # an early frame (camera jitter) waits; a late one steps, on the grid's phase
-    assert ctrl.step(3.09, m(pose), np.zeros(2)).status == BETWEEN
-    assert ctrl.step(3.12, m(pose), np.zeros(2)).status == "ok" and ctrl.k == 32
-    assert ctrl.step(3.18, m(pose), np.zeros(2)).status == BETWEEN  # 3.2 is due
-    assert ctrl.step(3.2 - 1e-9, m(pose), np.zeros(2)).status == "ok"
+    # the frame nearest the due time steps (3.09 is nearer 3.1 than 3.09 + 1/30)
+    assert ctrl.step(3.05, m(pose), np.zeros(2)).status == BETWEEN
+    assert ctrl.step(3.09, m(pose), np.zeros(2)).status == "ok" and ctrl.k == 32
+    assert ctrl.step(3.12, m(pose), np.zeros(2)).status == BETWEEN  # 3.2 is due
+    # a missing frame between two periods is no fault (no step was due)
+    assert ctrl.step(3.15, None, np.zeros(2)).status == BETWEEN
+
+
+@pytest.mark.parametrize("epoch", [0.0, 1.7e9])
+def test_a_camera_at_the_laws_rate_steps_at_every_frame_whatever_its_jitter(epoch):
+    # A 10 Hz camera under the 10 Hz law, timestamps jittered by 2 ms, on a clock
+    # since 1970 or from 0: every frame steps the law (a strict due time kept 30 %
+    # of them as between periods; the review's finding).
+    sc = load_scenario(SIMS / "ib_polar.toml")
+    m = simulation.Measure(sc, sc.camera1(), np.random.default_rng(0), 0.1)
+    ctrl = _controller(sc, (m.sensor.theta1, m.sensor.theta3))
+    pose = np.array(sc.robot.x0)
+    jitter = np.random.default_rng(1).normal(0.0, 0.002, 90)
+    for k in range(90):  # the robot stands still: within the bootstrap's 9.4 s
+        cmd = ctrl.step(epoch + 0.1 * k + jitter[k], m(pose), np.zeros(2))
+        assert cmd.status == "ok", (k, cmd.status)
+    assert ctrl.k == 90
 
 
 def test_a_pb_law_at_half_a_second_steps_twice_a_second_on_10_hz_frames():

@@ -31,7 +31,7 @@ from numpy.typing import NDArray
 
 from tt1d_ctrl.bags.messages import phi_of_yaw, typestore
 from tt1d_ctrl.conventions import wrap_angle
-from tt1d_ctrl.runtime.controller import RuntimeController
+from tt1d_ctrl.runtime.controller import RuntimeController, is_ok
 from tt1d_ctrl.runtime.estimator import Estimator
 from tt1d_ctrl.runtime.observation import Bearings, Image, Triplets
 from tt1d_ctrl.sim.scenario import Scenario
@@ -588,7 +588,7 @@ def _report(result: ReplayResult) -> str:
         ]
     if not lines:
         return ""
-    stops = [s for s in result.status if not s.startswith("ok")]
+    stops = [s for s in result.status if not is_ok(s)]
     head = [
         f"# tt1d replay ({result.scheme})",
         "",

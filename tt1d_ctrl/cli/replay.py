@@ -63,6 +63,7 @@ def run(args: argparse.Namespace) -> int:
         if not args.out.is_dir():
             raise ValueError(f"--out {args.out} exists and is not a folder")
     from tt1d_ctrl.bags.replay import replay_bag, write_replay
+    from tt1d_ctrl.runtime.controller import is_ok
 
     result = replay_bag(
         args.bag,
@@ -75,7 +76,7 @@ def run(args: argparse.Namespace) -> int:
     for warning in result.warnings:
         print(f"tt1d replay: warning: {warning}", file=sys.stderr)
     files = write_replay(result, args.out)  # replaces --out only once all is written
-    stops = sum(not s.startswith("ok") for s in result.status)
+    stops = sum(not is_ok(s) for s in result.status)
     print(
         f"replayed {len(result.t)} frames ({stops} not ok); wrote "
         f"{', '.join(files)} to {args.out}/"

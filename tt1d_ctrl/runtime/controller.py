@@ -12,7 +12,7 @@ its clients (:func:`tt1d_ctrl.sim.simulation.simulate`).
 Faults are handled, and said, in the command's ``status``:
 
 * a missing frame (``None``), one it cannot use (wrong type, shape, size or values),
-  a second frame at the same time, or odometry that is not two finite numbers: the
+  or odometry that is not two finite numbers, when a step is due: the
   last command is held for up to ``hold_s`` (2.5 periods), then the robot is stopped
   for good (before the first frame it waits, standing still); the periods without a
   step still count: the PB filter predicts over them with the odometry, the polar
@@ -24,11 +24,12 @@ Faults are handled, and said, in the command's ``status``:
   few tracks): stopped, for good, with the reason.
 
 Frames faster than the control period (a camera at 30 Hz under a law at 10 Hz, or
-a PB law at ``Ts = 0.5 s``) do not step the law: a frame before the next step is
-due (on the grid of periods from the first step, to 0.1 % of a period) keeps the
-last command, with the status :data:`BETWEEN`, so that the laws and the PB filter
-step at their period (a step comes at most one frame late, never early, and the
-grid keeps its phase).
+a PB law at ``Ts = 0.5 s``) do not step the law: the frame nearest each period's
+due time (on the grid of periods from the first step) steps it, the others keep
+the last command with the status :data:`BETWEEN` (not a fault: a missing or
+repeated frame between two periods is one of them), so that the laws and the PB
+filter step at their period; a camera at the law's rate steps at every frame,
+whatever its jitter.
 
 The laws' clock starts at the first step: the time given may be any clock (a ROS
 time since the epoch included).
@@ -59,11 +60,27 @@ from tt1d_ctrl.runtime.steppers import (
     _pb_stepper,
 )
 
-__all__ = ["BETWEEN", "Command", "RuntimeController", "SafetyParams"]
+__all__ = ["BETWEEN", "Command", "RuntimeController", "SafetyParams", "is_ok"]
 
 #: The status of a frame that came between two control periods (the last command
 #: stands; not a fault).
 BETWEEN = "ok: between control periods"
+
+
+def is_ok(status: str) -> bool:
+    """Whether a command's status is no fault: "ok" or :data:`BETWEEN`.
+
+    Parameters
+    ----------
+    status : str
+        A :class:`Command`'s status.
+
+    Returns
+    -------
+    bool
+        True for a step of the law or a frame between two periods.
+    """
+    return status in ("ok", BETWEEN)
 
 
 @dataclass(frozen=True, slots=True)
@@ -114,7 +131,10 @@ class SafetyParams:
 class Command:
     """A timestamped command: ``v`` (m/s), ``omega`` (rad/s) at ``t`` (s).
 
-    ``status``: "ok", "holding: ..." or "stopped: ..." (why); ``stopped`` is True
+    ``status``: "ok" (the law stepped), :data:`BETWEEN` (a frame between two
+    periods: the last command stands), "waiting: ..." (before the first good frame),
+    "holding: ..." or "stopped: ..." (why; :func:`is_ok` tells the first two from the
+    others); ``stopped`` is True
     once the controller has stopped the robot for good; ``error`` the exception that
     stopped it, if any.
     """
@@ -220,6 +240,7 @@ class RuntimeController:
         self._t_last: float | None = None  # time of the last step given to the law
         self._t0 = 0.0  # time of the first step: the laws' clock starts there
         self._due = -math.inf  # when the next step is due (s, the client's clock)
+        self._t_frame: float | None = None  # time of the last frame, stepped or not
         tracker = estimator.tracker
         self._image_shape = None if tracker is None else tuple(tracker.mask.shape)
         self._last = Command(0.0, 0.0, 0.0, "stopped: no step yet")
@@ -255,14 +276,17 @@ class RuntimeController:
                 f"no step for {t - last_t:.3g} s (more than max_gap_s = "
                 f"{self._max_gap:g} s: the clock jumped or the loop stalled)",
             )
+        frame_dt = 0.0 if self._t_frame is None else t - self._t_frame
+        self._t_frame = t
+        if last_t is not None and t < self._due - _early(frame_dt, self.period):
+            last = self._last  # a frame faster than the law: no step is due
+            return Command(t, last.v, last.omega, BETWEEN)
         u_exec = np.array(odometry, dtype=float)  # a copy: the caller's may change
         fault = _fault(obs, self._image_shape)
         if u_exec.shape != (2,) or not (
             math.isfinite(u_exec[0]) and math.isfinite(u_exec[1])
         ):
             fault = f"odometry {odometry!r}: expected two finite numbers (m/s, rad/s)"
-        elif last_t is not None and t == last_t:
-            fault = "a second frame at the same time"
         if fault is not None:
             if last_t is None:  # nothing to hold yet: stand still and wait
                 return Command(t, 0.0, 0.0, f"waiting: {fault}")
@@ -271,9 +295,6 @@ class RuntimeController:
                 last = self._last
                 return Command(t, last.v, last.omega, f"holding: {fault}")
             return self._halt(t, f"{fault}, for {since:.3g} s")
-        if t < self._due - 1e-3 * self.period:  # a frame faster than the law
-            last = self._last
-            return Command(t, last.v, last.omega, BETWEEN)
         if last_t is None:
             self._t0 = t  # the laws' clock starts at the first step
         else:  # periods passed without a step: the motion since still counts
@@ -327,6 +348,18 @@ class RuntimeController:
     def _halt(self, t: float, why: str, exc: Exception | None = None) -> Command:
         self._stop = Command(t, 0.0, 0.0, f"stopped: {why}", True, exc)
         return self._stop
+
+
+def _early(frame_dt: float, period: float) -> float:
+    """How early (s) a frame may come and still step the law: the nearest to due.
+
+    A frame steps when it is nearer the due time than the next one will be (half a
+    frame interval ``frame_dt`` early, at most half a period), and at least within
+    0.1 % of a period (timestamps' rounding), so that a camera at the law's rate
+    steps at every frame whatever its jitter, and a faster one at the frame nearest
+    each period.
+    """
+    return max(min(0.5 * frame_dt, 0.5 * period), 1e-3 * period)
 
 
 def _fault(obs: Observation | None, shape: tuple | None) -> str | None:
