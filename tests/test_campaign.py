@@ -279,3 +279,17 @@ def test_rerun_angles_are_the_runs_radians_exactly():
         row = _result_row(sc, one, run, ValueError("not run"))
         assert math.radians(row["x0_m_m_deg"][2]) == one.robot.x0[2]
         assert math.radians(row["noise_deg"]) == one.sensor.noise
+
+
+def test_sweep_force_clears_its_own_figures_only(tmp_path):
+    # --force removes what an earlier campaign wrote there (its basin.png), never a
+    # user's file of the same kind (the review's holiday.png).
+    out = tmp_path / "c"
+    out.mkdir()
+    (out / "basin.png").write_bytes(b"old campaign")
+    (out / "holiday.png").write_bytes(b"mine")
+    args = ["sweep", str(SWEEP), "--runs", "2", "--out", str(out), "--quiet"]
+    assert main([*args, "--force"]) == 0
+    assert not (out / "basin.png").exists()  # a random campaign draws no basin
+    assert (out / "holiday.png").read_bytes() == b"mine"
+    assert (out / "campaign.json").is_file() and (out / "starts.png").is_file()

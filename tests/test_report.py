@@ -176,7 +176,8 @@ def test_force_semantics(reports, tmp_path, capsys):
     assert (run_dir / "arrays.npz").is_file()
     target = tmp_path / "again"
     target.mkdir()
-    (target / "stale.png").write_bytes(b"old")
+    (target / "polar.png").write_bytes(b"old")  # an earlier IB report's figure
+    (target / "holiday.png").write_bytes(b"mine")  # a user's own picture
     (target / "notes.txt").write_text("mine")
     args = ["report", str(run_dir), "--out", str(target), "--quiet", "--no-variants"]
     args += ["--mc-runs", "0"]
@@ -184,8 +185,9 @@ def test_force_semantics(reports, tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "pass --force" in err[0]
     assert main([*args, "--force"]) == 0
-    assert not (target / "stale.png").exists()  # an old figure does not survive
+    assert not (target / "polar.png").exists()  # an old figure does not survive
     assert (target / "notes.txt").read_text() == "mine"  # nothing else is touched
+    assert (target / "holiday.png").read_bytes() == b"mine"
     assert (target / "report.html").is_file()
 
 

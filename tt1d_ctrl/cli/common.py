@@ -26,10 +26,19 @@ def new_parser(
 def prepare_out(out: Path, force: bool, own: Sequence[str]) -> None:
     """Create the output folder; a non-empty one only with ``force``.
 
-    With ``force``, what the command writes there (``own``: names or glob
-    patterns, files or folders) is removed first, and nothing else, so that no
-    output of an earlier run (a figure, a frames folder) survives beside the new
-    ones.
+    With ``force``, what the command writes there (``own``: its files' and
+    folders' names) is removed first, and nothing else, so that no output of an
+    earlier run (a figure, a frames folder) survives beside the new ones; a
+    symbolic link is removed, not what it points to.
+
+    Parameters
+    ----------
+    out : Path
+        The output folder.
+    force : bool
+        Whether an existing, non-empty folder may be written into.
+    own : sequence of str
+        The names of what the command writes in ``out``.
 
     Raises
     ------
@@ -43,12 +52,12 @@ def prepare_out(out: Path, force: bool, own: Sequence[str]) -> None:
             raise ValueError(
                 f"output folder {out} is not empty; pass --force to overwrite"
             )
-        for pattern in own:
-            for path in out.glob(pattern):
-                if path.is_dir() and not path.is_symlink():
-                    shutil.rmtree(path)
-                else:
-                    path.unlink()
+        for name in own:
+            path = out / name
+            if path.is_dir() and not path.is_symlink():
+                shutil.rmtree(path)
+            elif path.exists() or path.is_symlink():
+                path.unlink()
     out.mkdir(parents=True, exist_ok=True)
 
 

@@ -139,16 +139,18 @@ def _simulate(args: argparse.Namespace, scenario: Path, out: Path):
 def _one(args: argparse.Namespace, source: Path, out: Path | None) -> int:
     from tt1d_ctrl.campaigns.basin import BasinConfig
     from tt1d_ctrl.report.build import build_report
+    from tt1d_ctrl.report.figure_specs import FIGURES
     from tt1d_ctrl.sim.run_record import RunRecord
 
+    own = (*_OWN_FILES, *(f.file for f in FIGURES), "run")  # what a report writes
     if source.is_dir():
         out = out or source / "report"
         rec = RunRecord.from_folder(source)
         stopped = rec.summary.get("stopped")
-        prepare_out(out, args.force, ("*.png", *_OWN_FILES))
+        prepare_out(out, args.force, own)
     elif source.is_file() and source.suffix == ".toml":
         out = out or Path("runs") / f"{source.stem}_report"
-        prepare_out(out, args.force, ("*.png", *_OWN_FILES))
+        prepare_out(out, args.force, own)
         rec, stopped = _simulate(args, source, out)
     elif source.exists():
         raise ValueError(f"{source}: expected a run folder or a .toml scenario file")

@@ -136,7 +136,9 @@ def run(args: argparse.Namespace) -> int:
     if runs is None:
         runs = grid_size(spec) if spec.mode == "grid" else 100
     planned = plan_runs(sc, spec, runs, args.seed)
-    prepare_out(args.out, args.force, ("campaign.json", "*.png"))
+    from tt1d_ctrl.report.figures_campaign import FILES
+
+    prepare_out(args.out, args.force, ("campaign.json", *FILES))
     bar = None
     started = time.perf_counter()
     if not args.quiet:

@@ -15,7 +15,10 @@ import numpy as np
 from tt1d_ctrl.report.figure_style import COLORS, add_legend, new_figure, save_figure
 from tt1d_ctrl.sim.scenario import Tolerances
 
-__all__ = ["basin_figure", "write_campaign_figures"]
+__all__ = ["FILES", "basin_figure", "write_campaign_figures"]
+
+#: The figures :func:`write_campaign_figures` may write (what ``--force`` clears).
+FILES = ("starts.png", "noise.png", "calibration.png", "basin.png")
 
 #: Colour of each outcome of the basin figure (tt1d_ctrl.campaigns.summary.CAUSES).
 OUTCOME_COLORS = {
