@@ -293,3 +293,13 @@ def test_sweep_force_clears_its_own_figures_only(tmp_path):
     assert not (out / "basin.png").exists()  # a random campaign draws no basin
     assert (out / "holiday.png").read_bytes() == b"mine"
     assert (out / "campaign.json").is_file() and (out / "starts.png").is_file()
+
+
+def test_a_campaign_of_runs_too_short_to_judge_is_refused(tmp_path, capsys):
+    # Runs shorter than their envelope window cannot converge (nothing to judge):
+    # such a campaign is refused up front, not run into 'heading off' outcomes.
+    out = tmp_path / "c"
+    args = ["sweep", str(SWEEP), "--runs", "2", "--out", str(out), "--quiet"]
+    assert main([*args, "--set", "duration_s=0.5"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "shorter than tolerances.window_s = 1 s" in err[0]

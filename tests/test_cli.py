@@ -354,7 +354,7 @@ def test_unreadable_inputs_are_named_in_one_line(tmp_path, capsys):
     [
         (((0.0, 0.0, 0.3), C2, ORIGIN), "camera 1 at the target position"),
         ((C1, C1, ORIGIN), "camera 2 at camera 1"),
-        ((C1, C1, C1), "too few distinct points, or on a line"),
+        ((C1, C1, C1), "the cameras at one place"),
     ],
 )
 def test_estimate_warns_of_an_undetermined_tensor(tmp_path, rng, capsys, views, says):

@@ -367,5 +367,9 @@ def test_a_duration_beyond_the_step_limit_is_refused_before_allocating():
     sc = load_scenario(SIMS / "ib_polar.toml")
     with pytest.raises(ValueError, match=r"duration_s = 1e\+09 s is 1e\+10 control"):
         sc.with_overrides(duration=1e9)
-    longest = sc.with_overrides(duration=MAX_STEPS * sc.period)  # the limit itself
-    assert longest.duration / longest.period == pytest.approx(MAX_STEPS)
+    sc.with_overrides(duration=MAX_STEPS * sc.period)  # the limit itself: a run
+    with pytest.raises(ValueError, match="at most 1e\\+07 steps"):
+        sc.with_overrides(duration=MAX_STEPS * sc.period * (1 + 1e-6))
+    # and a copy made without with_overrides is checked as well
+    with pytest.raises(ValueError, match="duration_s = nan: expected a finite"):
+        dataclasses.replace(sc, duration=math.nan)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 
-from tt1d_ctrl.sim.metrics import envelope, pose_error
+from tt1d_ctrl.sim.metrics import envelope, judged, pose_error
 from tt1d_ctrl.sim.run_record import RunRecord, Verdict
 
 __all__ = ["regulation_verdict"]
@@ -27,7 +27,8 @@ def regulation_verdict(rec: RunRecord) -> Verdict:
     Returns
     -------
     Verdict
-        Passed when the run was not stopped and its envelope is within the
+        Passed when the run was not stopped, lasted its envelope window
+        (:func:`~tt1d_ctrl.sim.metrics.judged`) and its envelope is within the
         tolerances; numbers in cm and degrees (the envelope, and the last sample).
     """
     tol = rec.scenario.tolerances
@@ -36,7 +37,7 @@ def regulation_verdict(rec: RunRecord) -> Verdict:
     final_pos, final_ang = pose_error(xs[-1])
     x = xs[-1]
     stopped = rec.summary.get("stopped")
-    whole = float(t[-1] - t[0]) >= tol.window - 1e-9  # a window to judge
+    whole = judged(float(t[-1] - t[0]), tol.window)
     if stopped:
         why = f"The run stopped early: {stopped}."
     elif not whole:

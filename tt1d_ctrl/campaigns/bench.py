@@ -198,11 +198,17 @@ def _svd_us(n: int, number: int, repeats: int) -> float:
     ``n`` noisy bearings.
     """
     from tt1d_ctrl.geometry._linear_fit import _null_vectors
+
+    rows = _rows(n)
+    return 1e6 * _median_time(lambda: _null_vectors(rows), number, repeats)
+
+
+def _rows(n: int) -> np.ndarray:
+    """The n x 6 system of ``n`` noisy bearings of the current view (seeded by n)."""
     from tt1d_ctrl.geometry.fixed_views import FixedViewsEstimator
 
     th = _triplets(np.random.default_rng(n), n)
-    rows = FixedViewsEstimator(th[0], th[2]).rows(th[1])
-    return 1e6 * _median_time(lambda: _null_vectors(rows), number, repeats)
+    return FixedViewsEstimator(th[0], th[2]).rows(th[1])
 
 
 def _fused_step_us(number: int, repeats: int) -> float:
@@ -213,11 +219,9 @@ def _fused_step_us(number: int, repeats: int) -> float:
     """
     from tt1d_ctrl.functions import Evaluator
     from tt1d_ctrl.geometry._linear_fit import _null_vectors
-    from tt1d_ctrl.geometry.fixed_views import FixedViewsEstimator
     from tt1d_ctrl.runtime.pb_step import INPUTS, pb_step_function
 
-    th = _triplets(np.random.default_rng(20), 20)
-    s, vt = _null_vectors(FixedViewsEstimator(th[0], th[2]).rows(th[1]))
+    s, vt = _null_vectors(_rows(20))
     ev = Evaluator(pb_step_function())
     values = {
         "vt": vt, "s": s, "n": 20, "x": [-0.6, -1.8, 0.0], "P": 1e-2 * np.eye(3),

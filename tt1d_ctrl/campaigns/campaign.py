@@ -47,6 +47,7 @@ import numpy as np
 
 from tt1d_ctrl.conventions import degrees_exact
 from tt1d_ctrl.params import number
+from tt1d_ctrl.sim.metrics import judged
 from tt1d_ctrl.sim.result import SimulationResult
 from tt1d_ctrl.sim.scenario import Scenario
 from tt1d_ctrl.sim.scenario_io import load_scenario
@@ -132,7 +133,12 @@ def load_sweep(
     settings = dict(settings or {})
     swept = {k[6:]: settings.pop(k) for k in list(settings) if k.startswith("sweep.")}
     sc = load_scenario(path, settings)
-    table = tomllib.loads(Path(path).read_text()).get("sweep")
+    if not judged(sc.steps * sc.period, sc.tolerances.window):
+        raise ValueError(
+            f"duration_s = {sc.duration:g} s is shorter than tolerances.window_s = "
+            f"{sc.tolerances.window:g} s: no run of the campaign could be judged"
+        )
+    table = tomllib.loads(Path(path).read_text(encoding="utf-8")).get("sweep")
     if not isinstance(table, dict):
         raise ValueError(f"{path}: no [sweep] table (see 'tt1d sweep --help')")
     table |= swept

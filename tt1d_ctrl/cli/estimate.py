@@ -108,7 +108,8 @@ _DEGENERACY = {
     "camera2_at_camera1": "camera 2 at camera 1",
     "camera2_at_target": "camera 2 at the target position",
     "camera1_at_target": "camera 1 at the target position",
-    "unknown": "the triplets do not fix it: too few distinct points, or on a line",
+    "unknown": "the triplets do not fix it: e.g. the cameras at one place, or the "
+    "points on a line",
 }
 
 

@@ -140,11 +140,10 @@ def _warn_outside_design(sc) -> None:
     Also when the duration is not a whole number of control periods (the run takes
     the next whole number).
     """
-    steps = sc.duration / sc.period
-    if abs(steps - round(steps)) > 1e-9 * max(1.0, steps):
-        n = sc.steps
+    n = sc.steps
+    if n * sc.period - sc.duration > 1e-9 * max(1.0, sc.duration):  # rounded up
         print(
-            f"tt1d simulate: warning: duration_s = {sc.duration:g} s is not a whole "
+            f"tt1d simulate: warning: duration_s = {sc.duration:.12g} s is not a whole "
             f"number of control periods of {sc.period:g} s: the run takes {n} steps "
             f"({n * sc.period:g} s)",
             file=sys.stderr,
@@ -248,9 +247,11 @@ def run(args: argparse.Namespace) -> int:
         print(f"tt1d simulate: {res.stopped}; wrote {args.out}/", file=sys.stderr)
         return 1
     if not args.quiet:
+        from tt1d_ctrl.sim.metrics import judged
+
         s = res.summary
         verdict = "converged" if s["converged"] else "did NOT converge"
-        if s["duration_s"] < s["envelope_window_s"]:
+        if not judged(s["duration_s"], s["envelope_window_s"]):
             verdict = "is not judged (shorter than its envelope window)"
         print(
             f"{sc.scheme.upper()} {verdict}: worst error over the last "

@@ -83,18 +83,24 @@ _MEASURED_BLOCK = np.ix_(MEASURED, MEASURED)
 def _undetermined(
     first: str, m: TensorMeasurement, t: float, ib: IBParams, min_gap: float
 ) -> DegenerateGeometryError:
-    """The stop of an IB run whose tensor was never determined by ``tau``.
+    """The stop of an IB run whose tensor was not (often enough) determined by ``tau``.
 
     Two causes look alike to the meter, and the message names both with what the
-    controller knows: the bootstrap's straight drive (odometry) and the last
-    estimate's singular-value gap against the determination's ratio.
+    controller knows: the straight bootstrap's length (its commanded speed over the
+    time) and, when the last estimate was undetermined, its singular-value gap
+    against the determination's ratio.
     """
+    gap = (
+        ""
+        if m.determined
+        else f", and the last estimate's singular-value gap {m.gap:.3g} < "
+        f"sensor.min_gap = {min_gap:g}"
+    )
     return DegenerateGeometryError(
-        f"{first}: {ib.bootstrap_v * t:.2g} m of "
-        f"straight bootstrap, and the last estimate's singular-value gap "
-        f"{m.gap:.3g} < sensor.min_gap = {min_gap:g}: either camera 2 never left a "
-        "degenerate configuration (theory §8: camera 2 at camera 1, or camera 1 at "
-        "the target) or the bearing noise hides the geometry (sensor.noise_deg)"
+        f"{first}: {ib.bootstrap_v * t:.2g} m of straight bootstrap{gap}: either "
+        "camera 2 never left a degenerate configuration (theory §8: camera 2 at "
+        "camera 1, or camera 1 at the target) or the bearing noise hides the "
+        "geometry (sensor.noise_deg)"
     )
 
 

@@ -15,7 +15,7 @@ from numpy.typing import NDArray
 
 from tt1d_ctrl.conventions import wrap_angle
 
-__all__ = ["chattering", "envelope", "pose_error", "sign_changes"]
+__all__ = ["chattering", "envelope", "judged", "pose_error", "sign_changes"]
 
 
 def sign_changes(u: NDArray[np.float64], tol: float = 1e-9) -> int:
@@ -89,6 +89,27 @@ def pose_error(x: NDArray[np.float64]) -> tuple[float, float]:
         ``|wrap(phi)|`` (rad), in [0, π].
     """
     return float(np.hypot(x[0], x[1])), float(abs(wrap_angle(x[2])))
+
+
+def judged(duration: float, window: float) -> bool:
+    """Whether a run lasts the whole window its regulation is judged over.
+
+    A run shorter than its envelope window has no last ``window`` seconds: it can
+    neither pass the regulation verdict nor count as converged.
+
+    Parameters
+    ----------
+    duration : float
+        The run's length (s).
+    window : float
+        The envelope window (s, ``tolerances.window_s``).
+
+    Returns
+    -------
+    bool
+        ``duration >= window`` (to 1 ns: the periods' sum has round-off).
+    """
+    return duration >= window - 1e-9
 
 
 def envelope(

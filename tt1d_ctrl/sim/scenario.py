@@ -53,7 +53,8 @@ class Tolerances:
     ``position`` (m) and ``orientation`` (rad) bound the worst distance to the target
     and the worst heading error over the last ``window`` seconds of the run
     (:func:`tt1d_ctrl.sim.metrics.envelope`); a run shorter than the window is
-    judged over all of it, its start included.
+    not judged (:func:`tt1d_ctrl.sim.metrics.judged`: it does not converge), its
+    envelope is over all of it.
     """
 
     position: float = field(default=0.02, metadata=key("position_m", "m", gt=0))
@@ -87,6 +88,7 @@ class Scenario:
     tolerances: Tolerances = field(default_factory=Tolerances)
 
     def __post_init__(self) -> None:
+        check_fields(self, "")  # scheme, duration, seed (the tables check theirs)
         steps = self.duration / self.period
         if steps > MAX_STEPS:  # its arrays would not fit in memory: say so first
             raise ValueError(

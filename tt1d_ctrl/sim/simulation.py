@@ -35,7 +35,7 @@ from tt1d_ctrl.runtime.steppers import StepLog
 
 # The "x as x" imports re-export names that lived here before the split.
 from tt1d_ctrl.sim.measure import Measure
-from tt1d_ctrl.sim.metrics import chattering, envelope, pose_error
+from tt1d_ctrl.sim.metrics import chattering, envelope, judged, pose_error
 from tt1d_ctrl.sim.result import SimulationResult, allocate
 from tt1d_ctrl.sim.robot import Robot
 from tt1d_ctrl.sim.scenario import Scenario
@@ -420,7 +420,7 @@ def summarize(res: SimulationResult, period: float) -> dict:
         "envelope_window_s": tol.window,
         "converged": bool(  # judged over a whole window: a shorter run is not
             res.stopped is None
-            and dur >= tol.window - 1e-9
+            and judged(dur, tol.window)
             and env_pos <= tol.position
             and env_ang <= tol.orientation
         ),
