@@ -129,12 +129,14 @@ def degrees_exact(angle: float) -> float:
         The angle in degrees.
     """
     d = math.degrees(angle)
+    if math.radians(d) == angle:
+        return d
     below = above = d
     for _ in range(8):  # outwards from math.degrees, nearest first
+        below, above = math.nextafter(below, -math.inf), math.nextafter(above, math.inf)
         for cand in (below, above):
             if math.radians(cand) == angle:
                 return cand
-        below, above = math.nextafter(below, -math.inf), math.nextafter(above, math.inf)
     return d
 
 
