@@ -99,7 +99,7 @@ def run(args: argparse.Namespace) -> int:
         f"on {host['cpu']}, {host['cores']} cores, Python {host['python']}, "
         f"NumPy {host['numpy']} ({host['blas']})"
     )
-    print(f"{'figure':<24}{'value':>10}  {'target':<10}{'verdict':<9}what")
+    print(f"{'figure':<24}{'value':>10}  {'target':<10}{'verdict':<13}what")
     if args.quick:
         print(
             "(--quick: few repetitions; campaign_1000_s: 1000 runs at 200's rate, "
@@ -119,5 +119,5 @@ def run(args: argparse.Namespace) -> int:
             else:  # the best the figure can be: is its target within reach?
                 verdict = "in reach" if met else "OUT of reach"
         meaning = MEANINGS.get(key, "")
-        print(f"{key:<24}{shown:>10}  {aim:<10}{verdict:<9}{meaning}".rstrip())
+        print(f"{key:<24}{shown:>10}  {aim:<10}{verdict:<13}{meaning}".rstrip())
     return 0
