@@ -273,13 +273,16 @@ def test_trajectory_csv_names_the_laws_columns(tmp_path, path, law, columns):
     assert not {"output1", "ref1"} & set(header)
     rows = np.loadtxt(tmp_path / "t.csv", delimiter=",", skiprows=1)[:-1]  # steps
     col = dict(zip(header, rows.T, strict=True))
+    closed = res.phase != 0  # before the loop closes (the bootstrap): NaN
+    if law is not None:
+        assert np.isnan(col["s1" if law == "sliding_mode" else "rho"][~closed]).all()
     if law == "polar":
-        np.testing.assert_allclose(col["rho"], res.outputs[:, 0], rtol=1e-8)
+        np.testing.assert_allclose(col["rho"][closed], res.outputs[closed, 0], 1e-8)
         np.testing.assert_allclose(
-            col["phi2_deg"], np.degrees(res.s[:, 0]), rtol=1e-8, atol=1e-9
+            col["phi2_deg"][closed], np.degrees(res.s[closed, 0]), 1e-8, 1e-9
         )
     elif law == "sliding_mode":
-        np.testing.assert_allclose(col["det_D"], res.det, rtol=1e-8)
+        np.testing.assert_allclose(col["det_D"][closed], res.det[closed], 1e-8)
     else:
         np.testing.assert_allclose(col["error_y_m"], res.s[:, 1], rtol=1e-8, atol=1e-15)
 

@@ -10,6 +10,7 @@ from typing import Any
 
 import numpy as np
 
+from tt1d_ctrl.control.sliding_mode import Phase
 from tt1d_ctrl.conventions import TENSOR_LABELS
 from tt1d_ctrl.sim.simulation import SimulationResult
 
@@ -88,10 +89,15 @@ def _law_columns(res: SimulationResult) -> dict[str, np.ndarray]:
     ``det D``; the polar law: ``rho`` (in units of camera 1's distance), the
     target's bearing ``alpha``, the heading ``phi2`` and the line of sight
     ``gamma``; PB: the reference of law (13) and its tracking error (the estimate
-    has its own columns).
+    has its own columns). NaN at the IB steps before the loop closes (the
+    bootstrap, the turn towards the target), where the law computes none.
     """
     o, r, s = res.outputs, res.refs, res.s
     sc = res.scenario
+    if sc.scheme == "ib":  # before the loop closes the law logs nothing: NaN
+        idle = np.isin(res.phase, (Phase.BOOTSTRAP, Phase.ALIGN))[:, None]
+        o, r, s = (np.where(idle, np.nan, a) for a in (o, r, s))
+        det = np.where(idle[:, 0], np.nan, res.det)
     if sc.scheme == "pb":
         return {
             "ref_x_m": r[:, 0], "ref_y_m": r[:, 1],
@@ -104,7 +110,7 @@ def _law_columns(res: SimulationResult) -> dict[str, np.ndarray]:
         }  # fmt: skip
     return {
         "xi1": o[:, 0], "xi2": o[:, 1], "xi1_ref": r[:, 0], "xi2_ref": r[:, 1],
-        "s1": s[:, 0], "s2": s[:, 1], "det_D": res.det,
+        "s1": s[:, 0], "s2": s[:, 1], "det_D": det,
     }  # fmt: skip
 
 
