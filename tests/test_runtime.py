@@ -343,3 +343,31 @@ def test_a_pb_law_at_half_a_second_steps_twice_a_second_on_10_hz_frames():
         assert not cmd.stopped, cmd.status
         stepped.append(ctrl.k > k_before)
     assert np.flatnonzero(stepped).tolist() == [0, 5, 10, 15, 20]
+
+
+def test_commands_are_clipped_to_the_robots_limits():
+    # A robot's controller sends nothing its base cannot execute: the scenario's
+    # v_max and omega_max bound the commands (the replay's exceeded omega_max); the
+    # simulator's actuators clip the same way, so its runs are unchanged.
+    sc = load_scenario(SIMS / "ib_polar.toml").with_overrides(
+        robot__v_max=0.15, robot__omega_max=0.1
+    )
+    m = simulation.Measure(sc, sc.camera1(), np.random.default_rng(0), 0.1)
+    views = (m.sensor.theta1, m.sensor.theta3)
+    clipped = _controller(sc, views)
+    assert clipped.limits == (0.15, 0.1)
+    free = _controller(sc, views)
+    free.limits = None
+    pose = np.array(sc.robot.x0)
+    asked = []
+    for k in range(60):
+        obs, t = m(pose), 0.1 * k
+        a, b = clipped.step(t, obs, np.zeros(2)), free.step(t, obs, np.zeros(2))
+        assert a.status == b.status == "ok", (a.status, b.status)
+        assert a.v == min(max(b.v, -0.15), 0.15)
+        assert a.omega == min(max(b.omega, -0.1), 0.1)
+        asked.append((abs(b.v), abs(b.omega)))
+        heading = np.array([-math.sin(pose[2]), math.cos(pose[2]), 0.0])
+        pose = pose + 0.1 * a.v * heading + [0.0, 0.0, 0.1 * a.omega]
+    v_asked, w_asked = np.max(asked, axis=0)
+    assert v_asked > 0.15 and w_asked > 0.1  # the law asked for more than the limits

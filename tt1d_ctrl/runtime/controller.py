@@ -178,6 +178,9 @@ class RuntimeController:
         Use the fused PB step where it applies (:mod:`tt1d_ctrl.runtime.pb_step`).
     safety : SafetyParams
         Hold and clock-jump limits.
+    limits : tuple of float, optional
+        The robot's ``(v_max, omega_max)`` (m/s, rad/s): the commands are clipped
+        to them, as the robot's actuators would (default: not clipped).
     """
 
     def __init__(
@@ -195,6 +198,7 @@ class RuntimeController:
         min_gap: float = 2.5,
         fused: bool = True,
         safety: SafetyParams | None = None,
+        limits: tuple[float, float] | None = None,
     ) -> None:
         if scheme not in ("ib", "pb"):
             raise ValueError(f"scheme = {scheme!r}: expected 'ib' or 'pb'")
@@ -206,6 +210,9 @@ class RuntimeController:
         log = self.log
         self._reserve = getattr(log, "reserve", None)
         self.period = period
+        if limits is not None and not all(x > 0 for x in limits):
+            raise ValueError(f"limits = {limits!r}: expected (v_max, omega_max) > 0")
+        self.limits = limits
         self.safety = safety or SafetyParams()
         self._hold, self._max_gap = self.safety.resolved(period)
         self._u_exec = np.zeros(2)
@@ -315,7 +322,11 @@ class RuntimeController:
         self._t_last = t
         slot = round((t - self._t0) / self.period)  # the period this step filled
         self._due = self._t0 + (slot + 1) * self.period
-        self._last = Command(t, float(u[0]), float(u[1]))
+        v, w = float(u[0]), float(u[1])
+        if self.limits is not None:  # as the actuators clip (the same numbers)
+            v_max, w_max = self.limits
+            v, w = min(max(v, -v_max), v_max), min(max(w, -w_max), w_max)
+        self._last = Command(t, v, w)
         return self._last
 
     def _coast(self, odometry: NDArray[np.float64], periods: int) -> None:

@@ -308,6 +308,7 @@ def make_controller(
         min_gap=sc.sensor.min_gap,
         fused=fused,
         safety=safety,
+        limits=(sc.robot.v_max, sc.robot.omega_max),
         **filter_args,
     )
 
