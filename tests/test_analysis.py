@@ -400,6 +400,12 @@ def test_monte_carlo_verdict_fails_below_the_required_share(ib_draws):
     broken = [*results[:3], {**results[3], "error": "RuntimeError: x", "converged": 0}]
     v = monte_carlo_verdict(broken, sc, MonteCarloConfig(runs=4, share=0.5))
     assert v.numbers["errors"] == 1 and v.numbers["outside"][0]["seed"] == 3
+    # A stopped run counts as outside, but its "last second" (before the stop) is
+    # not a precision: the percentiles are of the runs that ran to their end.
+    halted = {**results[2], "stopped": "stopped at t = 2.00 s: x", "converged": False}
+    halted["envelope_position_m"] = 9.0
+    v = monte_carlo_verdict([*results[:2], halted], sc, MonteCarloConfig(runs=3))
+    assert v.numbers["stopped"] == 1 and v.numbers["envelope_position_cm"]["max"] < 900
 
 
 def test_monte_carlo_skipped_without_randomness():

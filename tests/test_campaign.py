@@ -41,9 +41,17 @@ def test_campaign_matches_single_runs(campaign):
     summary = summarize_campaign(results, str(SWEEP))
     rate = np.mean([r["converged"] for r in results])
     assert summary["success_rate"] == rate
-    errs = [r["position_error_m"] for r in results]
+    finished = [r for r in results if not r["stopped"]]  # ran to their end
+    assert summary["finished"] == len(finished)
+    errs = [r["position_error_m"] for r in finished]
     assert summary["position_error_m"]["p50"] == pytest.approx(np.median(errs))
     assert summary["position_error_m"]["max"] == max(errs)
+    # a stopped run's "last second" is before its stop: not in the precision figures
+    stopped = {**results[0], "stopped": "stopped at t = 3.00 s: T121 changed sign"}
+    stopped["envelope_position_m"] = 9.0
+    again = summarize_campaign([stopped, *results[1:]], str(SWEEP))
+    assert again["envelope_position_m"]["max"] < 9.0
+    assert again["finished"] == len([r for r in results[1:] if not r["stopped"]])
 
 
 def test_random_plan_respects_ranges():

@@ -140,11 +140,14 @@ def monte_carlo_verdict(
     Verdict
         Passed when at least ``cfg.share`` of the runs kept the tolerances over the
         last ``tolerances.window`` seconds (their envelope; a stopped or failed run
-        counts as outside). Numbers: the runs and seeds, the share, percentiles of
-        the envelope and of the last sample (cm, deg) and the worst runs.
+        counts as outside). Numbers: the runs and seeds, the share, the percentiles
+        of the envelope and of the last sample (cm, deg) over the runs that ran to
+        their end, and the worst runs.
     """
     n = len(results)
-    ok = [r for r in results if "error" not in r]
+    # precision over the runs that ran to their end (a stopped run's last second
+    # is before its stop); stopped and failed runs count as outside
+    ok = [r for r in results if "error" not in r and not r.get("stopped")]
     within = sum(bool(r["converged"]) for r in results)
     pos = [100.0 * r["envelope_position_m"] for r in ok]
     ang = [r["envelope_orientation_deg"] for r in ok]
@@ -189,7 +192,8 @@ def monte_carlo_verdict(
         "within": within,
         "share": share,
         "required_share": cfg.share,
-        "errors": n - len(ok),
+        "errors": sum("error" in r for r in results),
+        "stopped": sum(bool(r.get("stopped")) for r in results if "error" not in r),
         "window_s": tol.window,
         "envelope_position_cm": percentiles(pos),
         "envelope_orientation_deg": percentiles(ang),

@@ -163,9 +163,10 @@ def summarize_campaign(
         ``runs``, ``success_rate`` (fraction), ``success_by_camera`` (runs and
         success rate per camera mode, when swept), ``success_by_bearings`` (the same
         per bearing method, only when swept), counts of ``errors`` and ``stopped``
-        runs, percentiles (p50, p90, p95, max) of the envelope (worst over the last
-        window) and of the final position error (m) and orientation error (deg), the
-        convergence time (s) and chattering figures, the
+        runs, the ``finished`` runs (neither an error nor stopped: they ran to their
+        end) and over them the percentiles (p50, p90, p95, max) of the envelope
+        (worst over the last window) and of the final position error (m) and
+        orientation error (deg), the convergence time (s) and chattering figures, the
         ``failures``, and all ``results``, each with its ``rerun`` command.
     """
     results = [{**r, "rerun": rerun_command(r, scenario_path, extra)} for r in results]
@@ -173,7 +174,9 @@ def summarize_campaign(
     if tolerances is not None:
         results = [{**r, "outcome": outcome(r, *tolerances)} for r in results]
         outcomes = {c: sum(r["outcome"] == c for r in results) for c in CAUSES}
-    ok = [r for r in results if "error" not in r]
+    # the precision figures are of the runs that ran to their end: a stopped run's
+    # "last second" is before its stop, not of a regulation
+    ok = [r for r in results if "error" not in r and not r.get("stopped")]
     failures = [r for r in results if not r["converged"]]
     times = [r["convergence_time_s"] for r in ok if r["convergence_time_s"] is not None]
     by_camera = _success_by(results, "camera")
@@ -185,6 +188,7 @@ def summarize_campaign(
         **({"success_by_bearings": by_bearings} if by_bearings else {}),
         "errors": sum("error" in r for r in results),
         "stopped": sum(bool(r.get("stopped")) for r in results),
+        "finished": len(ok),
         "envelope_position_m": percentiles([r["envelope_position_m"] for r in ok]),
         "envelope_orientation_deg": percentiles(
             [r["envelope_orientation_deg"] for r in ok]

@@ -190,8 +190,9 @@ def run(args: argparse.Namespace) -> int:
         + (
             ""
             if pe is None
-            else f"; worst error over the last second p50 {100 * pe['p50']:.2f} cm "
-            f"{ae['p50']:.2f} deg, p95 {100 * pe['p95']:.2f} cm {ae['p95']:.2f} deg"
+            else f"; worst error over the last second of the {summary['finished']} "
+            f"that ran to the end p50 {100 * pe['p50']:.2f} cm {ae['p50']:.2f} deg, "
+            f"p95 {100 * pe['p95']:.2f} cm {ae['p95']:.2f} deg"
         )
         + f"; {wall:.1f} s ({len(planned) / max(wall, 1e-9):.1f} runs/s, "
         f"{args.engine}); wrote {args.out}/"
