@@ -18,7 +18,8 @@ HELP = """\
 Run many closed loops of a scenario, varying what its [sweep] table says, in
 parallel, and write into the output folder:
   campaign.json    success rate (also per camera mode when swept), percentiles of
-                   final errors, convergence time and chattering, every run's
+                   the envelope, final errors, convergence time and chattering
+                   over the runs that ran to their end (not stopped), every run's
                    figures, each failure with the 'tt1d simulate' command that
                    reruns it alone, and how it ran (meta: command, engine,
                    workers, wall time, runs per second)
