@@ -28,8 +28,8 @@ a PB law at ``Ts = 0.5 s``) do not step the law: the frame nearest each period's
 due time (on the grid of periods from the first step) steps it, the others keep
 the last command with the status :data:`BETWEEN` (not a fault: a missing or
 repeated frame between two periods is one of them), so that the laws and the PB
-filter step at their period; a camera at the law's rate steps at every frame,
-whatever its jitter.
+filter step at their period; a camera at the law's rate steps at every frame
+while its jitter stays within half a frame interval.
 
 The laws' clock starts at the first step: the time given may be any clock (a ROS
 time since the epoch included).
@@ -367,8 +367,8 @@ def _early(frame_dt: float, period: float) -> float:
     A frame steps when it is nearer the due time than the next one will be (half a
     frame interval ``frame_dt`` early, at most half a period), and at least within
     0.1 % of a period (timestamps' rounding), so that a camera at the law's rate
-    steps at every frame whatever its jitter, and a faster one at the frame nearest
-    each period.
+    steps at every frame while its jitter is below half a frame interval, and a
+    faster one at the frame nearest each period.
     """
     return max(min(0.5 * frame_dt, 0.5 * period), 1e-3 * period)
 
