@@ -139,6 +139,7 @@ def test_counterexample_e2_fails_where_the_erratum_is_harmless():
     v = run_counterexample(rec)[0]
     assert v.key == "counterexample.E2" and not v.passed
     assert v.numbers["position_error_cm"] < 2.0  # the "printed" run converges
+    assert v.detail.startswith("Not reproduced from this scenario")  # says why
 
 
 # ----------------------------------------------------------------------------------
@@ -214,3 +215,18 @@ def test_counterexample_e11_fails_on_a_saturated_plant(pb):
     v = run_counterexample(rec)[0]
     ratios = [v.numbers["measured_ratio_1"], v.numbers["measured_ratio_2"]]
     assert not v.passed and min(abs(r) for r in ratios) < 1.0
+    assert v.detail.startswith("Not reproduced: with these gains")  # says why
+
+
+def test_counterexamples_demonstrate_the_laws_errata_whatever_the_runs_options():
+    # The audit's FAILs on good runs: under super-twisting the printed D21 also
+    # converged, and an ell error rescaled law (13)'s gain below k Ts = 2; the
+    # demonstrations now run the printed law (sign switching) with a correct ell.
+    from tt1d_ctrl.analysis.counterexamples import run_counterexample
+
+    for name, changes in (
+        ("paper_ib", {"ib__switching": "super_twisting"}),
+        ("paper_pb", {"robot__ell_error": 0.05}),
+    ):
+        v, _, _ = run_counterexample(record(name, **changes))
+        assert v.passed, (name, v.numbers)

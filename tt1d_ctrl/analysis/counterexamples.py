@@ -42,8 +42,9 @@ def run_counterexample(rec: RunRecord) -> tuple[Verdict, dict[str, Any], Any]:
         What the report's counter-example figure draws.
     """
     # The errata are the laws': their counter-examples run with the ideal sensor
-    # (a rendered chain only adds its own errors, and minutes).
-    sc = rec.scenario.with_overrides(camera__mode="ideal")
+    # (a rendered chain only adds its own errors, and minutes) and a correct model
+    # of the offset (an ell error rescales law (13)'s loop gain, theory §7).
+    sc = rec.scenario.with_overrides(camera__mode="ideal", robot__ell_error=0.0)
     if rec.scheme == "ib":
         from tt1d_ctrl.sim.simulation import simulate
 
@@ -52,8 +53,9 @@ def run_counterexample(rec: RunRecord) -> tuple[Verdict, dict[str, Any], Any]:
         runs = {
             d: RunRecord.from_result(
                 simulate(
-                    sc.with_overrides(  # E2 is the sliding-mode law's erratum
+                    sc.with_overrides(  # E2 is the printed sliding-mode law's
                         ib__law="sliding_mode",
+                        ib__switching="sign",  # a stronger robust term hides it
                         ib__decoupling=d,
                         ib__phi1=phi1,
                         ib__phi1_source="given",
@@ -69,13 +71,30 @@ def run_counterexample(rec: RunRecord) -> tuple[Verdict, dict[str, Any], Any]:
         failed = [v.key for v in verdicts if not v.passed]
         reg = verdicts[0].numbers
         good = regulation_verdict(good_rec)
+        shown = "run.regulation" in failed and "ib.reaching" in failed
+        theory = (
+            "theory §4: the printed D21 gives "
+            "det D·T_N² = -(tx2 sin 2φ1 + ty2 cos 2φ1) instead of -ty2; with "
+            "φ̂1 = 0, as the paper recommends, the error disappears."
+        )
+        if not shown:
+            theory = (
+                "Not reproduced from this scenario: the printed D21 run kept "
+                f"{'the regulation' if 'run.regulation' not in failed else 'reaching'}"
+                f" ({reg['position_error_cm']:.3g} cm). " + theory
+            )
+        elif not good.passed:
+            theory = (
+                "The corrected twin did not converge from this scenario either "
+                f"({good.numbers['position_error_cm']:.3g} cm). " + theory
+            )
         verdict = Verdict(
             "counterexample.E2",
             "Erratum E2 in closed loop: the printed D21 with φ̂1 = φ1 fails"
             + (" (the sliding-mode law's)" if rec.scenario.ib.law == "polar" else ""),
-            "run.regulation" in failed and "ib.reaching" in failed and good.passed,
-            "the same scenario (ideal sensor) with decoupling = 'paper' (D21 = "
-            "-sin φ1/T_N as printed) "
+            shown and good.passed,
+            "the same scenario (ideal sensor, the paper's sign switching) with "
+            "decoupling = 'paper' (D21 = -sin φ1/T_N as printed) "
             f"and φ̂1 = true φ1 = {math.degrees(phi1):.1f} deg fails the regulation "
             f"and reaching verdicts, and with the corrected D21 ({decoupling!r}) and "
             "the same φ̂1 it converges",
@@ -88,9 +107,7 @@ def run_counterexample(rec: RunRecord) -> tuple[Verdict, dict[str, Any], Any]:
                     "orientation_error_deg"
                 ],
             },
-            "theory §4: the printed D21 gives "
-            "det D·T_N² = -(tx2 sin 2φ1 + ty2 cos 2φ1) instead of -ty2; with "
-            "φ̂1 = 0, as the paper recommends, the error disappears.",
+            theory,
         )
         details = {
             "config": {"decoupling": "paper", "phi1_deg": math.degrees(phi1)},
@@ -127,8 +144,12 @@ def run_counterexample(rec: RunRecord) -> tuple[Verdict, dict[str, Any], Any]:
             "design_measured_ratio_1": ratio_design[0],
             "design_measured_ratio_2": ratio_design[1],
         },
-        "The paper's condition k > 0 is for continuous time (theory §7); sampled at "
-        "Ts the eigenvalue 1 - k·Ts leaves the unit circle at k·Ts = 2.",
-    )
+        ("" if grows else "Not reproduced: with these gains the error contracted "
+         f"(ratios {ratio[0]:.3g}, {ratio[1]:.3g}). ")
+        + ("" if contracts else "The scenario's own gains do not contract it "
+           f"(ratios {ratio_design[0]:.3g}, {ratio_design[1]:.3g}). ")
+        + "The paper's condition k > 0 is for continuous time (theory §7); sampled "
+        "at Ts the eigenvalue 1 - k·Ts leaves the unit circle at k·Ts = 2.",
+    )  # fmt: skip
     details = {"config": {"k": k, "kTs": UNSTABLE_KTS}}
     return verdict, details, {"step": step}
