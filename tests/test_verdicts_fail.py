@@ -230,3 +230,13 @@ def test_counterexamples_demonstrate_the_laws_errata_whatever_the_runs_options()
     ):
         v, _, _ = run_counterexample(record(name, **changes))
         assert v.passed, (name, v.numbers)
+
+
+def test_zero_dynamics_name_the_heading_not_themselves_when_stable():
+    # At 3 deg of bearing noise the heading ends beyond 2 deg through the estimate,
+    # with stable zero dynamics: the verdict fails, and its text says so (it read as
+    # unstable zero dynamics).
+    rec = record("paper_pb", sensor__noise=math.radians(3.0))
+    v = verdict(pb_stability(rec)[0], "pb.zero_dynamics")
+    assert abs(v.numbers["eigenvalue_min"]) < 1 and abs(v.numbers["eigenvalue_max"]) < 1
+    assert not v.passed and v.detail.startswith("The zero dynamics are stable")

@@ -185,7 +185,24 @@ def pb_stability(
     _, worst_phi = envelope(rec.get("t"), rec.get("x"), sc.tolerances.window)
     tol = sc.tolerances.orientation
     eig_mv = zd["eigenvalue"][mv]
-    ok = bool(mv.any() and np.all(np.abs(eig_mv) < 1.0) and worst_phi <= tol)
+    stable = bool(mv.any() and np.all(np.abs(eig_mv) < 1.0))
+    ok = stable and worst_phi <= tol
+    why = (
+        "The heading follows the path tangent (eigenvalue 1 - Ts·V/ℓ for speed V; "
+        "the lag is largest at the start, where the path leaves at an angle to "
+        "the start heading) and is not driven once the reference stops "
+        "(eigenvalue 1): the path must arrive tangent to the y axis (theory §7)."
+    )
+    if stable and not ok:
+        why = (
+            "The zero dynamics are stable, but the heading is "
+            f"{math.degrees(worst_phi):.3g} deg off over the last "
+            f"{sc.tolerances.window:g} s, beyond the tolerance: not their doing "
+            "(the law steers the estimated heading; see the estimate's error in "
+            "pb.estimation). " + why
+        )
+    elif not mv.any():
+        why = "The reference never moved: no zero dynamics to judge. " + why
     verdicts.append(
         Verdict(
             "pb.zero_dynamics",
@@ -213,10 +230,7 @@ def pb_stability(
                 "final_heading_deg": math.degrees(final_phi),
                 "envelope_heading_deg": math.degrees(worst_phi),
             },
-            "The heading follows the path tangent (eigenvalue 1 - Ts·V/ℓ for speed V; "
-            "the lag is largest at the start, where the path leaves at an angle to "
-            "the start heading) and is not driven once the reference stops "
-            "(eigenvalue 1): the path must arrive tangent to the y axis (theory §7).",
+            why,
         )
     )
     details = {"gains": gains, "Ts": Ts, "step_ratio": step["ratio"]}
