@@ -451,3 +451,25 @@ def test_the_chattering_text_is_the_runs_laws():
         rec = run(name, duration=2.0)
         a = analyze(rec, compare_variants=False, counterexample=False)
         assert says in chattering_blocks(a)[0].text
+
+
+def test_the_mean_nees_band_counts_correlated_steps_once():
+    # One run's NEES values are correlated (most PB steps only predict): the band
+    # of their mean uses the effective sample size. White noise keeps its n; an
+    # AR(1) series with rho = 0.9 has about n (1 - rho) / (1 + rho) = n / 19.
+    from tt1d_ctrl.analysis.verdicts import effective_samples, estimation_verdict
+
+    rng = np.random.default_rng(4)
+    white = rng.standard_normal(20000)
+    assert effective_samples(white) == pytest.approx(20000, rel=0.05)
+    ar = np.zeros(20000)
+    for k in range(1, ar.size):
+        ar[k] = 0.9 * ar[k - 1] + rng.standard_normal()
+    assert effective_samples(ar) == pytest.approx(20000 / 19, rel=0.25)
+    assert effective_samples(np.ones(5)) == 5 and effective_samples(np.ones(1)) == 1
+    # The audit's run: 3 deg of noise, every error within 3 sigma; with 80
+    # independent steps its mean NEES 4.1 read as overconfident (band up to 3.6).
+    v, _ = estimation_verdict(run("paper_pb", sensor__noise=math.radians(3.0)))
+    assert min(v.numbers[f"within_3sigma_{c}"] for c in "xy") == 1.0
+    assert v.numbers["nees_effective_samples"] < 10 < v.numbers["nees_samples"]
+    assert v.passed and v.numbers["mean_nees"] > 3.6

@@ -27,6 +27,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 from scipy import stats
 
 from tt1d_ctrl.analysis.chattering import (
@@ -158,12 +159,43 @@ class Analysis:
         )
 
 
+def effective_samples(a: NDArray[np.float64]) -> float:
+    """The effective number of independent samples of a correlated series.
+
+    ``n / (1 + 2 sum rho_k)``, the sum of the sample autocorrelations ``rho_k`` up
+    to the first that is not positive (Geyer's initial positive sequence, the
+    usual truncation); ``n`` for an uncorrelated series, at least 1.
+
+    Parameters
+    ----------
+    a : ndarray, shape (n,)
+        The series (e.g. one run's NEES, dimensionless).
+
+    Returns
+    -------
+    float
+        The effective sample size.
+    """
+    n = a.size
+    d = a - a.mean() if n else a
+    energy = float(d @ d)
+    if n < 3 or energy == 0.0:
+        return float(max(n, 1))
+    rho = np.correlate(d, d, "full")[n:] / energy  # lags 1 .. n - 1
+    stop = np.flatnonzero(rho <= 0.0)
+    tail = float(rho[: stop[0] if stop.size else rho.size].sum())
+    return max(1.0, n / (1.0 + 2.0 * tail))
+
+
 def estimation_verdict(rec: RunRecord) -> tuple[Verdict, dict[str, Any]]:
     """``pb.estimation``: EKF errors within ±3σ and NEES against its χ² band.
 
     The per-sample 95% band of a 3-dof NEES is ``[chi2.ppf(0.025, 3),
-    chi2.ppf(0.975, 3)]``; for the time average of ``M`` samples it is
-    ``chi2.ppf(., 3 M) / M`` (indicative: successive errors are correlated).
+    chi2.ppf(0.975, 3)]``; for the time average of ``M`` independent samples it
+    would be ``chi2.ppf(., 3 M) / M``, but one run's successive errors are
+    correlated (most PB steps only predict), so ``M`` is the series' effective
+    number of samples (:func:`effective_samples`: ``M`` over its integrated
+    autocorrelation time), which widens the band as the correlation demands.
 
     Parameters
     ----------
@@ -188,7 +220,7 @@ def estimation_verdict(rec: RunRecord) -> tuple[Verdict, dict[str, Any]]:
     share = inside.mean(axis=0)
     nees = rec.get("nees")
     nees = nees[np.isfinite(nees)]
-    M = max(int(nees.size), 1)
+    M = effective_samples(nees)
     band = (float(stats.chi2.ppf(0.025, 3)), float(stats.chi2.ppf(0.975, 3)))
     mean_band = (
         float(stats.chi2.ppf(0.025, 3 * M) / M),
@@ -217,6 +249,8 @@ def estimation_verdict(rec: RunRecord) -> tuple[Verdict, dict[str, Any]]:
             "mean_nees": mean_nees,
             "mean_nees_band_low": mean_band[0],
             "mean_nees_band_high": mean_band[1],
+            "nees_samples": int(nees.size),
+            "nees_effective_samples": M,
             "share_nees_in_95_band": in_band,
             "max_abs_error_cm": 100 * float(np.abs(err[:, :2]).max()),
             "max_abs_error_deg": math.degrees(float(np.abs(err[:, 2]).max())),
