@@ -132,3 +132,23 @@ def test_a_duration_between_periods_is_said_and_durations_read_clean(tmp_path, c
     assert main([*args, "--duration", "14", "--out", str(tmp_path / "b")]) == 0
     assert capsys.readouterr().err == ""
     assert json.loads((tmp_path / "b" / "summary.json").read_text())["duration_s"] == 14
+
+
+def test_settings_the_law_does_not_read_are_said(tmp_path, capsys):
+    # ib.switching under the polar law changed nothing (bit-identical arrays) and
+    # said nothing; now one line names it. No scenario file warns of itself.
+    args = ["simulate", str(SIMS / "ib_polar.toml"), "--duration", "0.3", "--quiet"]
+    st = [*args, "--set", "ib.switching=super_twisting", "--out", str(tmp_path / "a")]
+    assert main(st) == 0
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [
+        "tt1d simulate: warning: ib.switching has no effect under ib.law = 'polar' "
+        "(the other law's)"
+    ]
+    from tt1d_ctrl.control.sliding_mode import unused_settings
+
+    sliding = load_scenario(SIMS / "paper_ib.toml").with_overrides(ib__polar_k_v=0.3)
+    assert unused_settings(sliding.ib) == ["ib.polar_k_v_mps"]
+    for path in sorted(SIMS.glob("*.toml")):
+        sc = load_scenario(path)
+        assert sc.scheme == "pb" or unused_settings(sc.ib) == [], path

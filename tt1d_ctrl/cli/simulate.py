@@ -157,6 +157,16 @@ def _warn_outside_design(sc) -> None:
         )
     if sc.scheme != "ib":
         return
+    from tt1d_ctrl.control.sliding_mode import unused_settings
+
+    unused = unused_settings(sc.ib)
+    if unused:
+        print(
+            f"tt1d simulate: warning: {', '.join(unused)} "
+            f"{'has' if len(unused) == 1 else 'have'} no effect under ib.law = "
+            f"{sc.ib.law!r} (the other law's)",
+            file=sys.stderr,
+        )
     if sc.ib.law == "polar":
         if sc.robot.ell != 0:
             print(

@@ -22,7 +22,7 @@ All derived quantities come from the generated ``ib_terms`` function.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 from numpy.typing import NDArray
@@ -34,7 +34,14 @@ from tt1d_ctrl.errors import DegenerateGeometryError
 from tt1d_ctrl.functions import Evaluator
 from tt1d_ctrl.params import DEG, check_fields, key
 
-__all__ = ["IBParams", "Phase", "SlidingModeController", "SlidingModeState"]
+__all__ = [
+    "SLIDING_ONLY",
+    "IBParams",
+    "Phase",
+    "SlidingModeController",
+    "SlidingModeState",
+    "unused_settings",
+]
 
 
 @dataclass(frozen=True, slots=True)
@@ -149,6 +156,41 @@ class IBParams:
                 f"ib.step2_median = {self.step2_median}: expected an odd number (the "
                 "median of an odd number of steps is one of them)"
             )
+
+
+#: The fields of :class:`IBParams` that only the sliding-mode law reads.
+SLIDING_ONLY = (
+    "kappa", "lam", "T_N", "phi1", "phi1_source", "decoupling", "switch_det",
+    "k_omega", "switching", "boundary_layer", "align", "align_gain", "settle_layer",
+    "step2_distance",
+)  # fmt: skip
+
+
+def unused_settings(p: IBParams) -> list[str]:
+    """The ``ib.`` keys set away from their defaults that ``p.law`` does not read.
+
+    Parameters
+    ----------
+    p : IBParams
+        The image-based law's table.
+
+    Returns
+    -------
+    list of str
+        Their scenario keys (``"ib.switching"``): the sliding mode's under the polar
+        law, the ``polar_*`` ones under the sliding mode.
+    """
+    default = IBParams()
+    out = []
+    for f in fields(IBParams):
+        other = (
+            f.name.startswith("polar_")
+            if p.law == "sliding_mode"
+            else (f.name in SLIDING_ONLY)
+        )
+        if other and getattr(p, f.name) != getattr(default, f.name):
+            out.append(f"ib.{f.metadata['key']}")
+    return out
 
 
 _D_INDEX = {"A": 1, "B": 2, "paper": 3}
