@@ -131,7 +131,7 @@ def test_most_features_occluded_stops_with_a_clear_message():
     )
     res = simulate(sc)
     assert res.stopped is not None
-    assert "tracking lost" in res.stopped and "verified feature tracks" in res.stopped
+    assert "tracking lost" in res.stopped and "feature tracks fit" in res.stopped
     t_stop = float(res.stopped.split("t = ")[1].split(" s")[0])
     assert 2.0 <= t_stop <= 2.5  # at the occluder, not later
     assert res.summary["converged"] is False

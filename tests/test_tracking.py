@@ -226,7 +226,7 @@ def test_too_few_tracks_raise_a_clear_error(views):
         r.camera, TrackerParams(), f3.image, f1.image, np.random.default_rng(1)
     )
     tr.step(r.render(START).image)  # t = 0: no occluder yet
-    with pytest.raises(TrackingLostError, match=r"only \d+ verified feature tracks"):
+    with pytest.raises(TrackingLostError, match=r"only \d+ feature tracks fit"):
         for _ in range(5):
             tr.step(r.render(START).image)
 

@@ -29,9 +29,11 @@ scenario over --mc-runs seeds (default 100 with the ideal sensor, 0 with the
 rendered camera) and checks that at least --mc-share of them end within the
 scenario's tolerances (verdict run.monte_carlo, figure monte_carlo.png, with the
 command that reruns each worst run alone).
-A non-empty output folder is overwritten only with --force. --publish regenerates
-the published reports reports/paper_ib, reports/ib_polar and reports/paper_pb from
-sims/ (run it from the repository root; it overwrites them).
+Exit status: 0 when the report is written, whatever its verdicts (the last line,
+report.md and analysis.json say PASS or FAIL and why); 1 when the run stopped; 2 on
+bad input. A non-empty output folder is overwritten only with --force. --publish
+regenerates the published reports reports/paper_ib, reports/ib_polar and
+reports/paper_pb from sims/ (run it from the repository root; it overwrites them).
 
 examples:
   tt1d report runs/paper_ib                       # writes runs/paper_ib/report/

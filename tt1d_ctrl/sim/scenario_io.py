@@ -110,8 +110,12 @@ def load_scenario(
     try:
         return parse_scenario(data)
     except ValueError as exc:
-        # Blame a --set value when the message starts with its key, else the file.
-        given = next((k for k in settings or {} if str(exc).startswith(k)), None)
+        # Blame a --set value when the message names its key, else the file.
+        text = str(exc)
+        given = next(
+            (k for k in settings or {} if text.startswith(k) or f"'{k}'" in text),
+            None,
+        )
         where = f"{p} with --set {given}" if given else str(p)
         raise ValueError(f"{where}: {exc}") from None
 

@@ -345,10 +345,10 @@ class FeatureTracker:
 
     def _lost_message(self, n: int) -> str:
         return (
-            f"tracking lost: only {n} verified feature tracks survive (at least "
-            f"{self.params.min_tracks} needed; {self.n_alive} tracked, "
-            f"{int(self.rejected.sum())} rejected as outliers, "
-            f"{self.redetections} re-detections)"
+            f"tracking lost: only {n} feature tracks fit this frame's 1D-TT "
+            f"verification (at least {self.params.min_tracks} needed; "
+            f"{self.n_alive} tracked, {int(self.rejected.sum())} rejected as "
+            f"outliers so far, {self.redetections} re-detections)"
         )
 
     def annotate(self, image: NDArray[np.uint8], text: str = "") -> NDArray[np.uint8]:
