@@ -373,3 +373,8 @@ def test_a_duration_beyond_the_step_limit_is_refused_before_allocating():
     # and a copy made without with_overrides is checked as well
     with pytest.raises(ValueError, match="duration_s = nan: expected a finite"):
         dataclasses.replace(sc, duration=math.nan)
+
+
+def test_an_unknown_key_given_by_set_is_blamed_on_the_set():
+    with pytest.raises(ValueError, match=r"with --set camera\.fov: unknown key"):
+        load_scenario(SIMS / "paper_ib_perspective.toml", {"camera.fov": 60})
