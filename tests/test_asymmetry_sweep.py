@@ -103,23 +103,33 @@ def test_centre_only_error_grows_with_the_asymmetry_calibrated_does_not(loops):
     # Measured, seed 0: the tracked bearings' error in closed loop (median, p90) is
     # 0.053 / 0.26 deg for both methods at fy/fx = 1; centre 1.00 / 1.43 deg at 1.05
     # and 2.01 / 2.84 deg at 1.1 (the image angle's error reaches atan((a - 1) / (2
-    # sqrt a)): 1.4 and 2.7 deg), calibrated 0.059 / 0.30 deg at 1.1. The final
-    # position: centre 0.16, 2.6, 10.4 cm (heading 0.13, 16, 18 deg), calibrated 0.05
-    # and 0.34 cm. Over seeds 0-2 and fy/fx 0.9-1.1 the calibrated runs end 0.05-1.1 cm
-    # away, the centre-only ones 2.6-21 cm once |fy/fx - 1| >= 0.05.
+    # sqrt a)): 1.4 and 2.7 deg), calibrated 0.059 / 0.30 deg at 1.1. These are set by
+    # the geometry; the closed loop's ending is not, to the centimetre: OpenCV's
+    # rendering and tracking differ in their last bits between CPUs (its SIMD
+    # dispatch), and the loop amplifies them. Final position and heading, Xeon /
+    # EPYC: centre 0.16 / 0.23, 2.6 / 1.4, 10.4 / 10.4 cm (heading 0.13 / 0.62, 16 /
+    # 24, 18 / 18 deg), calibrated 0.05 / 0.14 and 0.34 / 0.22 cm (at most 1.6 deg).
+    # Over seeds 0-2 and fy/fx 0.9-1.1 (EPYC) the calibrated runs end within 1.3 cm
+    # and 2 deg; every centre-only run with |fy/fx - 1| >= 0.05 ends more than 5 deg
+    # off (5.5-40 deg) and 1.4-39 cm away. So the test asserts what holds with a
+    # margin on both: the bearing errors' bands, a centre-only position error that
+    # grows with the asymmetry and reaches 5 cm at 1.1, headings beyond 5 deg (the 3
+    # deg tolerance, failed) for the asymmetric centre-only runs, and calibrated runs
+    # within 5 mm and the 3 deg tolerance.
     by = {(r["bearings"], r["fy_over_fx"]): r for r in loops["results"]}
     ratios = (1.0, 1.05, 1.1)
     median = [by["centre", a]["tracking_bearing_error_median_deg"] for a in ratios]
     assert median[0] < 0.1 < 0.7 < median[1] < 1.3 < 1.7 < median[2] < 2.3
     centre = [by["centre", a]["position_error_m"] for a in ratios]
-    assert centre[0] < 0.005 < 0.02 < centre[1] < 0.05 < centre[2]
-    assert by["centre", 1.1]["orientation_error_deg"] > 10.0
+    assert centre[0] < 0.005 and centre[0] < centre[1] < centre[2] and centre[2] > 0.05
+    for a in (1.05, 1.1):
+        assert by["centre", a]["orientation_error_deg"] > 5.0
     for a in (1.0, 1.1):
         run = by["calibrated", a]
         assert run["tracking_bearing_error_median_deg"] < 0.1
         assert run["tracking_bearing_error_p90_deg"] < 0.4
         assert run["position_error_m"] < 0.005 and run["stopped"] is None
-        assert run["orientation_error_deg"] < 2.0
+        assert run["orientation_error_deg"] < 3.0
         assert run["focal"] == [130.0, 130.0 * a]
     calibrated = [
         by["calibrated", a]["tracking_bearing_error_median_deg"] for a in (1.0, 1.1)
