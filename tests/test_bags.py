@@ -167,7 +167,31 @@ def test_bad_bags_are_refused_in_one_line(rendered, tmp_path, capsys):
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and says in err[0], (args, err)
         assert not out.exists()  # nothing half-written
-    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".out.")]
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]
+
+
+def test_replay_force_replaces_its_own_files_only(tmp_path, capsys, monkeypatch):
+    """--force writes into a non-empty folder (the current one too): the replay's
+    files are replaced, a stale one of an earlier replay removed, the user's kept;
+    an --out whose file would be the bag itself is refused."""
+    bag = _recorded_run(tmp_path, "paper_ib.toml", "1")
+    out = tmp_path / "mine"
+    out.mkdir()
+    (out / "notes.txt").write_text("mine")
+    (out / "estimate.csv").write_text("an earlier PB replay's")
+    assert main(["replay", str(bag), "--out", str(out)]) == 2
+    assert "pass --force" in capsys.readouterr().err
+    monkeypatch.chdir(out)
+    assert main(["replay", str(bag), "--out", ".", "--force"]) == 0
+    written = {"commands.csv", "tensor.csv", "replay.mcap", "report.md"}
+    assert {p.name for p in out.iterdir()} == {"notes.txt", *written}
+    assert (out / "notes.txt").read_text() == "mine"
+    assert _sent(out)[0].shape == (10, 2)
+    mcap = tmp_path / "replay.mcap"
+    bag.rename(mcap)
+    assert main(["replay", str(mcap), "--out", str(tmp_path), "--force"]) == 2
+    assert "would replace the bag's replay.mcap" in capsys.readouterr().err
+    assert mcap.exists()
 
 
 def test_simulate_refuses_a_bag_it_cannot_write_before_running(tmp_path, capsys):

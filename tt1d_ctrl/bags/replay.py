@@ -31,6 +31,7 @@ from numpy.typing import NDArray
 
 from tt1d_ctrl.bags.messages import phi_of_yaw, typestore
 from tt1d_ctrl.conventions import wrap_angle
+from tt1d_ctrl.outdir import clear_own
 from tt1d_ctrl.runtime.controller import RuntimeController, is_ok
 from tt1d_ctrl.runtime.estimator import Estimator
 from tt1d_ctrl.runtime.observation import Bearings, Image, Triplets
@@ -43,7 +44,13 @@ from tt1d_ctrl.vision.omni_calibration import load_omnidir_calibration
 from tt1d_ctrl.vision.omni_camera import OmniCamera
 from tt1d_ctrl.vision.tracker_factory import make_tracker
 
-__all__ = ["ReplayResult", "replay_bag"]
+__all__ = ["REPLAY_FILES", "ReplayResult", "replay_bag", "write_replay"]
+
+#: What :func:`write_replay` writes in its folder (``estimate.csv`` for PB,
+#: ``report.md`` when the bag has a truth or commands): what ``--force`` replaces.
+REPLAY_FILES = (
+    "commands.csv", "tensor.csv", "estimate.csv", "replay.mcap", "report.md"
+)  # fmt: skip
 
 #: Raw image encodings read (grey, or colour converted to grey).
 ENCODINGS = ("mono8", "bgr8", "rgb8", "bgra8", "rgba8")
@@ -453,10 +460,12 @@ def _controller(sc: Scenario, est: Estimator) -> RuntimeController:
 
 
 def write_replay(result: ReplayResult, out: Path) -> list[str]:
-    """Write a replay's outputs into the folder ``out`` (replaced if it exists).
+    """Write a replay's outputs into the folder ``out``, replacing only its own.
 
-    Written into a temporary folder beside ``out`` and renamed at the end: nothing
-    half-written on an error, and an existing ``out`` is kept until then.
+    Written into a temporary folder beside ``out`` first, then moved in: nothing
+    half-written on an error. In an existing ``out``, the files of this name
+    (:data:`REPLAY_FILES`, those of an earlier replay included) are replaced and
+    every other file is kept.
 
     Parameters
     ----------
@@ -482,7 +491,7 @@ def write_replay(result: ReplayResult, out: Path) -> list[str]:
     from tt1d_ctrl.bags import messages as msg
 
     out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(dir=out.parent, prefix=f".{out.name}."))
+    tmp = Path(tempfile.mkdtemp(dir=out.parent, prefix=".tt1d-replay."))
     try:
         files = ["commands.csv", "tensor.csv"]
         with open(tmp / "commands.csv", "w", newline="") as f:
@@ -536,12 +545,12 @@ def write_replay(result: ReplayResult, out: Path) -> list[str]:
         if report:
             (tmp / "report.md").write_text(report)
             files.append("report.md")
-        if out.exists():
-            shutil.rmtree(out)
-        tmp.rename(out)
-    except BaseException:
+        out.mkdir(exist_ok=True)
+        clear_own(out, REPLAY_FILES)
+        for name in files:
+            (tmp / name).replace(out / name)
+    finally:
         shutil.rmtree(tmp, ignore_errors=True)
-        raise
     return files
 
 

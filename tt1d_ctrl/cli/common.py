@@ -3,12 +3,12 @@
 from __future__ import annotations
 
 import argparse
-import shutil
 import sys
 import tomllib
-from collections.abc import Callable, Sequence
-from pathlib import Path
+from collections.abc import Callable
 from typing import Any
+
+from tt1d_ctrl.outdir import prepare_out as prepare_out  # the subcommands' import
 
 
 def new_parser(
@@ -21,44 +21,6 @@ def new_parser(
         description=description,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-
-
-def prepare_out(out: Path, force: bool, own: Sequence[str]) -> None:
-    """Create the output folder; a non-empty one only with ``force``.
-
-    With ``force``, what the command writes there (``own``: its files' and
-    folders' names) is removed first, and nothing else, so that no output of an
-    earlier run (a figure, a frames folder) survives beside the new ones; a
-    symbolic link is removed, not what it points to.
-
-    Parameters
-    ----------
-    out : Path
-        The output folder.
-    force : bool
-        Whether an existing, non-empty folder may be written into.
-    own : sequence of str
-        The names of what the command writes in ``out``.
-
-    Raises
-    ------
-    ValueError
-        If ``out`` is a file, or a non-empty folder without ``force``.
-    """
-    if out.exists() and not out.is_dir():
-        raise ValueError(f"--out {out} exists and is not a folder")
-    if out.is_dir() and any(out.iterdir()):
-        if not force:
-            raise ValueError(
-                f"output folder {out} is not empty; pass --force to overwrite"
-            )
-        for name in own:
-            path = out / name
-            if path.is_dir() and not path.is_symlink():
-                shutil.rmtree(path)
-            elif path.exists() or path.is_symlink():
-                path.unlink()
-    out.mkdir(parents=True, exist_ok=True)
 
 
 def step_progress(

@@ -47,8 +47,11 @@ def add_parser(sub: argparse._SubParsersAction, name: str, help_text: str) -> No
                    help="camera images (default /camera/image_raw)")  # fmt: skip
     p.add_argument("--odom-topic", default="/odom",
                    help="odometry, nav_msgs/Odometry (default /odom)")  # fmt: skip
-    p.add_argument("--out", type=Path, required=True, help="output folder (new)")
-    p.add_argument("--force", action="store_true", help="replace the output folder")
+    p.add_argument("--out", type=Path, required=True,
+                   help="output folder (new, or empty; see --force)")  # fmt: skip
+    p.add_argument("--force", action="store_true",
+                   help="write into a non-empty folder: the replay's own files "
+                   "there are replaced, every other file kept")  # fmt: skip
     p.set_defaults(run=run)
 
 
@@ -57,13 +60,16 @@ def run(args: argparse.Namespace) -> int:
     from tt1d_ctrl.bags.messages import typestore
 
     typestore()  # one line without the [ros] extra
-    if args.out.exists():
-        if not args.force:
-            raise ValueError(f"--out {args.out} exists; pass --force to replace it")
-        if not args.out.is_dir():
-            raise ValueError(f"--out {args.out} exists and is not a folder")
-    from tt1d_ctrl.bags.replay import replay_bag, write_replay
+    from tt1d_ctrl.bags.replay import REPLAY_FILES, replay_bag, write_replay
+    from tt1d_ctrl.outdir import check_out
     from tt1d_ctrl.runtime.controller import is_ok
+
+    check_out(args.out, args.force)
+    bag = args.bag.resolve()
+    inputs = {bag, *(bag.iterdir() if bag.is_dir() else ())}
+    for name in REPLAY_FILES:
+        if (args.out / name).resolve() in inputs:
+            raise ValueError(f"--out {args.out} would replace the bag's {name}")
 
     result = replay_bag(
         args.bag,
@@ -75,7 +81,7 @@ def run(args: argparse.Namespace) -> int:
     )
     for warning in result.warnings:
         print(f"tt1d replay: warning: {warning}", file=sys.stderr)
-    files = write_replay(result, args.out)  # replaces --out only once all is written
+    files = write_replay(result, args.out)  # its own files only, once all is written
     stops = sum(not is_ok(s) for s in result.status)
     print(
         f"replayed {len(result.t)} frames ({stops} not ok); wrote "
