@@ -120,7 +120,8 @@ def add_legend(ax: Axes, **kw: Any) -> None:
         Passed on to :meth:`matplotlib.axes.Axes.legend`; ``loc`` defaults to
         ``"best"``.
     """
-    ax.legend(fontsize=8, framealpha=0.9, **({"loc": "best"} | kw))
+    opts: dict[str, Any] = {"loc": "best", **kw}
+    ax.legend(fontsize=8, framealpha=0.9, **opts)
 
 
 def figure_legend(fig: Figure, ncol: int = 4) -> None:
