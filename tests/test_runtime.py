@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tt1d_ctrl.runtime.controller import RuntimeController, SafetyParams
+from tt1d_ctrl.runtime.controller import RuntimeController, SafetyParams, is_ok
 from tt1d_ctrl.runtime.estimator import Estimator
 from tt1d_ctrl.runtime.log import StepRecord
 from tt1d_ctrl.runtime.observation import Bearings, Image, Triplets
@@ -294,39 +294,94 @@ def test_a_non_finite_command_stops_the_robot():
     assert "non-finite command" in cmd.status
 
 
-def test_frames_faster_than_the_period_do_not_step_the_law(running):
+def _still(sc=None):
+    """A polar-law controller, its measure and the start pose (the robot standing
+    still: the bootstrap lasts 9.4 s, so every good frame steps or is between)."""
+    sc = sc or load_scenario(SIMS / "ib_polar.toml")
+    m = simulation.Measure(sc, sc.camera1(), np.random.default_rng(0), 0.1)
+    return _controller(sc, (m.sensor.theta1, m.sensor.theta3)), m, np.array(sc.robot.x0)
+
+
+def test_frames_faster_than_the_period_do_not_step_the_law():
     # A 30 Hz camera under the 10 Hz law: the frames between two periods keep the
-    # last command (status BETWEEN, not a fault); the law steps on the period grid.
+    # last command (status BETWEEN, not a fault); the law steps on the period grid,
+    # at every third frame.
     from tt1d_ctrl.runtime.controller import BETWEEN
 
-    ctrl, m, pose, last = running  # its last step at 2.9 s, k = 30
-    for t in (2.9 + 1 / 30, 2.9 + 2 / 30):
-        cmd = ctrl.step(t, m(pose), np.zeros(2))
-        assert cmd.status == BETWEEN and (cmd.v, cmd.omega) == (last.v, last.omega)
-    assert ctrl.k == 30
-    assert ctrl.step(3.0, m(pose), np.zeros(2)).status == "ok" and ctrl.k == 31
+    ctrl, m, pose = _still()
+    stepped = []
+    for j in range(91):  # 0 to 3 s
+        cmd = ctrl.step(j / 30, m(pose), np.zeros(2))
+        assert cmd.status in ("ok", BETWEEN), cmd.status
+        stepped.append(cmd.status == "ok")
+    assert np.flatnonzero(stepped).tolist() == list(range(0, 91, 3))
+    last = cmd
     # the frame nearest the due time steps (3.09 is nearer 3.1 than 3.09 + 1/30)
-    assert ctrl.step(3.05, m(pose), np.zeros(2)).status == BETWEEN
+    cmd = ctrl.step(3.05, m(pose), np.zeros(2))
+    assert cmd.status == BETWEEN and (cmd.v, cmd.omega) == (last.v, last.omega)
     assert ctrl.step(3.09, m(pose), np.zeros(2)).status == "ok" and ctrl.k == 32
     assert ctrl.step(3.12, m(pose), np.zeros(2)).status == BETWEEN  # 3.2 is due
     # a missing frame between two periods is no fault (no step was due)
     assert ctrl.step(3.15, None, np.zeros(2)).status == BETWEEN
 
 
+@pytest.mark.parametrize("rate_hz", [12.0, 9.0, 7.0])
+def test_steps_and_coasts_account_for_the_time_at_any_camera_rate(rate_hz):
+    # The review: the periods coasted through were counted from the time between
+    # steps, not from the grid's slots: a 12 Hz camera, stepping at every slot,
+    # coasted an extra period every 0.17 s gap (24 s of motion in 20 s). Now each of
+    # the grid's periods is either stepped or coasted, once.
+    ctrl, m, pose = _still()
+    coasted = []
+    coast = ctrl._coast
+    ctrl._coast = lambda u, periods: (coasted.append(periods), coast(u, periods))
+    n = int(8.0 * rate_hz)  # 8 s of frames
+    for j in range(n + 1):
+        cmd = ctrl.step(j / rate_hz, m(pose), np.zeros(2))
+        assert is_ok(cmd.status), cmd.status
+    slots = round((n / rate_hz) / 0.1)  # the grid period of the last frame
+    assert ctrl.k + sum(coasted) == slots + 1
+    assert ctrl.k == min(n + 1, slots + 1)  # one step a period at most
+
+
 @pytest.mark.parametrize("epoch", [0.0, 1.7e9])
-def test_a_camera_at_the_laws_rate_steps_at_every_frame_whatever_its_jitter(epoch):
-    # A 10 Hz camera under the 10 Hz law, timestamps jittered by 2 ms, on a clock
-    # since 1970 or from 0: every frame steps the law (a strict due time kept 30 %
-    # of them as between periods; the review's finding).
-    sc = load_scenario(SIMS / "ib_polar.toml")
-    m = simulation.Measure(sc, sc.camera1(), np.random.default_rng(0), 0.1)
-    ctrl = _controller(sc, (m.sensor.theta1, m.sensor.theta3))
-    pose = np.array(sc.robot.x0)
-    jitter = np.random.default_rng(1).normal(0.0, 0.002, 90)
-    for k in range(90):  # the robot stands still: within the bootstrap's 9.4 s
-        cmd = ctrl.step(epoch + 0.1 * k + jitter[k], m(pose), np.zeros(2))
+@pytest.mark.parametrize("jitter", ["uniform", "alternating"])
+def test_a_camera_at_the_laws_rate_steps_at_every_frame_within_its_jitter(
+    epoch, jitter
+):
+    # A 10 Hz camera under the 10 Hz law, timestamps jittered by up to 24 ms either
+    # way (within a quarter period), on a clock since 1970 or from 0: every frame
+    # steps the law. The review: with the last interval's half as the margin,
+    # alternating +-26 ms kept every other frame as between periods (the law at
+    # 5 Hz); the margin is half a period for a camera at the law's rate (the mean
+    # of its last intervals).
+    ctrl, m, pose = _still()
+    if jitter == "uniform":
+        e = np.random.default_rng(1).uniform(-0.024, 0.024, 90)
+    else:
+        e = 0.024 * (-1.0) ** np.arange(90)
+    for k in range(90):
+        cmd = ctrl.step(epoch + 0.1 * k + e[k], m(pose), np.zeros(2))
         assert cmd.status == "ok", (k, cmd.status)
     assert ctrl.k == 90
+
+
+def test_the_clock_going_back_between_periods_stops_the_robot():
+    # The review: only the last step's time was compared, so a frame earlier than
+    # the last frame, but later than the last step, read as between periods.
+    ctrl, m, pose = _still()
+    assert ctrl.step(0.0, m(pose), np.zeros(2)).status == "ok"
+    assert ctrl.step(0.06, m(pose), np.zeros(2)).status.startswith("ok")
+    back = ctrl.step(0.02, m(pose), np.zeros(2))
+    assert back.stopped and "the clock went from 0.06 s to 0.02 s" in back.status
+
+
+@pytest.mark.parametrize("limits", [(0.5,), (0.5, 1.0, 2.0), (0.5, math.inf)])
+def test_limits_are_two_finite_positive_numbers(limits):
+    sc = load_scenario(SIMS / "ib_polar.toml")
+    est = Estimator(sc.sensor, seed=0, views=(np.zeros(6), np.ones(6)))
+    with pytest.raises(ValueError, match="expected \\(v_max, omega_max\\), two"):
+        RuntimeController("ib", est, 0.1, ib=sc.ib, limits=limits)
 
 
 def test_a_pb_law_at_half_a_second_steps_twice_a_second_on_10_hz_frames():

@@ -23,13 +23,17 @@ Faults are handled, and said, in the command's ``status``:
 * geometry the law cannot go on with (T121 crossing zero for the sliding mode, too
   few tracks): stopped, for good, with the reason.
 
-Frames faster than the control period (a camera at 30 Hz under a law at 10 Hz, or
-a PB law at ``Ts = 0.5 s``) do not step the law: the frame nearest each period's
-due time (on the grid of periods from the first step) steps it, the others keep
-the last command with the status :data:`BETWEEN` (not a fault: a missing or
+The law steps on the grid of periods from its first step. Frames faster than the
+control period (a camera at 30 Hz under a law at 10 Hz, or a PB law at ``Ts = 0.5
+s``) do not all step it: the frame nearest each period's due time does, the others
+keep the last command with the status :data:`BETWEEN` (not a fault: a missing or
 repeated frame between two periods is one of them), so that the laws and the PB
-filter step at their period; a camera at the law's rate steps at every frame
-while its jitter stays within half a frame interval.
+filter step at their period. A camera at about the law's rate (the mean of its
+last frame intervals at least 0.8 period) steps at every frame that lies within
+half a period of its grid slot (timestamps' jitter up to a quarter period either
+way, whatever the first frame's); a later frame fills the next slot. The grid's
+periods that no frame filled are coasted through with the odometry, so that steps
+and coasts together account for the time elapsed, at any camera rate.
 
 The laws' clock starts at the first step: the time given may be any clock (a ROS
 time since the epoch included).
@@ -38,7 +42,8 @@ time since the epoch included).
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections import deque
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -210,8 +215,13 @@ class RuntimeController:
         log = self.log
         self._reserve = getattr(log, "reserve", None)
         self.period = period
-        if limits is not None and not all(x > 0 for x in limits):
-            raise ValueError(f"limits = {limits!r}: expected (v_max, omega_max) > 0")
+        if limits is not None:
+            limits = tuple(limits)  # type: ignore[assignment]
+            if len(limits) != 2 or not all(x > 0 and math.isfinite(x) for x in limits):
+                raise ValueError(
+                    f"limits = {limits!r}: expected (v_max, omega_max), two finite "
+                    "numbers > 0 (m/s, rad/s)"
+                )
         self.limits = limits
         self.safety = safety or SafetyParams()
         self._hold, self._max_gap = self.safety.resolved(period)
@@ -246,8 +256,10 @@ class RuntimeController:
         self.k = 0  #: steps given to the law so far
         self._t_last: float | None = None  # time of the last step given to the law
         self._t0 = 0.0  # time of the first step: the laws' clock starts there
+        self._slot = -1  # the period of the grid the last step filled
         self._due = -math.inf  # when the next step is due (s, the client's clock)
         self._t_frame: float | None = None  # time of the last frame, stepped or not
+        self._intervals: deque[float] = deque(maxlen=_INTERVALS)  # between frames
         tracker = estimator.tracker
         self._image_shape = None if tracker is None else tuple(tracker.mask.shape)
         self._last = Command(0.0, 0.0, 0.0, "stopped: no step yet")
@@ -275,17 +287,19 @@ class RuntimeController:
         if self._stop is not None:
             return Command(t, 0.0, 0.0, self._stop.status, True, self._stop.error)
         last_t = self._t_last
-        if not math.isfinite(t) or (last_t is not None and t < last_t):
-            return self._halt(t, f"the clock went from {last_t} s to {t} s")
+        t_frame = self._t_frame
+        if not math.isfinite(t) or (t_frame is not None and t < t_frame):
+            return self._halt(t, f"the clock went from {t_frame} s to {t} s")
         if last_t is not None and t - last_t > self._max_gap:
             return self._halt(
                 t,
                 f"no step for {t - last_t:.3g} s (more than max_gap_s = "
                 f"{self._max_gap:g} s: the clock jumped or the loop stalled)",
             )
-        frame_dt = 0.0 if self._t_frame is None else t - self._t_frame
+        if t_frame is not None and t > t_frame:  # a repeated frame is no interval
+            self._intervals.append(t - t_frame)
         self._t_frame = t
-        if last_t is not None and t < self._due - _early(frame_dt, self.period):
+        if last_t is not None and t < self._due - _early(self._intervals, self.period):
             last = self._last  # a frame faster than the law: no step is due
             return Command(t, last.v, last.omega, BETWEEN)
         u_exec = np.array(odometry, dtype=float)  # a copy: the caller's may change
@@ -304,9 +318,11 @@ class RuntimeController:
             return self._halt(t, f"{fault}, for {since:.3g} s")
         if last_t is None:
             self._t0 = t  # the laws' clock starts at the first step
-        else:  # periods passed without a step: the motion since still counts
-            missed = round((t - last_t) / self.period) - 1
-            if missed > 0:
+            slot = 0
+        else:  # the period of the grid this step fills: at least the next one
+            slot = max(round((t - self._t0) / self.period), self._slot + 1)
+            missed = slot - self._slot - 1
+            if missed > 0:  # periods of the grid without a step: their motion counts
                 self._coast(u_exec, missed)
         self._u_exec = u_exec
         assert obs is not None
@@ -320,7 +336,7 @@ class RuntimeController:
             return self._halt(t, f"the law gave a non-finite command {u.tolist()}")
         self.k += 1
         self._t_last = t
-        slot = round((t - self._t0) / self.period)  # the period this step filled
+        self._slot = slot
         self._due = self._t0 + (slot + 1) * self.period
         v, w = float(u[0]), float(u[1])
         if self.limits is not None:  # as the actuators clip (the same numbers)
@@ -361,16 +377,28 @@ class RuntimeController:
         return self._stop
 
 
-def _early(frame_dt: float, period: float) -> float:
-    """How early (s) a frame may come and still step the law: the nearest to due.
+#: How many of the last frame intervals set the camera's frame interval (their mean:
+#: the span of the last frames over their count, which the timestamps' jitter moves
+#: by twice the jitter over this count, however it alternates).
+_INTERVALS = 8
 
-    A frame steps when it is nearer the due time than the next one will be (half a
-    frame interval ``frame_dt`` early, at most half a period), and at least within
-    0.1 % of a period (timestamps' rounding), so that a camera at the law's rate
-    steps at every frame while its jitter is below half a frame interval, and a
-    faster one at the frame nearest each period.
+
+def _early(intervals: Sequence[float], period: float) -> float:
+    """How early (s) a frame may come and still step the law.
+
+    The camera's frame interval is the mean of its last intervals. A camera at about
+    the law's rate or slower (an interval of at least 0.8 period: one frame a
+    period), or one of a single interval yet, steps at every frame past the
+    middle of its period (half a period early at most); a faster one at the frame
+    nearest the due time, half a frame interval early at most (the next would be
+    later by more); and any frame within 0.1 % of a period (timestamps' rounding).
     """
-    return max(min(0.5 * frame_dt, 0.5 * period), 1e-3 * period)
+    if len(intervals) < 2:
+        return 0.5 * period
+    frame = sum(intervals) / len(intervals)
+    if frame >= 0.8 * period:
+        return 0.5 * period
+    return max(0.5 * frame, 1e-3 * period)
 
 
 def _fault(obs: Observation | None, shape: tuple | None) -> str | None:
