@@ -83,6 +83,22 @@ def test_failure_is_recorded_and_reproduces_alone(tmp_path):
     )  # the command prints the start pose to 17 significant digits
 
 
+def test_a_drawn_start_that_is_no_valid_run_is_its_own_failure():
+    # A PB grid across y = 0 (abeam of the target, refused by the scenario's rules)
+    # failed the whole campaign at that run; it is that run's error row now, and the
+    # others run.
+    from tt1d_ctrl.sim.scenario_io import load_scenario
+
+    sc = load_scenario(SWEEP.parent / "paper_pb.toml").with_overrides(duration=2.0)
+    plan = [{"seed": 0, "x_m": 0.5, "y_m": y} for y in (-1.0, 0.0)]
+    bad, good = run_campaign(sc, plan[::-1])
+    assert bad["y_m"] == 0.0 and bad["converged"] is False
+    assert (
+        bad["error"].startswith("ValueError: pb: the start") and "y = 0" in bad["error"]
+    )
+    assert "error" not in good and good["y_m"] == -1.0
+
+
 def test_sweep_command_writes_outputs(tmp_path):
     out = tmp_path / "sw"
     code = main(

@@ -319,3 +319,26 @@ def test_html_renders_its_maths_as_mathml(reports, scheme):
     assert html_text.count('<math xmlns="http://www.w3.org/1998/Math/MathML"') == blocks
     for latex in ("\\left", "\\frac", "\\begin{", "\\sin{", "$$", 'class="math latex"'):
         assert latex not in html_text, latex
+
+
+@pytest.mark.parametrize(
+    ("name", "changes", "says"),
+    [
+        # law (7) never ran: its commutation has nothing to judge (was a TypeError)
+        ("paper_ib", {"duration": 0.3}, "Law (7) never ran"),
+        # camera 1 at the target: no true tensor, no |C1| (was a ZeroDivisionError)
+        ("ib_polar", {"duration": 0.5, "robot__x0": (0.0, 0.0, 0.0)}, "at the target"),
+    ],
+)
+def test_a_report_of_a_short_or_degenerate_run_says_why_it_fails(
+    tmp_path, name, changes, says
+):
+    """The review: runs that simulate accepts crashed the report."""
+    sc = load_scenario(ROOT / f"sims/{name}.toml").with_overrides(**changes)
+    rec = RunRecord.from_result(simulate(sc), name=name)
+    build_report(rec, tmp_path, compare_variants=False, counterexample=True)
+    data = json.loads((tmp_path / "analysis.json").read_text())
+    assert data["passed"] is False
+    details = [v["detail"] for v in data["verdicts"] if not v["passed"]]
+    assert any(says in d for d in details), details
+    assert (tmp_path / "tensor.png").is_file()

@@ -70,6 +70,18 @@ def test_ib_stops_when_the_tensor_is_never_determined():
     np.testing.assert_allclose(res.u, [[sc.ib.bootstrap_v, 0.0]] * res.u.shape[0])
 
 
+def test_cli_warns_once_when_camera_1_is_at_the_target(tmp_path, capsys):
+    # The run above, from the command line: one line says why it will stop (and
+    # no second one about law (8)'s sign condition, which is 0 there).
+    args = ["simulate", str(SIMS / "paper_ib.toml"), "--x0", "0", "0", "0"]
+    assert (
+        main([*args, "--duration", "0.5", "--out", str(tmp_path / "r"), "--quiet"]) == 0
+    )
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "camera 1 is at the target position" in err[0], err
+    assert "camera1_at_target" in err[0] and "tau = 9.4 s" in err[0]
+
+
 def test_cli_warns_when_the_target_is_behind_camera_1(tmp_path, capsys):
     # From (5 m, 5 m, 0): the target lies behind camera 1 (ty1 = -5 m), where the
     # bounded law (8) drives the wrong way (theory §4). The run still happens (and

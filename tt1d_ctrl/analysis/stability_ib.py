@@ -257,6 +257,17 @@ def _commutation(rec: RunRecord) -> Verdict:
         if law7.any()
         else None,
     }
+    if not law7.any():
+        t_end = rec.n * sc.period
+        return Verdict(
+            "ib.commutation",
+            title,
+            False,
+            criterion,
+            numbers,
+            f"Law (7) never ran (the run ended at t = {t_end:.3g} s, before the "
+            "sliding mode's first step): there is no commutation to judge.",
+        )
     if switched.size == 0:
         why = (
             "the commutation is disabled (switch_det = 0)"

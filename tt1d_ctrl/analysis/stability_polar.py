@@ -51,12 +51,17 @@ def polar_stability(rec: RunRecord) -> tuple[list[Verdict], dict[str, Any], dict
     p = rec.scenario.ib
     n = rec.n
     rho1 = float(np.hypot(*rec.camera1[:2]))
-    bound = p.polar_k_v / p.polar_rho_s * abs(1.0 / rho1 - 1.0 / p.polar_L)
+    at_target = rho1 == 0.0  # camera 1 at the target: |C1| = 0, no V is defined
+    if at_target:
+        bound = math.inf
+        state, V = np.full((n, 3), np.nan), np.full(n, np.nan)
+    else:
+        bound = p.polar_k_v / p.polar_rho_s * abs(1.0 / rho1 - 1.0 / p.polar_L)
+        x = rec.get("x")[:n]
+        f = casadi_function("ib_polar_lyapunov").map(n)  # the steps as columns
+        state, V = f(x.T, rho1, p.polar_h, p.polar_L)
+        state, V = np.asarray(state).T, np.ravel(np.asarray(V))
     margin = p.polar_k_alpha - bound
-    x = rec.get("x")[:n]
-    f = casadi_function("ib_polar_lyapunov").map(n)  # the run's steps as columns
-    state, V = f(x.T, rho1, p.polar_h, p.polar_L)
-    state, V = np.asarray(state).T, np.ravel(np.asarray(V))
     polar = rec.get("phase")[:n] == Phase.POLAR
     V_run = np.where(polar, V, np.nan)
     steps = np.flatnonzero(polar)
@@ -67,7 +72,13 @@ def polar_stability(rec: RunRecord) -> tuple[list[Verdict], dict[str, Any], dict
     else:
         v0 = growth = end = math.nan
     ell = rec.scenario.robot.ell  # the proof's camera is on the axle
-    if ell != 0.0:
+    if at_target:
+        why = (
+            "camera 1 is at the target (|C1| = 0): the condition's 1/|C1| and V "
+            "(theory §13) are not defined, and every tensor of such views is "
+            "degenerate (camera1_at_target)"
+        )
+    elif ell != 0.0:
         why = (
             f"the run's camera offset ell = {ell:g} m is not 0: the condition is "
             "proven for the camera on the axle only, so it guarantees nothing here"
@@ -104,6 +115,8 @@ def polar_stability(rec: RunRecord) -> tuple[list[Verdict], dict[str, Any], dict
     }
     if ok:
         why = "V never rose above its start beyond the allowance, and fell below it"
+    elif at_target:
+        why = "camera 1 is at the target: V is not defined (|C1| = 0)"
     elif not steps.size:
         why = "the polar law never ran"
     else:

@@ -316,16 +316,22 @@ def _one_batch(
     from tt1d_ctrl.sim.batch import simulate_alone, simulate_batch
 
     sc, runs = args
-    scenarios = [_scenario_for(sc, run) for run in runs]
+    rows: list[dict | None] = [None] * len(runs)
+    made: list[tuple[int, Scenario]] = []
+    for i, run in enumerate(runs):
+        try:  # a drawn value that makes no valid run (a start at the target)
+            made.append((i, _scenario_for(sc, run)))
+        except ValueError as exc:
+            rows[i] = _error_row(run, exc)
+    scenarios = [one for _, one in made]
     results: list[SimulationResult | Exception]
     if engine == "batched":
         results = list(simulate_batch(scenarios))
     else:
         results = [simulate_alone(one) for one in scenarios]
-    return [
-        _result_row(sc, one, run, res)
-        for one, run, res in zip(scenarios, runs, results, strict=True)
-    ]
+    for (i, one), res in zip(made, results, strict=True):
+        rows[i] = _result_row(sc, one, runs[i], res)
+    return rows  # type: ignore[return-value]
 
 
 def _error_row(run: dict, exc: Exception) -> dict:

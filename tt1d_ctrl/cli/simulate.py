@@ -157,6 +157,16 @@ def _warn_outside_design(sc) -> None:
         )
     if sc.scheme != "ib":
         return
+    c1 = sc.camera1()
+    if math.hypot(c1[0], c1[1]) < 1e-9:
+        print(
+            "tt1d simulate: warning: camera 1 is at the target position: views 1 and "
+            "3 share their centre, so every tensor is degenerate (camera1_at_target) "
+            f"and the run stops undetermined at tau = {sc.ib.tau:g} s; start, or "
+            "place camera 1 (scene.camera1_pose), away from the target",
+            file=sys.stderr,
+        )
+        return
     from tt1d_ctrl.control.sliding_mode import unused_settings
 
     unused = unused_settings(sc.ib)

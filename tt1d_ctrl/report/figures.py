@@ -273,10 +273,12 @@ def fig_tensor(a: Analysis) -> Figure:
     fig, axes = new_figure(2, sharex=True, height=2.8)
     colors = ("tab:blue", "tab:orange", "tab:green", "tab:red")
     for row, ax in enumerate(axes[:, 0]):
-        lo, hi = (
-            np.nanmin(N_true[:, 4 * row : 4 * row + 4]),
-            np.nanmax(N_true[:, 4 * row : 4 * row + 4]),
-        )
+        cols = slice(4 * row, 4 * row + 4)
+        shown = N_true[:, cols]  # the axis spans the truth (else the estimates)
+        shown = shown[np.isfinite(shown)]
+        if not shown.size:  # no true tensor (camera 1 at the target): the estimates
+            shown = N[det, cols][np.isfinite(N[det, cols])]
+        lo, hi = (shown.min(), shown.max()) if shown.size else (-1.0, 1.0)
         pad = 0.25 * (hi - lo) + 0.1
         for j in range(4):
             i = 4 * row + j
