@@ -466,7 +466,14 @@ def test_the_mean_nees_band_counts_correlated_steps_once():
     for k in range(1, ar.size):
         ar[k] = 0.9 * ar[k - 1] + rng.standard_normal()
     assert effective_samples(ar) == pytest.approx(20000 / 19, rel=0.25)
-    assert effective_samples(np.ones(5)) == 5 and effective_samples(np.ones(1)) == 1
+    # a constant series repeats one value: one sample (the review: it counted 5)
+    assert effective_samples(np.ones(5)) == 1 and effective_samples(np.ones(1)) == 1
+    # Geyer's pairs: x_k = e_k - 0.2 e_k-1 + 0.9 e_k-2 has rho_1 = -0.205 and
+    # rho_2 = 0.486, so tau = 1 + 2 (rho_1 + rho_2) = 1.56; a cut at the first
+    # lag that is not positive (the review) took tau = 1, n samples
+    e = rng.standard_normal(20002)
+    ma = e[2:] - 0.2 * e[1:-1] + 0.9 * e[:-2]
+    assert effective_samples(ma) == pytest.approx(20000 / 1.562, rel=0.1)
     # The audit's run: 3 deg of noise, every error within 3 sigma; with 80
     # independent steps its mean NEES 4.1 read as overconfident (band up to 3.6).
     v, _ = estimation_verdict(run("paper_pb", sensor__noise=math.radians(3.0)))

@@ -162,9 +162,11 @@ class Analysis:
 def effective_samples(a: NDArray[np.float64]) -> float:
     """The effective number of independent samples of a correlated series.
 
-    ``n / (1 + 2 sum rho_k)``, the sum of the sample autocorrelations ``rho_k`` up
-    to the first that is not positive (Geyer's initial positive sequence, the
-    usual truncation); ``n`` for an uncorrelated series, at least 1.
+    ``n / tau`` with the integrated autocorrelation time ``tau = 1 + 2 sum rho_k``
+    of the sample autocorrelations ``rho_k``, summed by Geyer's initial positive
+    sequence: in pairs ``rho_2m + rho_2m+1`` (``rho_0 = 1``) up to the first pair
+    that is not positive. ``n`` for an uncorrelated series, 1 for a constant one
+    (its samples repeat one value), never below 1 nor above ``n``.
 
     Parameters
     ----------
@@ -177,14 +179,17 @@ def effective_samples(a: NDArray[np.float64]) -> float:
         The effective sample size.
     """
     n = a.size
-    d = a - a.mean() if n else a
-    energy = float(d @ d)
-    if n < 3 or energy == 0.0:
+    if n < 3:
         return float(max(n, 1))
-    rho = np.correlate(d, d, "full")[n:] / energy  # lags 1 .. n - 1
-    stop = np.flatnonzero(rho <= 0.0)
-    tail = float(rho[: stop[0] if stop.size else rho.size].sum())
-    return max(1.0, n / (1.0 + 2.0 * tail))
+    d = a - a.mean()
+    energy = float(d @ d)
+    if energy == 0.0:
+        return 1.0
+    rho = np.correlate(d, d, "full")[n - 1 :] / energy  # lags 0 .. n - 1
+    pairs = rho[: 2 * (n // 2)].reshape(-1, 2).sum(axis=1)  # Gamma_m, m = 0, 1, ...
+    stop = np.flatnonzero(pairs <= 0.0)
+    tau = 2.0 * float(pairs[: stop[0] if stop.size else pairs.size].sum()) - 1.0
+    return float(min(n, max(1.0, n / tau)))
 
 
 def estimation_verdict(rec: RunRecord) -> tuple[Verdict, dict[str, Any]]:
