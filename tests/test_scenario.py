@@ -375,6 +375,16 @@ def test_a_duration_beyond_the_step_limit_is_refused_before_allocating():
         dataclasses.replace(sc, duration=math.nan)
 
 
-def test_an_unknown_key_given_by_set_is_blamed_on_the_set():
+def test_an_unknown_key_given_by_set_is_blamed_on_the_set(tmp_path):
     with pytest.raises(ValueError, match=r"with --set camera\.fov: unknown key"):
         load_scenario(SIMS / "paper_ib_perspective.toml", {"camera.fov": 60})
+    # the review: an unknown table, and a cross-field rule naming the --set's key
+    with pytest.raises(ValueError, match=r"with --set foo\.bar: unknown key 'foo'"):
+        load_scenario(SIMS / "ib_polar.toml", {"foo.bar": 1})
+    with pytest.raises(ValueError, match=r"with --set robot\.v_max_mps: ib\.boot"):
+        load_scenario(SIMS / "ib_polar.toml", {"robot.v_max_mps": 0.01})
+    # a bad file with an unrelated --set is the file's fault
+    bad = tmp_path / "bad.toml"
+    bad.write_text((SIMS / "ib_polar.toml").read_text() + "\n[foo]\nbar = 1\n")
+    with pytest.raises(ValueError, match=r"bad\.toml: unknown key 'foo'"):
+        load_scenario(bad, {"foo.baz": 1})

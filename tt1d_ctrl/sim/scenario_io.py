@@ -105,17 +105,20 @@ def load_scenario(
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise ValueError(f"{p}: not valid TOML ({exc})") from None
     data.pop("sweep", None)  # the campaign table, read by tt1d_ctrl.campaigns.campaign
+    tables = set(data)  # the file's own
     for key, value in (settings or {}).items():
         _set(data, key, value)
     try:
         return parse_scenario(data)
     except ValueError as exc:
-        # Blame a --set value when the message names its key, else the file.
         text = str(exc)
-        given = next(
-            (k for k in settings or {} if text.startswith(k) or f"'{k}'" in text),
-            None,
-        )
+
+        def named(k: str) -> bool:  # the message names this --set's key or table
+            table = k.split(".")[0]
+            return k in text or (table not in tables and f"'{table}'" in text)
+
+        # Blame a --set value when the message names it, else the file.
+        given = next((k for k in settings or {} if named(k)), None)
         where = f"{p} with --set {given}" if given else str(p)
         raise ValueError(f"{where}: {exc}") from None
 
