@@ -90,6 +90,21 @@ def test_estimate_out_file_and_force(tmp_path, rng, capsys):
     assert main(["estimate", str(csv), "--out", str(out), "--force"]) == 0
     printed = capsys.readouterr().out
     assert json.loads(out.read_text()) == json.loads(printed)
+    # refused before anything is printed (the review: the JSON, then an OSError)
+    for where, says in [
+        (tmp_path / "no" / "est.json", "no folder"),
+        (tmp_path, "is a folder"),
+    ]:
+        assert main(["estimate", str(csv), "--out", str(where)]) == 2
+        captured = capsys.readouterr()
+        assert captured.out == "" and says in one_error_line(captured.err)
+    for t in ("inf", "0", "200"):
+        assert main(["estimate", str(csv), "--ransac", "--threshold-deg", t]) == 2
+        assert "(0, 180) degrees" in one_error_line(capsys.readouterr().err)
+    assert main(["estimate", str(csv), "--seed", "-1"]) == 2
+    assert "--seed must be >= 0" in one_error_line(capsys.readouterr().err)
+    assert main(["bench", "--seed", "-1"]) == 2  # refused before it measures
+    assert "--seed must be >= 0" in one_error_line(capsys.readouterr().err)
 
 
 def _bad_inputs(tmp_path: Path) -> dict[str, tuple[Path, str]]:

@@ -144,8 +144,8 @@ def run_counterexample(rec: RunRecord) -> tuple[Verdict, dict[str, Any], Any]:
             "design_measured_ratio_1": ratio_design[0],
             "design_measured_ratio_2": ratio_design[1],
         },
-        ("" if grows else "Not reproduced: with these gains the error contracted "
-         f"(ratios {ratio[0]:.3g}, {ratio[1]:.3g}). ")
+        ("" if grows else "Not reproduced: with these gains the error did not "
+         f"grow in both axes (ratios {ratio[0]:.3g}, {ratio[1]:.3g}). ")
         + ("" if contracts else "The scenario's own gains do not contract it "
            f"(ratios {ratio_design[0]:.3g}, {ratio_design[1]:.3g}). ")
         + "The paper's condition k > 0 is for continuous time (theory §7); sampled "

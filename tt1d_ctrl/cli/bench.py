@@ -85,6 +85,8 @@ def add_parser(sub: argparse._SubParsersAction, name: str, help_text: str) -> No
 
 def run(args: argparse.Namespace) -> int:
     """Run the benchmark and print it; return the exit code."""
+    if args.seed < 0:
+        raise ValueError(f"--seed must be >= 0, got {args.seed}")
     import cv2
 
     cv2.setNumThreads(1)

@@ -133,10 +133,18 @@ def _warn_implausible(est) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Estimate and print the tensor; return the exit code."""
-    if args.out is not None and args.out.exists() and not args.force:
-        raise ValueError(f"{args.out} exists; pass --force to overwrite it")
-    if args.threshold_deg is not None and not args.threshold_deg > 0:
-        raise ValueError(f"--threshold-deg must be positive, got {args.threshold_deg}")
+    if args.out is not None:  # refused before anything is printed
+        if args.out.is_dir():
+            raise ValueError(f"--out {args.out} is a folder; expected a file (.json)")
+        if not args.out.parent.is_dir():
+            raise ValueError(f"--out {args.out}: no folder {args.out.parent}")
+        if args.out.exists() and not args.force:
+            raise ValueError(f"{args.out} exists; pass --force to overwrite it")
+    if args.seed < 0:
+        raise ValueError(f"--seed must be >= 0, got {args.seed}")
+    t = args.threshold_deg
+    if t is not None and not (0 < t < 180):
+        raise ValueError(f"--threshold-deg must lie in (0, 180) degrees, got {t}")
     theta = read_triplets(args.file, deg=args.deg)
     need = 7 if args.uncalibrated else 5
     if len(theta[0]) < need:
