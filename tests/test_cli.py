@@ -104,7 +104,8 @@ def test_estimate_out_file_and_force(tmp_path, rng, capsys):
     assert main(["estimate", str(csv), "--seed", "-1"]) == 2
     assert "--seed must be >= 0" in one_error_line(capsys.readouterr().err)
     assert main(["bench", "--seed", "-1"]) == 2  # refused before it measures
-    assert "--seed must be >= 0" in one_error_line(capsys.readouterr().err)
+    err = capsys.readouterr().err
+    assert err == "tt1d bench: error: --seed must be >= 0, got -1\n"
 
 
 def _bad_inputs(tmp_path: Path) -> dict[str, tuple[Path, str]]:
