@@ -384,6 +384,23 @@ def test_monte_carlo_verdict_against_independent_runs(ib_draws):
     assert v.passed is bool(within.mean() >= 0.4)
 
 
+def test_monte_carlo_lists_a_stopped_run_before_those_that_ran_on(ib_draws):
+    # The review: a stopped run was ranked by the envelope of the second before its
+    # stop, and the text gave that envelope without saying it stopped. Here the
+    # best run is made to have stopped (its row as a stop writes it).
+    sc, results = ib_draws
+    best = min(results, key=lambda r: r["envelope_position_m"])
+    why = "stopped at t = 5.00 s: T121 changed sign"
+    rows = [
+        r | {"stopped": why, "converged": False} if r is best else r for r in results
+    ]
+    v = monte_carlo_verdict(rows, sc, MonteCarloConfig(runs=20, share=0.4))
+    first = v.numbers["outside"][0]
+    assert first["seed"] == best["seed"] and first["stopped"] == why
+    assert f"the worst is seed {best['seed']} ({why})" in v.detail
+    assert v.numbers["stopped"] == 1
+
+
 def test_monte_carlo_verdict_fails_below_the_required_share(ib_draws):
     sc, results = ib_draws
     cfg = MonteCarloConfig(runs=20, share=0.95, scenario_path="sims/paper_ib_sign.toml")

@@ -160,11 +160,13 @@ def monte_carlo_verdict(
             r["envelope_orientation_deg"] / tol_deg,
         )
 
-    # Worst first: failed runs, then by the envelope relative to the tolerances.
+    # Worst first: failed runs, then stopped ones (their envelope is the second
+    # before the stop), then by the envelope relative to the tolerances.
     outside = sorted(
         (r for r in results if not r["converged"]),
-        key=lambda r: -np.inf if "error" in r else -excess(r),
-    )
+        key=lambda r: (0, 0.0) if "error" in r else (1 if r.get("stopped") else 2,
+                                                      -excess(r)),
+    )  # fmt: skip
     listed: list[dict[str, Any]] = []
     for r in outside[:_LISTED]:
         item: dict[str, Any] = {"seed": r["seed"]}
@@ -204,12 +206,15 @@ def monte_carlo_verdict(
     detail = ""
     if listed:
         worst = listed[0]
-        what = (
-            worst["error"]
-            if "error" in worst
-            else f"envelope {worst['envelope_position_cm']:.3g} cm, "
-            f"{worst['envelope_orientation_deg']:.3g} deg"
-        )
+        if "error" in worst:
+            what = worst["error"]
+        elif worst["stopped"]:
+            what = worst["stopped"]
+        else:
+            what = (
+                f"envelope {worst['envelope_position_cm']:.3g} cm, "
+                f"{worst['envelope_orientation_deg']:.3g} deg"
+            )
         shown = "" if len(listed) == n - within else f" ({len(listed)} worst listed)"
         detail = f"{n - within} of {n} runs end outside{shown}; the worst is seed "
         detail += f"{worst['seed']} ({what})"
