@@ -266,21 +266,29 @@ def test_estimate_warns_on_implausible_residuals(tmp_path, capsys, rng):
 
 
 @pytest.mark.parametrize(
-    ("path", "law", "columns"),
+    ("path", "law", "columns", "changes"),
     [
-        ("paper_ib.toml", "sliding_mode", ["xi1", "xi2", "xi1_ref", "s1", "det_D"]),
-        ("ib_polar.toml", "polar", ["rho", "alpha_deg", "phi2_deg", "gamma_deg"]),
-        ("paper_pb.toml", None, ["ref_x_m", "error_y_m", "x_hat_m", "sigma_phi_deg"]),
+        ("paper_ib.toml", "sliding_mode", ["xi1", "xi2", "xi1_ref", "s1", "det_D"], {}),
+        # turning towards the target first: those steps are no law (7) either
+        ("paper_ib.toml", "sliding_mode", ["s1"], {"ib__align": True}),
+        ("ib_polar.toml", "polar", ["rho", "alpha_deg", "phi2_deg", "gamma_deg"], {}),
+        (
+            "paper_pb.toml",
+            None,
+            ["ref_x_m", "error_y_m", "x_hat_m", "sigma_phi_deg"],
+            {},
+        ),
     ],
 )
-def test_trajectory_csv_names_the_laws_columns(tmp_path, path, law, columns):
+def test_trajectory_csv_names_the_laws_columns(tmp_path, path, law, columns, changes):
     # trajectory.csv names what each law logs (no generic output1 / s1 for the
     # polar law's rho and heading), angles in degrees, and the values are the run's.
+    from tt1d_ctrl.control.sliding_mode import Phase
     from tt1d_ctrl.sim.outputs import write_trajectory
     from tt1d_ctrl.sim.scenario_io import load_scenario
     from tt1d_ctrl.sim.simulation import simulate
 
-    sc = load_scenario(ROOT / "sims" / path).with_overrides(duration=3.0)
+    sc = load_scenario(ROOT / "sims" / path).with_overrides(duration=3.0, **changes)
     res = simulate(sc)
     assert law is None or sc.ib.law == law
     write_trajectory(res, tmp_path / "t.csv")
@@ -289,9 +297,14 @@ def test_trajectory_csv_names_the_laws_columns(tmp_path, path, law, columns):
     assert not {"output1", "ref1"} & set(header)
     rows = np.loadtxt(tmp_path / "t.csv", delimiter=",", skiprows=1)[:-1]  # steps
     col = dict(zip(header, rows.T, strict=True))
-    closed = res.phase != 0  # before the loop closes (the bootstrap): NaN
+    # before the loop closes (the bootstrap, the turn towards the target): NaN
+    closed = ~np.isin(res.phase, (Phase.BOOTSTRAP, Phase.ALIGN))
     if law is not None:
+        assert (~closed).any() and closed.any()  # both kinds of step are checked
+        if changes:
+            assert (res.phase == Phase.ALIGN).any()
         assert np.isnan(col["s1" if law == "sliding_mode" else "rho"][~closed]).all()
+        assert np.isfinite(col["s1" if law == "sliding_mode" else "rho"][closed]).all()
     if law == "polar":
         np.testing.assert_allclose(col["rho"][closed], res.outputs[closed, 0], 1e-8)
         np.testing.assert_allclose(
