@@ -64,7 +64,7 @@ def paper_start():
 def test_polar_paper_start_precision(paper_start):
     """The paper's start keeps the verification issue's precision: 2 cm / 1 deg.
 
-    Measured over seeds 0-99: 100/100, median 0.46 cm, worst 1.28 cm (the
+    Measured over seeds 0-99: 100/100, median 0.48 cm, worst 1.27 cm (the
     sliding-mode settling law: median 1.04, worst 1.99 cm); 10 seeds here.
     """
     for seed in range(10):

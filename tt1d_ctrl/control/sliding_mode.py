@@ -137,7 +137,7 @@ class IBParams:
     polar_k_alpha: float = field(
         default=2.5, metadata=key("polar_k_alpha", "1/s", gt=0)
     )
-    polar_h: float = field(default=6.0, metadata=key("polar_h", None, gt=0))
+    polar_h: float = field(default=8.0, metadata=key("polar_h", None, gt=0))
     polar_L: float = field(default=1.5, metadata=key("polar_L_m", "m", gt=0))
     polar_end: float = field(default=0.05, metadata=key("polar_end", None, gt=0))
     polar_end_undetermined: float = field(
