@@ -257,33 +257,25 @@ def _commutation(rec: RunRecord) -> Verdict:
         if law7.any()
         else None,
     }
-    if not law7.any():
-        t_end = rec.n * sc.period
-        return Verdict(
-            "ib.commutation",
-            title,
-            False,
-            criterion,
-            numbers,
-            f"Law (7) never ran (the run ended at t = {t_end:.3g} s, before the "
-            "sliding mode's first step): there is no commutation to judge.",
-        )
-    if switched.size == 0:
-        why = (
-            "the commutation is disabled (switch_det = 0)"
-            if p.switch_det == 0
-            else "|det D| never fell below the threshold"
-        )
-        return Verdict(
-            "ib.commutation",
-            title,
-            False,
-            criterion,
-            numbers,
-            f"The law never commuted ({why}): law (7) ran on towards the singularity "
-            "of D at the target position (theory E4), down to a true |det D| of "
-            f"{numbers['min_true_abs_det_law7']:.3g}.",
-        )
+    if not law7.any() or switched.size == 0:
+        if not law7.any():
+            detail = (
+                f"Law (7) never ran (the run ended at t = {rec.n * sc.period:.3g} s, "
+                "before the sliding mode's first step): there is no commutation to "
+                "judge."
+            )
+        else:
+            why = (
+                "the commutation is disabled (switch_det = 0)"
+                if p.switch_det == 0
+                else "|det D| never fell below the threshold"
+            )
+            detail = (
+                f"The law never commuted ({why}): law (7) ran on towards the "
+                "singularity of D at the target position (theory E4), down to a true "
+                f"|det D| of {numbers['min_true_abs_det_law7']:.3g}."
+            )
+        return Verdict("ib.commutation", title, False, criterion, numbers, detail)
     k = int(switched[0])
     t_sw = float(rec.get("t")[k])
     numbers |= {
