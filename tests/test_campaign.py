@@ -83,20 +83,27 @@ def test_failure_is_recorded_and_reproduces_alone(tmp_path):
     )  # the command prints the start pose to 17 significant digits
 
 
-def test_a_drawn_start_that_is_no_valid_run_is_its_own_failure():
-    # A PB grid across y = 0 (abeam of the target, refused by the scenario's rules)
-    # failed the whole campaign at that run; it is that run's error row now, and the
-    # others run.
-    from tt1d_ctrl.sim.scenario_io import load_scenario
-
-    sc = load_scenario(SWEEP.parent / "paper_pb.toml").with_overrides(duration=2.0)
-    plan = [{"seed": 0, "x_m": 0.5, "y_m": y} for y in (-1.0, 0.0)]
-    bad, good = run_campaign(sc, plan[::-1])
-    assert bad["y_m"] == 0.0 and bad["converged"] is False
-    assert (
-        bad["error"].startswith("ValueError: pb: the start") and "y = 0" in bad["error"]
+def test_a_drawn_start_that_is_no_valid_run_is_its_own_failure(tmp_path, capsys):
+    # A PB grid across y = 0 (abeam of the target, refused by the scenario's rules):
+    # the run at y = 0 failed the whole campaign; it is that run's error row now,
+    # with its start and a rerun command that shows the error, and the others run.
+    text = (SWEEP.parent / "paper_pb.toml").read_text().split("[sweep]")[0]
+    text = text.replace("duration_s = 40.0", "duration_s = 1.0")
+    path = tmp_path / "pb_grid.toml"
+    path.write_text(
+        text + '\n[sweep]\nmode = "grid"\ngrid_points = 3\ny_m = [-1.0, 1.0]\n'
     )
-    assert "error" not in good and good["y_m"] == -1.0
+    out = tmp_path / "out"
+    assert main(["sweep", str(path), "--out", str(out), "--quiet"]) == 0
+    rows = json.loads((out / "campaign.json").read_text())["results"]
+    assert [r["y_m"] for r in rows] == [-1.0, 0.0, 1.0]
+    bad = rows[1]
+    assert bad["error"].startswith("ValueError: pb: the start") and not bad["converged"]
+    assert bad["x0_m_m_deg"][1] == 0.0 and "--x0 -0.6 0.0 0.0" in bad["rerun"]
+    assert all("error" not in r for r in (rows[0], rows[2]))
+    args = bad["rerun"].split()[1:]  # the rerun shows the same refusal
+    assert main([*args, "--out", str(tmp_path / "rerun")]) == 2
+    assert "has y = 0" in capsys.readouterr().err
 
 
 def test_sweep_command_writes_outputs(tmp_path):

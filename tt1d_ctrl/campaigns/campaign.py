@@ -37,7 +37,7 @@ import itertools
 import math
 import os
 import tomllib
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -274,16 +274,35 @@ def plan_runs(sc: Scenario, spec: SweepSpec, runs: int, seed: int) -> list[dict]
     ]
 
 
-def _scenario_for(sc: Scenario, run: dict) -> Scenario:
+def _start(sc: Scenario, run: dict) -> tuple[tuple[float, float, float], float]:
+    """A planned run's start pose (m, m, rad) and bearing noise (rad)."""
     x0 = list(sc.robot.x0)
     for i, key in enumerate(("x_m", "y_m")):
         if key in run:
             x0[i] = run[key]
     if "phi_deg" in run:
         x0[2] = math.radians(run["phi_deg"])
-    changes: dict[str, Any] = {"seed": run["seed"], "robot__x0": tuple(x0)}
+    noise = math.radians(run["noise_deg"]) if "noise_deg" in run else sc.sensor.noise
+    return (x0[0], x0[1], x0[2]), noise
+
+
+def _start_fields(x0: Sequence[float], noise: float) -> dict[str, Any]:
+    """A row's start and noise, in the run's very radians once read back.
+
+    In degrees that the rerun command's ``--x0`` and ``--noise-deg`` turn back into
+    the radians of the run (:func:`~tt1d_ctrl.conventions.degrees_exact`).
+    """
+    return {
+        "x0_m_m_deg": [x0[0], x0[1], degrees_exact(x0[2])],
+        "noise_deg": degrees_exact(noise),
+    }
+
+
+def _scenario_for(sc: Scenario, run: dict) -> Scenario:
+    x0, noise = _start(sc, run)
+    changes: dict[str, Any] = {"seed": run["seed"], "robot__x0": x0}
     if "noise_deg" in run:
-        changes["sensor__noise"] = math.radians(run["noise_deg"])
+        changes["sensor__noise"] = noise
     if "outlier_fraction" in run:
         changes["sensor__outlier_fraction"] = run["outlier_fraction"]
     if "ell_error_m" in run:
@@ -321,8 +340,8 @@ def _one_batch(
     for i, run in enumerate(runs):
         try:  # a drawn value that makes no valid run (a start at the target)
             made.append((i, _scenario_for(sc, run)))
-        except ValueError as exc:
-            rows[i] = _error_row(run, exc)
+        except ValueError as exc:  # its row says where it would have started
+            rows[i] = _error_row({**run, **_start_fields(*_start(sc, run))}, exc)
     scenarios = [one for _, one in made]
     results: list[SimulationResult | Exception]
     if engine == "batched":
@@ -343,17 +362,7 @@ def _result_row(
     sc: Scenario, one: Scenario, run: dict, res: SimulationResult | Exception
 ) -> dict:
     """The campaign's row of one run: its plan, start and figures, or its error."""
-    run = {
-        **run,
-        # in degrees that the rerun command's --x0 and --noise-deg turn back
-        # into the very radians of the run
-        "x0_m_m_deg": [
-            one.robot.x0[0],
-            one.robot.x0[1],
-            degrees_exact(one.robot.x0[2]),
-        ],
-        "noise_deg": degrees_exact(one.sensor.noise),
-    }
+    run = {**run, **_start_fields(one.robot.x0, one.sensor.noise)}
     if any(one.camera.center_error):
         run["center_error"] = list(one.camera.center_error)
     if "fy_over_fx" in run:
