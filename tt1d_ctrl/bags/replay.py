@@ -462,10 +462,11 @@ def _controller(sc: Scenario, est: Estimator) -> RuntimeController:
 def write_replay(result: ReplayResult, out: Path) -> list[str]:
     """Write a replay's outputs into the folder ``out``, replacing only its own.
 
-    Written into a temporary folder beside ``out`` first, then moved in: nothing
-    half-written on an error. In an existing ``out``, the files of this name
-    (:data:`REPLAY_FILES`, those of an earlier replay included) are replaced and
-    every other file is kept.
+    Written into a temporary folder inside ``out`` first (the same file system), then
+    each file renamed into place, which replaces an earlier one atomically: an error
+    while writing leaves ``out`` as it was. Then the names of :data:`REPLAY_FILES`
+    that this replay did not write (an earlier PB replay's ``estimate.csv``) are
+    removed; every other file of ``out`` is kept.
 
     Parameters
     ----------
@@ -490,8 +491,8 @@ def write_replay(result: ReplayResult, out: Path) -> list[str]:
 
     from tt1d_ctrl.bags import messages as msg
 
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(dir=out.parent, prefix=".tt1d-replay."))
+    out.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(dir=out, prefix=".tt1d-replay."))
     try:
         files = ["commands.csv", "tensor.csv"]
         with open(tmp / "commands.csv", "w", newline="") as f:
@@ -545,10 +546,9 @@ def write_replay(result: ReplayResult, out: Path) -> list[str]:
         if report:
             (tmp / "report.md").write_text(report)
             files.append("report.md")
-        out.mkdir(exist_ok=True)
-        clear_own(out, REPLAY_FILES)
         for name in files:
             (tmp / name).replace(out / name)
+        clear_own(out, [name for name in REPLAY_FILES if name not in files])
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     return files

@@ -65,10 +65,11 @@ def run(args: argparse.Namespace) -> int:
     from tt1d_ctrl.runtime.controller import is_ok
 
     check_out(args.out, args.force)
-    bag = args.bag.resolve()
-    inputs = {bag, *(bag.iterdir() if bag.is_dir() else ())}
+    bag = args.bag
+    inputs = [bag, *(bag.iterdir() if bag.is_dir() else ())]
     for name in REPLAY_FILES:
-        if (args.out / name).resolve() in inputs:
+        mine = args.out / name
+        if mine.exists() and any(mine.samefile(f) for f in inputs if f.exists()):
             raise ValueError(f"--out {args.out} would replace the bag's {name}")
 
     result = replay_bag(
