@@ -349,21 +349,46 @@ def test_steps_and_coasts_account_for_the_time_at_any_camera_rate(rate_hz):
 def test_a_camera_at_the_laws_rate_steps_at_every_frame_within_its_jitter(
     epoch, jitter
 ):
-    # A 10 Hz camera under the 10 Hz law, timestamps jittered by up to 24 ms either
-    # way (within a quarter period), on a clock since 1970 or from 0: every frame
+    # A 10 Hz camera under the 10 Hz law, timestamps jittered by up to 25 ms either
+    # way (a quarter period), on a clock since 1970 or from 0: every frame
     # steps the law. The review: with the last interval's half as the margin,
     # alternating +-26 ms kept every other frame as between periods (the law at
     # 5 Hz); the margin is half a period for a camera at the law's rate (the mean
     # of its last intervals).
     ctrl, m, pose = _still()
     if jitter == "uniform":
-        e = np.random.default_rng(1).uniform(-0.024, 0.024, 90)
-    else:
-        e = 0.024 * (-1.0) ** np.arange(90)
+        e = np.random.default_rng(1).uniform(-0.025, 0.025, 90)
+    else:  # the worst: frames a half period apart in turn (at 25 ms, a tie)
+        e = -0.0249 * (-1.0) ** np.arange(90)
     for k in range(90):
         cmd = ctrl.step(epoch + 0.1 * k + e[k], m(pose), np.zeros(2))
         assert cmd.status == "ok", (k, cmd.status)
     assert ctrl.k == 90
+
+
+@pytest.mark.parametrize("rate_hz", [10.01, 9.99, 10.0001])
+def test_a_camera_slightly_off_the_laws_rate_steps_at_nearly_every_frame(rate_hz):
+    # The review: with the grid fixed at the first frame, a camera 1e-4 off the
+    # law's rate drifted until its frames sat at the middle of a period, where +-3
+    # ms of jitter sent them to alternate periods (26 of 100 frames lost in 10 s).
+    # The grid follows the frames' phase: 3000 frames with +-20 ms of jitter step
+    # the law at every frame but one a period of accumulated drift (the faster
+    # camera's frame in excess waits, the slower one's missing period is coasted),
+    # and steps and coasts account for the time within a period.
+    ctrl, m, pose = _still()
+    ctrl._step = lambda k, t, obs: np.zeros(2)  # a law without state, any duration
+    coasted = []
+    ctrl._coast = lambda u, periods: coasted.append(periods)
+    n = 3000
+    e = np.random.default_rng(2).uniform(-0.02, 0.02, n)
+    t = np.arange(n) / rate_hz + e
+    obs = m(pose)
+    statuses = [ctrl.step(float(tk), obs, np.zeros(2)).status for tk in t]
+    assert set(statuses) <= {"ok", "ok: between control periods"}
+    drift = abs(t[-1] - t[0] - (n - 1) * 0.1) / 0.1  # periods of drift: 3, 3, 0.03
+    waited = statuses.count("ok: between control periods")
+    assert waited + sum(coasted) <= math.ceil(drift) + 1
+    assert abs(ctrl.k + sum(coasted) - ((t[-1] - t[0]) / 0.1 + 1)) <= 1.0
 
 
 def test_the_clock_going_back_between_periods_stops_the_robot():

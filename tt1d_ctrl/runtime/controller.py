@@ -31,9 +31,11 @@ repeated frame between two periods is one of them), so that the laws and the PB
 filter step at their period. A camera at about the law's rate (the mean of its
 last frame intervals at least 0.8 period) steps at every frame that lies within
 half a period of its grid slot (timestamps' jitter up to a quarter period either
-way, whatever the first frame's); a later frame fills the next slot. The grid's
-periods that no frame filled are coasted through with the odometry, so that steps
-and coasts together account for the time elapsed, at any camera rate.
+way, whatever the first frame's); a later frame fills the next slot. For such a
+camera the grid follows the frames' phase, so that one slightly off the law's rate
+waits one frame, or coasts one period, per period of drift. The grid's periods that
+no frame filled are coasted through with the odometry, so that steps and coasts
+together account for the time elapsed, within a period, at any camera rate.
 
 The laws' clock starts at the first step: the time given may be any clock (a ROS
 time since the epoch included).
@@ -43,7 +45,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -257,6 +259,7 @@ class RuntimeController:
         self._t_last: float | None = None  # time of the last step given to the law
         self._t0 = 0.0  # time of the first step: the laws' clock starts there
         self._slot = -1  # the period of the grid the last step filled
+        self._phase = 0.0  # the grid's offset from _t0 (s), following the frames
         self._due = -math.inf  # when the next step is due (s, the client's clock)
         self._t_frame: float | None = None  # time of the last frame, stepped or not
         self._intervals: deque[float] = deque(maxlen=_INTERVALS)  # between frames
@@ -299,7 +302,9 @@ class RuntimeController:
         if t_frame is not None and t > t_frame:  # a repeated frame is no interval
             self._intervals.append(t - t_frame)
         self._t_frame = t
-        if last_t is not None and t < self._due - _early(self._intervals, self.period):
+        intervals = self._intervals
+        frame = sum(intervals) / len(intervals) if len(intervals) > 1 else None
+        if last_t is not None and t < self._due - _early(frame, self.period):
             last = self._last  # a frame faster than the law: no step is due
             return Command(t, last.v, last.omega, BETWEEN)
         u_exec = np.array(odometry, dtype=float)  # a copy: the caller's may change
@@ -320,7 +325,10 @@ class RuntimeController:
             self._t0 = t  # the laws' clock starts at the first step
             slot = 0
         else:  # the period of the grid this step fills: at least the next one
-            slot = max(round((t - self._t0) / self.period), self._slot + 1)
+            # the nearest grid period (a tie, within round-off, goes to the earlier),
+            # at least the next
+            x = (t - self._t0 - self._phase) / self.period
+            slot = max(math.ceil(x - 0.5 - 1e-9), self._slot + 1)
             missed = slot - self._slot - 1
             if missed > 0:  # periods of the grid without a step: their motion counts
                 self._coast(u_exec, missed)
@@ -337,13 +345,39 @@ class RuntimeController:
         self.k += 1
         self._t_last = t
         self._slot = slot
-        self._due = self._t0 + (slot + 1) * self.period
+        self._follow(t, frame)
         v, w = float(u[0]), float(u[1])
         if self.limits is not None:  # as the actuators clip (the same numbers)
             v_max, w_max = self.limits
             v, w = min(max(v, -v_max), v_max), min(max(w, -w_max), w_max)
         self._last = Command(t, v, w)
         return self._last
+
+    def _follow(self, t: float, frame: float | None) -> None:
+        """Set the next due time after a step at ``t``, the grid following the frames.
+
+        For a camera at the law's rate (its mean frame interval ``frame`` within 10 %
+        of the period), the grid follows the frames' mean phase (:data:`_FOLLOW` of
+        each step's offset), so that neither the first frame's jitter nor a camera
+        slightly off the law's rate puts the frames at the middle of a period, where
+        jitter would send them to alternate periods. A grid a whole period off its
+        start is moved back by that period (to where it started: far from the next
+        such move, whatever the jitter): the next step fills one period more (a
+        slower camera: the period between is coasted through) or the next frame
+        waits (a faster one), so that steps and coasts keep accounting for the time,
+        within a period. The grid of other cameras stays where it is (each period has
+        its nearest frame, or its coast).
+        """
+        period = self.period
+        phase = self._phase
+        if frame is not None and abs(frame - period) <= 0.1 * period:
+            phase += _FOLLOW * (t - self._t0 - phase - self._slot * period)
+            if phase >= period:  # a period later than its start: one coast
+                phase -= period
+            elif phase <= -period:  # a period earlier: one frame waits
+                phase += period
+            self._phase = phase
+        self._due = self._t0 + phase + (self._slot + 1) * period
 
     def _coast(self, odometry: NDArray[np.float64], periods: int) -> None:
         """Account for ``periods`` control periods without a step (held frames)."""
@@ -377,26 +411,28 @@ class RuntimeController:
         return self._stop
 
 
+#: The share of each step's offset from its grid period by which the grid follows
+#: the frames (a time constant of 10 steps).
+_FOLLOW = 0.1
+
 #: How many of the last frame intervals set the camera's frame interval (their mean:
 #: the span of the last frames over their count, which the timestamps' jitter moves
 #: by twice the jitter over this count, however it alternates).
 _INTERVALS = 8
 
 
-def _early(intervals: Sequence[float], period: float) -> float:
+def _early(frame: float | None, period: float) -> float:
     """How early (s) a frame may come and still step the law.
 
-    The camera's frame interval is the mean of its last intervals. A camera at about
-    the law's rate or slower (an interval of at least 0.8 period: one frame a
-    period), or one of a single interval yet, steps at every frame past the
-    middle of its period (half a period early at most); a faster one at the frame
-    nearest the due time, half a frame interval early at most (the next would be
-    later by more); and any frame within 0.1 % of a period (timestamps' rounding).
+    ``frame``: the camera's frame interval, the mean of its last intervals (None
+    before two). A camera at about the law's rate or slower (an interval of at
+    least 0.8 period: one frame a period), or one of a single interval yet, steps at
+    every frame past the middle of its period (half a period early at most); a
+    faster one at the frame nearest the due time, half a frame interval early at
+    most (the next would be later by more); and any frame within 0.1 % of a period
+    (timestamps' rounding).
     """
-    if len(intervals) < 2:
-        return 0.5 * period
-    frame = sum(intervals) / len(intervals)
-    if frame >= 0.8 * period:
+    if frame is None or frame >= 0.8 * period:
         return 0.5 * period
     return max(0.5 * frame, 1e-3 * period)
 
