@@ -491,6 +491,9 @@ def test_the_mean_nees_band_counts_correlated_steps_once():
     e = rng.standard_normal(20002)
     ma = e[2:] - 0.2 * e[1:-1] + 0.9 * e[:-2]
     assert effective_samples(ma) == pytest.approx(20000 / 1.562, rel=0.1)
+    # anticorrelated series count their n (tau <= 0 divided by zero or went negative)
+    for alternating in (np.array([1.0, 2.0, 1.0, 2.0]), (-1.0) ** np.arange(11)):
+        assert effective_samples(alternating) == alternating.size
     # The audit's run: 3 deg of noise, every error within 3 sigma; with 80
     # independent steps its mean NEES 4.1 read as overconfident (band up to 3.6).
     v, _ = estimation_verdict(run("paper_pb", sensor__noise=math.radians(3.0)))

@@ -328,6 +328,12 @@ def test_html_renders_its_maths_as_mathml(reports, scheme):
         ("paper_ib", {"duration": 0.3}, "Law (7) never ran"),
         # camera 1 at the target: no true tensor, no |C1| (was a ZeroDivisionError)
         ("ib_polar", {"duration": 0.5, "robot__x0": (0.0, 0.0, 0.0)}, "at the target"),
+        # within round-off of it: the same (the bound read 8e11, "condition fails")
+        (
+            "ib_polar",
+            {"duration": 0.5, "robot__x0": (1e-12, 0.0, 0.2)},
+            "at the target",
+        ),
     ],
 )
 def test_a_report_of_a_short_or_degenerate_run_says_why_it_fails(

@@ -388,3 +388,14 @@ def test_an_unknown_key_given_by_set_is_blamed_on_the_set(tmp_path):
     bad.write_text((SIMS / "ib_polar.toml").read_text() + "\n[foo]\nbar = 1\n")
     with pytest.raises(ValueError, match=r"bad\.toml: unknown key 'foo'"):
         load_scenario(bad, {"foo.baz": 1})
+    # a key is named whole: a bad ib.polar_end_undetermined in the file is not an
+    # --set of ib.polar_end (the second review), nor any message with "seed" a
+    # --set seed
+    worse = tmp_path / "worse.toml"
+    worse.write_text(
+        (SIMS / "ib_polar.toml")
+        .read_text()
+        .replace("[ib]", "[ib]\npolar_end_undetermined = -1")
+    )
+    with pytest.raises(ValueError, match=r"worse\.toml: ib\.polar_end_undetermined"):
+        load_scenario(worse, {"ib.polar_end": 0.06, "seed": 3})

@@ -72,14 +72,17 @@ def test_ib_stops_when_the_tensor_is_never_determined():
 
 def test_cli_warns_once_when_camera_1_is_at_the_target(tmp_path, capsys):
     # The run above, from the command line: one line says why it will stop (and
-    # no second one about law (8)'s sign condition, which is 0 there).
-    args = ["simulate", str(SIMS / "paper_ib.toml"), "--x0", "0", "0", "0"]
-    assert (
-        main([*args, "--duration", "0.5", "--out", str(tmp_path / "r"), "--quiet"]) == 0
-    )
-    err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "camera 1 is at the target position" in err[0], err
-    assert "camera1_at_target" in err[0] and "tau = 9.4 s" in err[0]
+    # no second one about law (8)'s sign condition, which is 0 there); shorter than
+    # tau, it says the loop never closes.
+    args = ["simulate", str(SIMS / "paper_ib.toml"), "--x0", "0", "0", "0", "--quiet"]
+    assert main([*args, "--out", str(tmp_path / "r")]) == 1  # stopped at tau
+    warning, stop = capsys.readouterr().err.strip().splitlines()
+    assert "camera 1 is at the target position" in warning
+    assert "camera1_at_target" in warning and "at tau = 9.4 s" in warning
+    assert "stopped at t = 9.40 s" in stop
+    assert main([*args, "--duration", "0.5", "--out", str(tmp_path / "s")]) == 0
+    (line,) = capsys.readouterr().err.strip().splitlines()
+    assert "camera 1 is at the target" in line and "the loop never closes" in line
 
 
 def test_cli_warns_when_the_target_is_behind_camera_1(tmp_path, capsys):

@@ -18,6 +18,7 @@ import numpy as np
 
 from tt1d_ctrl.control.sliding_mode import Phase
 from tt1d_ctrl.functions import casadi_function
+from tt1d_ctrl.geometry.tensor import at_target as camera_at_target
 from tt1d_ctrl.sim.run_record import RunRecord, Verdict
 
 __all__ = ["V_END", "V_GROWTH", "polar_stability"]
@@ -51,7 +52,7 @@ def polar_stability(rec: RunRecord) -> tuple[list[Verdict], dict[str, Any], dict
     p = rec.scenario.ib
     n = rec.n
     rho1 = float(np.hypot(*rec.camera1[:2]))
-    at_target = rho1 == 0.0  # camera 1 at the target: |C1| = 0, no V is defined
+    at_target = camera_at_target(rec.camera1)  # |C1| = 0: no V is defined
     if at_target:
         bound = math.inf
         state, V = np.full((n, 3), np.nan), np.full(n, np.nan)

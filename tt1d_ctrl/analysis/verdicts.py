@@ -189,7 +189,9 @@ def effective_samples(a: NDArray[np.float64]) -> float:
     pairs = rho[: 2 * (n // 2)].reshape(-1, 2).sum(axis=1)  # Gamma_m, m = 0, 1, ...
     stop = np.flatnonzero(pairs <= 0.0)
     tau = 2.0 * float(pairs[: stop[0] if stop.size else pairs.size].sum()) - 1.0
-    return float(min(n, max(1.0, n / tau)))
+    if tau <= 1.0:  # anticorrelated: no fewer samples than there are
+        return float(n)
+    return float(max(1.0, n / tau))
 
 
 def estimation_verdict(rec: RunRecord) -> tuple[Verdict, dict[str, Any]]:

@@ -157,18 +157,23 @@ def _warn_outside_design(sc) -> None:
         )
     if sc.scheme != "ib":
         return
-    c1 = sc.camera1()
-    if math.hypot(c1[0], c1[1]) < 1e-9:
+    from tt1d_ctrl.control.sliding_mode import unused_settings
+    from tt1d_ctrl.geometry.tensor import at_target, sign_condition
+
+    degenerate = at_target(sc.camera1())
+    if degenerate:
+        ends = (
+            f"the run stops undetermined at tau = {sc.ib.tau:g} s"
+            if sc.steps * sc.period >= sc.ib.tau
+            else "the loop never closes"
+        )
         print(
             "tt1d simulate: warning: camera 1 is at the target position: views 1 and "
             "3 share their centre, so every tensor is degenerate (camera1_at_target) "
-            f"and the run stops undetermined at tau = {sc.ib.tau:g} s; start, or "
-            "place camera 1 (scene.camera1_pose), away from the target",
+            f"and {ends}; start, or place camera 1 (scene.camera1_pose), away from "
+            "the target",
             file=sys.stderr,
         )
-        return
-    from tt1d_ctrl.control.sliding_mode import unused_settings
-
     unused = unused_settings(sc.ib)
     if unused:
         print(
@@ -186,10 +191,8 @@ def _warn_outside_design(sc) -> None:
                 file=sys.stderr,
             )
         return  # the sign condition below is law (8)'s
-    from tt1d_ctrl.geometry.tensor import sign_condition
-
     value = sign_condition(sc.camera1(), sc.robot.x0)
-    if value <= 0:
+    if value <= 0 and not degenerate:  # 0 at the target: said above
         print(
             f"tt1d simulate: warning: ty1 cos(phi2) = {value:.3g} m <= 0 at the start "
             "(the target is not in front of camera 1): the bounded law (8) needs it "

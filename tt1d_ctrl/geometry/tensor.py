@@ -13,7 +13,13 @@ from numpy.typing import ArrayLike, NDArray
 from tt1d_ctrl.conventions import _as_pose, bearing_to_point, trifocal_rows
 from tt1d_ctrl.functions import evaluate
 
-__all__ = ["sign_condition", "tensor_from_poses", "trifocal_residuals"]
+__all__ = [
+    "AT_TARGET_M",
+    "at_target",
+    "sign_condition",
+    "tensor_from_poses",
+    "trifocal_residuals",
+]
 
 
 def tensor_from_poses(c1: ArrayLike, c2: ArrayLike) -> NDArray[np.float64]:
@@ -38,6 +44,27 @@ def tensor_from_poses(c1: ArrayLike, c2: ArrayLike) -> NDArray[np.float64]:
     """
     (T,) = evaluate("tensor_from_poses", _as_pose(c1), _as_pose(c2))
     return T + 0.0  # turn -0.0 into 0.0 for readable output
+
+
+#: A camera centre closer than this to the target's (m) is at it: the tensor of
+#: views 1 and 3 of one centre is degenerate (``camera1_at_target``).
+AT_TARGET_M = 1e-9
+
+
+def at_target(pose: ArrayLike) -> bool:
+    """Whether a camera's centre is at the target's (within :data:`AT_TARGET_M`).
+
+    Parameters
+    ----------
+    pose : array_like, shape (3,)
+        ``(x, y, phi)`` (m, m, rad) in the target's frame.
+
+    Returns
+    -------
+    bool
+    """
+    x, y, _ = _as_pose(pose)
+    return bool(np.hypot(x, y) < AT_TARGET_M)
 
 
 def sign_condition(c1: ArrayLike, c2: ArrayLike) -> float:

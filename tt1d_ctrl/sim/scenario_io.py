@@ -8,6 +8,7 @@ a one-line ``ValueError`` naming the key (``robot.x0``) and what is expected.
 
 from __future__ import annotations
 
+import re
 import tomllib
 from collections.abc import Mapping
 from dataclasses import MISSING, fields
@@ -114,8 +115,11 @@ def load_scenario(
         text = str(exc)
 
         def named(k: str) -> bool:  # the message names this --set's key or table
+            # the key whole, as messages name keys: "KEY = value" or "'KEY'"
+            if re.search(rf"(?<![\w.]){re.escape(k)}(?=\s*=|')", text):
+                return True
             table = k.split(".")[0]
-            return k in text or (table not in tables and f"'{table}'" in text)
+            return table not in tables and f"'{table}'" in text
 
         # Blame a --set value when the message names it, else the file.
         given = next((k for k in settings or {} if named(k)), None)
