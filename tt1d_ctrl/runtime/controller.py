@@ -324,9 +324,8 @@ class RuntimeController:
         if last_t is None:
             self._t0 = t  # the laws' clock starts at the first step
             slot = 0
-        else:  # the period of the grid this step fills: at least the next one
-            # the nearest grid period (a tie, within round-off, goes to the earlier),
-            # at least the next
+        else:  # the grid period this step fills: the nearest (a tie, within
+            # round-off, goes to the earlier), at least the next
             x = (t - self._t0 - self._phase) / self.period
             slot = max(math.ceil(x - 0.5 - 1e-9), self._slot + 1)
             missed = slot - self._slot - 1
