@@ -348,3 +348,24 @@ def test_a_report_of_a_short_or_degenerate_run_says_why_it_fails(
     details = [v["detail"] for v in data["verdicts"] if not v["passed"]]
     assert any(says in d for d in details), details
     assert (tmp_path / "tensor.png").is_file()
+
+
+def test_a_counter_example_not_shown_does_not_fail_a_good_run(tmp_path):
+    """A newcomer's polar-law run converged, yet its report said FAIL: erratum E2
+    (the sliding-mode law's) was not shown from its start. A counter-example is no
+    property of the run: SHOWN or NOT SHOWN, outside the run's PASS or FAIL. From
+    phi1 = 0 the erratum is harmless (theory E2), so it is not shown there."""
+    sc = load_scenario(ROOT / "sims/ib_polar.toml").with_overrides(
+        robot__x0=(0.0, -1.35, 0.0)
+    )
+    rec = RunRecord.from_result(simulate(sc), name="polar_phi1_0")
+    build_report(rec, tmp_path, compare_variants=False, counterexample=True)
+    data = json.loads((tmp_path / "analysis.json").read_text())
+    e2 = next(v for v in data["verdicts"] if v["key"] == "counterexample.E2")
+    assert e2["passed"] is False and e2["kind"] == "demo"
+    assert data["passed"] is True  # every check of the run passes
+    md = (tmp_path / "report.md").read_text()
+    head = md.splitlines()[2]
+    assert head.startswith("Source: `polar_phi1_0`. **PASS**") and "FAIL" not in head
+    assert "0 of 1 counter-examples shown" in head
+    assert "**NOT SHOWN**" in md

@@ -108,6 +108,7 @@ def run_counterexample(rec: RunRecord) -> tuple[Verdict, dict[str, Any], Any]:
                 ],
             },
             theory,
+            kind="demo",
         )
         details = {
             "config": {"decoupling": "paper", "phi1_deg": math.degrees(phi1)},
@@ -150,6 +151,7 @@ def run_counterexample(rec: RunRecord) -> tuple[Verdict, dict[str, Any], Any]:
            f"(ratios {ratio_design[0]:.3g}, {ratio_design[1]:.3g}). ")
         + "The paper's condition k > 0 is for continuous time (theory §7); sampled "
         "at Ts the eigenvalue 1 - k·Ts leaves the unit circle at k·Ts = 2.",
+        kind="demo",
     )  # fmt: skip
     details = {"config": {"k": k, "kTs": UNSTABLE_KTS}}
     return verdict, details, {"step": step}

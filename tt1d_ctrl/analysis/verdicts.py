@@ -93,25 +93,35 @@ class Analysis:
     series: dict[str, Any] = field(default_factory=dict)
 
     @property
+    def failing(self) -> list[Verdict]:
+        """The checks and facts that failed (a counter-example not shown is none)."""
+        return [v for v in self.verdicts if v.kind != "demo" and not v.passed]
+
+    @property
     def passed(self) -> bool:
-        """Whether every verdict passed (checks, and facts that must hold)."""
-        return all(v.passed for v in self.verdicts)
+        """Whether every check and fact passed (counter-examples apart)."""
+        return not self.failing
 
     def counts(self) -> str:
-        """``"9 of 9 checks pass, 1 derived fact holds"``: the verdicts in words.
+        """``"9 of 9 checks pass, 1 of 1 derived facts hold, ..."``: in words.
 
         Returns
         -------
         str
-            The passing checks out of all checks, and the facts that hold.
+            The passing checks out of all checks, the facts that hold, and the
+            counter-examples shown.
         """
-        checks = [v for v in self.verdicts if v.kind != "fact"]
-        facts = [v for v in self.verdicts if v.kind == "fact"]
+        checks = [v for v in self.verdicts if v.kind == "check"]
         ok = sum(v.passed for v in checks)
         text = f"{ok} of {len(checks)} checks pass"
+        facts = [v for v in self.verdicts if v.kind == "fact"]
         if facts:
             held = sum(v.passed for v in facts)
             text += f", {held} of {len(facts)} derived facts hold"
+        demos = [v for v in self.verdicts if v.kind == "demo"]
+        if demos:
+            shown = sum(v.passed for v in demos)
+            text += f", {shown} of {len(demos)} counter-examples shown"
         return text
 
     def verdict(self, key: str) -> Verdict:

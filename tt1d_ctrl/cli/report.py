@@ -184,7 +184,7 @@ def _one(args: argparse.Namespace, source: Path, out: Path | None) -> int:
     finally:
         if bar is not None:
             bar.close()
-    failed = [v.key for v in a.verdicts if not v.passed]
+    failed = [v.key for v in a.failing]
     verdict = "PASS" if not failed else f"FAIL ({', '.join(failed)})"
     print(
         f"{rec.scheme.upper()} report {verdict}: {a.counts()}; wrote "

@@ -55,7 +55,7 @@ DERIVATIONS = Path(__file__).resolve().parents[2] / "reports" / "derivations.md"
 
 def _document(a: Analysis, figs: dict[str, FigureSpec], source: str) -> list[Block]:
     rec = a.record
-    failed = [v for v in a.verdicts if not v.passed]
+    failed = a.failing
     label = {"ib": "image-based", "pb": "position-based"}[rec.scheme]
     head = (
         f"**PASS**: {a.counts()}."

@@ -49,12 +49,16 @@ class Verdict:
         The figures behind the verdict (units in the key names).
     detail : str
         One or two sentences that interpret the numbers.
-    kind : {"check", "fact"}
+    kind : {"check", "fact", "demo"}
         ``"check"``: a property of this run that can fail for the reason it exists
         (each has a test where it does). ``"fact"``: a property that holds for a
         mathematical reason (it is evaluated with the run's parameters, and a
         failure would mean a wrong derivation or generated function); reports show
-        it as FACT, not PASS.
+        it as FACT, not PASS. ``"demo"``: a counter-example of a paper's erratum run
+        from this run's scenario (the printed law against its correction), SHOWN or
+        NOT SHOWN: not a property of the run, so it does not enter the run's PASS
+        or FAIL (a start may be one where the erratum is harmless, or where the
+        corrected law does not converge either).
     """
 
     key: str
@@ -67,7 +71,12 @@ class Verdict:
 
     @property
     def label(self) -> str:
-        """``"PASS"``, ``"FAIL"`` or, for a fact that holds, ``"FACT"``."""
+        """``"PASS"``, ``"FAIL"``, ``"FACT"``, ``"SHOWN"`` or ``"NOT SHOWN"``.
+
+        FACT for a fact that holds; SHOWN or NOT SHOWN for a counter-example.
+        """
+        if self.kind == "demo":
+            return "SHOWN" if self.passed else "NOT SHOWN"
         if not self.passed:
             return "FAIL"
         return "FACT" if self.kind == "fact" else "PASS"
