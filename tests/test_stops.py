@@ -89,10 +89,19 @@ def test_cli_warns_when_the_target_is_behind_camera_1(tmp_path, capsys):
     # From (5 m, 5 m, 0): the target lies behind camera 1 (ty1 = -5 m), where the
     # bounded law (8) drives the wrong way (theory §4). The run still happens (and
     # ends metres away); the user is told why first, in one line.
-    args = ["simulate", str(SIMS / "paper_ib.toml"), "--x0", "5", "5", "0"]
-    assert main([*args, "--out", str(tmp_path / "run"), "--quiet"]) == 0
-    err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and err[0].startswith("tt1d simulate: warning: ty1 cos(phi2)")
+    # The target behind camera 1 is said whatever camera 2's heading: facing away
+    # from it, ty1 and cos(phi2) are both negative and their product positive (a
+    # newcomer's start drove 4.4 m away unwarned); the target in front with camera
+    # 2 turned beyond 90 deg is law (8)'s sign condition.
+    for x0, says in [
+        (("5", "5", "0"), "ty1 = -5 m <= 0: the target is behind camera 1"),
+        (("0", "-1.5", "180"), "ty1 = -1.5 m <= 0: the target is behind camera 1"),
+        (("2", "0.5", "100"), "ty1 cos(phi2) = -0.357 m <= 0"),
+    ]:
+        args = ["simulate", str(SIMS / "paper_ib.toml"), "--x0", *x0, "--duration", "1"]
+        assert main([*args, "--out", str(tmp_path / "run"), "--quiet", "--force"]) == 0
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and says in err[0], (x0, err)
     # The paper's start satisfies it: no warning.
     args = ["simulate", str(SIMS / "paper_ib.toml"), "--out", str(tmp_path / "ok")]
     assert main([*args, "--quiet"]) == 0

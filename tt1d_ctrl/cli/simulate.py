@@ -158,7 +158,7 @@ def _warn_outside_design(sc) -> None:
     if sc.scheme != "ib":
         return
     from tt1d_ctrl.control.sliding_mode import unused_settings
-    from tt1d_ctrl.geometry.tensor import at_target, sign_condition
+    from tt1d_ctrl.geometry.tensor import at_target, sign_condition, target_depth
 
     degenerate = at_target(sc.camera1())
     if degenerate:
@@ -191,8 +191,16 @@ def _warn_outside_design(sc) -> None:
                 file=sys.stderr,
             )
         return  # the sign condition below is law (8)'s
+    depth = target_depth(sc.camera1())
     value = sign_condition(sc.camera1(), sc.robot.x0)
-    if value <= 0 and not degenerate:  # 0 at the target: said above
+    if depth <= 0 and not degenerate:  # both signs turned also make the product > 0
+        print(
+            f"tt1d simulate: warning: ty1 = {depth:.3g} m <= 0: the target is behind "
+            "camera 1; the image-based scheme is designed for the target in front "
+            "(theory §4), so it is not expected to converge (it may drive away)",
+            file=sys.stderr,
+        )
+    elif value <= 0 and not degenerate:  # 0 at the target: said above
         print(
             f"tt1d simulate: warning: ty1 cos(phi2) = {value:.3g} m <= 0 at the start "
             "(the target is not in front of camera 1): the bounded law (8) needs it "

@@ -17,6 +17,7 @@ __all__ = [
     "AT_TARGET_M",
     "at_target",
     "sign_condition",
+    "target_depth",
     "tensor_from_poses",
     "trifocal_residuals",
 ]
@@ -90,10 +91,30 @@ def sign_condition(c1: ArrayLike, c2: ArrayLike) -> float:
     >>> sign_condition([-0.55, -1.35, 0.0], [-0.55, -1.35, 0.0])
     1.35
     """
+    return target_depth(c1) * float(np.cos(_as_pose(c2)[2]))
+
+
+def target_depth(c1: ArrayLike) -> float:
+    """``ty1`` (m): how far the target lies ahead of camera 1, along its axis.
+
+    Parameters
+    ----------
+    c1 : array_like, shape (3,)
+        Pose ``(x, y, phi)`` (m, m, rad) of camera 1.
+
+    Returns
+    -------
+    float
+        ``ty1 = x1 sin(phi1) - y1 cos(phi1)``: positive with the target in front,
+        negative behind.
+
+    Examples
+    --------
+    >>> target_depth([0.0, -1.5, 0.0])
+    1.5
+    """
     x1, y1, phi1 = _as_pose(c1)
-    phi2 = _as_pose(c2)[2]
-    ty1 = x1 * np.sin(phi1) - y1 * np.cos(phi1)
-    return float(ty1 * np.cos(phi2))
+    return float(x1 * np.sin(phi1) - y1 * np.cos(phi1))
 
 
 def trifocal_residuals(
