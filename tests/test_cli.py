@@ -335,11 +335,27 @@ def test_force_removes_the_earlier_outputs_and_nothing_else(tmp_path):
     (out / "frames" / "000000.png").write_bytes(b"old")
     (out / "summary.json").write_text("{}")
     (out / "notes.txt").write_text("mine")
+    # and the report of the earlier run (tt1d report RUN_DIR writes RUN_DIR/report),
+    # which would describe the run replaced (a newcomer's finding)
+    (out / "report").mkdir()
+    (out / "report" / "report.md").write_text("the earlier run's")
     args = ["simulate", str(ROOT / "sims" / "ib_polar.toml"), "--duration", "0.3"]
     assert main([*args, "--out", str(out), "--quiet"]) == 2  # not empty
     assert main([*args, "--out", str(out), "--quiet", "--force"]) == 0
     assert not (out / "frames").exists() and (out / "notes.txt").read_text() == "mine"
+    assert not (out / "report").exists()
     assert json.loads((out / "summary.json").read_text())["steps"] == 3
+
+
+def test_a_pb_run_shorter_than_its_references_is_said(tmp_path, capsys):
+    # A newcomer's 30 s PB run ended 13 cm away, "did NOT converge", unexplained:
+    # law (13)'s references reach the target at pb.tau_s = 36 s.
+    args = ["simulate", str(ROOT / "sims" / "paper_pb.toml"), "--quiet"]
+    assert main([*args, "--duration", "30", "--out", str(tmp_path / "a")]) == 0
+    (line,) = capsys.readouterr().err.strip().splitlines()
+    assert "lasts 30 s, less than pb.tau_s = 36 s" in line
+    assert main([*args, "--duration", "36", "--out", str(tmp_path / "b")]) == 0
+    assert capsys.readouterr().err == ""
 
 
 def test_trajectory_csv_ends_with_the_pose_the_summary_judges(tmp_path):

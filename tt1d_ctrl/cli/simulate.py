@@ -74,7 +74,9 @@ def add_parser(sub: argparse._SubParsersAction, name: str, help_text: str) -> No
         "--video",
         type=Path,
         metavar="FILE",
-        help="write them as a video (.webm plays in browsers; .mp4/.avi)",
+        help="write them as a video (.webm plays in browsers; .mp4/.avi); the "
+        "drawing and encoding take most of the run's time (about 60 s for the "
+        "paper's 35 s run, against 3 s without)",
     )
     p.add_argument(
         "--bag",
@@ -98,8 +100,9 @@ def add_parser(sub: argparse._SubParsersAction, name: str, help_text: str) -> No
         "--force",
         action="store_true",
         help=(
-            "overwrite the output folder (its earlier outputs removed first) and "
-            "the --video and --bag files"
+            "overwrite the output folder (its earlier outputs removed first: "
+            "the run's files, frames/ and the earlier run's report/; nothing "
+            "else) and the --video and --bag files"
         ),
     )
     p.add_argument("--quiet", action="store_true", help="no progress bar, no summary")
@@ -131,7 +134,12 @@ def _overrides(args: argparse.Namespace) -> dict:
 
 
 #: What ``tt1d simulate`` writes into its folder (``--force`` removes these first).
-OWN = ("summary.json", "trajectory.csv", "arrays.npz", "scenario.json", "frames")
+#: What simulate writes in --out, and what --force replaces there: its files, the
+#: frames folder, and ``report`` (``tt1d report RUN_DIR``'s default output, which
+#: would describe the run replaced).
+OWN = (
+    "summary.json", "trajectory.csv", "arrays.npz", "scenario.json", "frames", "report"
+)  # fmt: skip
 
 
 def _warn_outside_design(sc) -> None:
@@ -153,6 +161,13 @@ def _warn_outside_design(sc) -> None:
             f"tt1d simulate: warning: robot.ell_m = {sc.robot.ell:g} < 0 puts the "
             "camera behind the axle: the heading dynamics under law (13) are then "
             "unstable (pb.zero_dynamics), and the robot tends to arrive turned round",
+            file=sys.stderr,
+        )
+    if sc.scheme == "pb" and sc.steps * sc.period < sc.pb.tau:
+        print(
+            f"tt1d simulate: warning: the run lasts {sc.steps * sc.period:g} s, less "
+            f"than pb.tau_s = {sc.pb.tau:g} s, when law (13)'s references reach the "
+            "target: it ends on its way, not at the target",
             file=sys.stderr,
         )
     if sc.scheme != "ib":
