@@ -75,8 +75,8 @@ def add_parser(sub: argparse._SubParsersAction, name: str, help_text: str) -> No
         type=Path,
         metavar="FILE",
         help="write them as a video (.webm plays in browsers; .mp4/.avi); the "
-        "drawing and encoding take most of the run's time (about 60 s for the "
-        "paper's 35 s run, against 3 s without)",
+        "drawing and encoding take most of the time (about 60 s for the 14 s "
+        "run of sims/ib_polar.toml, against 3 s without)",
     )
     p.add_argument(
         "--bag",
