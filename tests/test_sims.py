@@ -27,3 +27,18 @@ def test_scenario_runs(path):
     assert np.hypot(*(res.x[-1, :2] - res.x[0, :2])) > 0.01
     assert np.abs(res.u[:, 0]).max() <= sc.robot.v_max + 1e-12
     assert np.abs(res.u[:, 1]).max() <= sc.robot.omega_max + 1e-12
+
+
+def test_the_polar_laws_settings_listed_in_its_file_are_its_defaults(tmp_path):
+    # sims/ib_polar.toml lists the default law's settings as comments (a newcomer
+    # found them nowhere): uncommented, each key parses and the law is unchanged,
+    # so the listed values are the defaults and the names are the file's keys.
+    import re
+
+    path = SIMS[0].parent / "ib_polar.toml"
+    text = path.read_text()
+    listed = re.compile(r"^# ([A-Za-z_]+ = [-0-9.]+)(?=\s)", flags=re.M)
+    assert len(listed.findall(text)) >= 12
+    copy = tmp_path / "listed.toml"
+    copy.write_text(listed.sub(r"\1", text))
+    assert load_scenario(copy).ib == load_scenario(path).ib
