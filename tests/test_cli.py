@@ -78,6 +78,28 @@ def test_estimate_uncalibrated_and_ransac(tmp_path, rng, capsys):
     np.testing.assert_allclose(result["normalized"], N, rtol=1e-9, atol=1e-9)
 
 
+def test_estimate_gives_the_covariance_when_asked(tmp_path, rng, capsys):
+    # The README advertises the estimate's first-order covariance; the command
+    # printed null. With --covariance it is the API's (noisy triplets: 0.3 deg).
+    from tt1d_ctrl.geometry.estimation import estimate_tensor
+
+    csv = tmp_path / "triplets.csv"
+    write_csv(csv, rng, n=20, extra_column=False)
+    th = np.loadtxt(csv, delimiter=",", skiprows=1)
+    th += np.radians(0.3) * rng.standard_normal(th.shape)
+    csv.write_text("theta1,theta2,theta3\n" + "\n".join(
+        ",".join(repr(float(t)) for t in row) for row in th) + "\n")  # fmt: skip
+    assert main(["estimate", str(csv)]) == 0
+    assert json.loads(capsys.readouterr().out)["covariance"] is None
+    assert main(["estimate", str(csv), "--covariance"]) == 0
+    cov = np.array(json.loads(capsys.readouterr().out)["covariance"])
+    api = estimate_tensor(*th.T, covariance=True).covariance
+    assert cov.shape == (8, 8) and np.all(np.diag(cov) >= 0) and cov[2, 2] == 0
+    np.testing.assert_allclose(cov, api, rtol=1e-9, atol=1e-15)
+    assert main(["estimate", str(csv), "--threshold-deg", "1"]) == 2  # no --ransac
+    assert "pass --ransac too" in one_error_line(capsys.readouterr().err)
+
+
 def test_estimate_out_file_and_force(tmp_path, rng, capsys):
     csv = tmp_path / "triplets.csv"
     write_csv(csv, rng)

@@ -16,7 +16,9 @@ Read bearing triplets from a CSV file with a header row naming the columns
 theta1,theta2,theta3 (cameras 1, 2, 3 = auxiliary, current, target view; radians,
 zero straight ahead, positive to the right; --deg for degrees). Other columns are
 ignored. Prints the estimated tensor as JSON: T (unit norm, order T111..T222),
-normalized (T / T121), inliers, residuals (rad), singular values, degeneracy.
+normalized (T / T121), inliers, residuals (rad), singular values, degeneracy, and
+with --covariance the first-order 8 x 8 covariance of normalized (from the fit's own
+residuals; null when the tensor is not determined).
 
 The calibrated 5-point method (default) needs at least 5 triplets, --uncalibrated
 (7-point) at least 7. Use --ransac when some correspondences may be wrong.
@@ -47,6 +49,11 @@ def add_parser(sub: argparse._SubParsersAction, name: str, help_text: str) -> No
         "(default 1.43, i.e. 0.025 rad)",
     )
     p.add_argument("--seed", type=int, default=0, help="RANSAC seed (default 0)")
+    p.add_argument(
+        "--covariance",
+        action="store_true",
+        help="add the first-order covariance of 'normalized' (8 x 8)",
+    )
     p.add_argument(
         "--out", type=Path, default=None, help="also write the JSON to this file"
     )
@@ -143,6 +150,8 @@ def run(args: argparse.Namespace) -> int:
     if args.seed < 0:
         raise ValueError(f"--seed must be >= 0, got {args.seed}")
     t = args.threshold_deg
+    if t is not None and not args.ransac:
+        raise ValueError("--threshold-deg is RANSAC's inlier bound: pass --ransac too")
     if t is not None and not (0 < t < 180):
         raise ValueError(f"--threshold-deg must lie in (0, 180) degrees, got {t}")
     theta = read_triplets(args.file, deg=args.deg)
@@ -166,6 +175,7 @@ def run(args: argparse.Namespace) -> int:
         ransac=args.ransac,
         rng=args.seed,
         threshold=threshold,
+        covariance=args.covariance,
     )
     text = json.dumps(est.to_dict(), indent=2)
     print(text)
