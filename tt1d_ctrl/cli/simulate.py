@@ -21,8 +21,12 @@ Run a closed-loop scenario (a TOML file, see sims/) and write into the output fo
   summary.json     final errors, convergence verdict, commands' range, chattering,
                    the IB commutation and second-step times or the PB estimation error
   trajectory.csv   one row per control step: time, true pose, executed command,
-                   controlled outputs and references, PB estimate, the eight
-                   normalised tensor elements
+                   the law's phase, its outputs and references (named for the law),
+                   PB estimate, the eight normalised tensor elements; phase (IB):
+                   0 bootstrap (no determined tensor yet), 1 law (7), 2 law (8), 3
+                   second step (the sliding mode's, or the polar law's settling),
+                   4 turning towards the target first (align_first), 5 polar law;
+                   (PB) 1 when the step's tensor was determined (an update), else 0
   arrays.npz       every time-major array of the run (SI units, radians)
   scenario.json    the effective scenario after overrides (SI units, radians)
 Angles are in degrees in summary.json and trajectory.csv (names ending _deg).
