@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
 from pathlib import Path
@@ -310,10 +309,5 @@ def run(args: argparse.Namespace) -> int:
             f"{100 * s['position_error_m']:.2f} cm, "
             f"{s['orientation_error_deg']:.2f} deg) after {s['duration_s']:.1f} s "
             f"({s['steps']} steps at {s['control_rate_hz']:g} Hz); wrote {args.out}/"
-        )
-        print(
-            json.dumps(
-                {k: s[k] for k in ("final_pose_m_m_deg", "chattering")}, indent=None
-            )
         )
     return 0
