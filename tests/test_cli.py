@@ -440,3 +440,25 @@ def test_estimate_warns_of_an_undetermined_tensor(tmp_path, rng, capsys, views, 
     assert json.loads(out.out)["null_space_dim"] > 1
     err = out.err.strip().splitlines()
     assert len(err) == 1 and "the tensor is not determined" in err[0] and says in err[0]
+
+
+def test_a_run_folder_reruns_from_its_scenario_json(tmp_path, capsys):
+    # A newcomer could not rerun a run from its own folder (scenario.json is SI,
+    # not the TOML's units): simulate takes it and gives the very run again.
+    first, again = tmp_path / "a", tmp_path / "b"
+    args = ["simulate", str(ROOT / "sims" / "ib_polar.toml"), "--x0", "0.3", "-1.8"]
+    assert (
+        main([*args, "20", "--seed", "4", "--duration", "3", "--out", str(first)]) == 0
+    )
+    assert main(["simulate", str(first / "scenario.json"), "--out", str(again)]) == 0
+    a, b = (json.loads((d / "summary.json").read_text()) for d in (first, again))
+    assert a == b
+    capsys.readouterr()
+    rerun = ["simulate", str(first / "scenario.json"), "--out", str(tmp_path / "c")]
+    assert main([*rerun, "--set", "seed=3"]) == 2
+    assert "--set reads a TOML scenario's keys" in capsys.readouterr().err
+    assert (
+        main(["simulate", str(first / "summary.json"), "--out", str(tmp_path / "d")])
+        == 2
+    )
+    assert "does not describe a scenario" in capsys.readouterr().err

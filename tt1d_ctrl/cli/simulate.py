@@ -49,7 +49,13 @@ examples:
 def add_parser(sub: argparse._SubParsersAction, name: str, help_text: str) -> None:
     """Register the ``simulate`` subcommand."""
     p = new_parser(sub, name, help_text, HELP)
-    p.add_argument("scenario", type=Path, metavar="SCENARIO.toml")
+    p.add_argument(
+        "scenario",
+        type=Path,
+        metavar="SCENARIO.toml",
+        help="a scenario file (see sims/), or a run folder's scenario.json to run "
+        "that run again",
+    )
     p.add_argument(
         "--x0",
         nargs=3,
@@ -230,9 +236,18 @@ def _warn_outside_design(sc) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Simulate, write the outputs, print a summary; return the exit code."""
-    from tt1d_ctrl.sim.scenario_io import load_scenario
+    from tt1d_ctrl.sim.scenario_io import load_scenario, load_scenario_json
 
-    sc = load_scenario(args.scenario, parse_settings(args.set))
+    if args.scenario.suffix == ".json":  # a run folder's scenario.json: that run
+        if args.set:
+            raise ValueError(
+                "--set reads a TOML scenario's keys (in their units); a run's "
+                "scenario.json is in SI: use the options (--x0, --seed, ...) or a "
+                "TOML file"
+            )
+        sc = load_scenario_json(args.scenario)
+    else:
+        sc = load_scenario(args.scenario, parse_settings(args.set))
     changes = _overrides(args)
     if changes:
         sc = sc.with_overrides(**changes)

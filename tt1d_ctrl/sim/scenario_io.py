@@ -8,6 +8,7 @@ a one-line ``ValueError`` naming the key (``robot.x0``) and what is expected.
 
 from __future__ import annotations
 
+import json
 import re
 import tomllib
 from collections.abc import Mapping
@@ -18,7 +19,13 @@ from typing import Any
 from tt1d_ctrl.params import to_si
 from tt1d_ctrl.sim.scenario import TABLES, Scenario, validate
 
-__all__ = ["load_scenario", "parse_scenario", "scenario_from_dict", "validate"]
+__all__ = [
+    "load_scenario",
+    "load_scenario_json",
+    "parse_scenario",
+    "scenario_from_dict",
+    "validate",
+]
 
 
 def _build(cls: type, table: dict[str, Any], prefix: str) -> Any:
@@ -153,6 +160,39 @@ _LEGACY: dict[str, dict[str, Any]] = {
     },
     "pb": {"prior_error": "none", "camera1_state": "known", "orientation_gain": 0.0},
 }
+
+
+def load_scenario_json(path: str | Path) -> Scenario:
+    """A run folder's ``scenario.json`` (the effective scenario, SI units, radians).
+
+    Parameters
+    ----------
+    path : str or Path
+        The file, as ``tt1d simulate`` wrote it.
+
+    Returns
+    -------
+    Scenario
+        The very scenario of that run (its floats exact), checked by :func:`validate`.
+
+    Raises
+    ------
+    ValueError
+        Missing file, not JSON, or not a scenario: one line naming the file.
+    """
+    p = Path(path)
+    if not p.is_file():
+        raise ValueError(f"{p}: no such scenario file")
+    try:
+        data = json.loads(p.read_text(encoding="utf-8"))
+    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise ValueError(f"{p}: not valid JSON ({exc})") from None
+    try:
+        return scenario_from_dict(data)
+    except (TypeError, KeyError, AttributeError) as exc:
+        raise ValueError(f"{p} does not describe a scenario ({exc})") from None
+    except ValueError as exc:
+        raise ValueError(f"{p}: {exc}") from None
 
 
 def scenario_from_dict(data: dict[str, Any]) -> Scenario:
