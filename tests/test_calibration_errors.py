@@ -69,6 +69,7 @@ def test_set_option_sets_keys_in_file_units(tmp_path, capsys):
     args = ["simulate", str(SIMS / "paper_pb.toml"), "--duration", "5", "--quiet"]
     sets = ["--set", "robot.ell_error_m=0.02", "--set", "camera.center_error_px=[2,0]"]
     assert main([*args, *sets, "--out", str(out)]) == 0
+    assert "less than pb.tau_s" in capsys.readouterr().err  # a 5 s run: said
     sc = json.loads((out / "scenario.json").read_text())
     assert sc["robot"]["ell_error"] == 0.02
     assert sc["camera"]["center_error"] == [2.0, 0.0]

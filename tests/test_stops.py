@@ -118,7 +118,7 @@ def test_cli_warns_of_law_8_only_for_the_law_that_has_it(tmp_path, capsys):
     assert capsys.readouterr().err == ""
     sliding = [*args, "--set", "ib.law=sliding_mode", "--out", str(tmp_path / "b")]
     assert main(sliding) == 0
-    assert "ty1 cos(phi2)" in capsys.readouterr().err
+    assert "ty1 = -0.202 m <= 0: the target is behind" in capsys.readouterr().err
     offset = [*args, "--set", "robot.ell_m=0.1", "--out", str(tmp_path / "c")]
     assert main(offset) == 0
     err = capsys.readouterr().err.strip().splitlines()
