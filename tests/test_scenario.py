@@ -399,3 +399,15 @@ def test_an_unknown_key_given_by_set_is_blamed_on_the_set(tmp_path):
     )
     with pytest.raises(ValueError, match=r"worse\.toml: ib\.polar_end_undetermined"):
         load_scenario(worse, {"ib.polar_end": 0.06, "seed": 3})
+
+
+def test_a_run_folder_from_before_the_polar_law_reruns_its_law():
+    # scenario.json of a run written before ib.law existed (the published paper_ib
+    # run of commit eaec568): it ran the sliding mode, and is rebuilt so, not with
+    # today's default polar law (the review: it reran under the polar law unsaid).
+    from tt1d_ctrl.sim.scenario_io import load_scenario_json
+
+    old = Path(__file__).parent / "data" / "scenario_before_ib_law.json"
+    assert "law" not in json.loads(old.read_text())["ib"]
+    sc = load_scenario_json(old)
+    assert sc.ib.law == "sliding_mode"

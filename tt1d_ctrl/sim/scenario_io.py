@@ -153,6 +153,7 @@ def _set(data: dict[str, Any], key: str, value: Any) -> None:
 #: ran, not with today's defaults.
 _LEGACY: dict[str, dict[str, Any]] = {
     "ib": {
+        "law": "sliding_mode",  # the only law before the polar one
         "phi1_source": "given",
         "settle_layer": 0.0,
         "step2_distance": "xi1",
