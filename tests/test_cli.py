@@ -98,6 +98,16 @@ def test_estimate_gives_the_covariance_when_asked(tmp_path, rng, capsys):
     np.testing.assert_allclose(cov, api, rtol=1e-9, atol=1e-15)
     assert main(["estimate", str(csv), "--threshold-deg", "1"]) == 2  # no --ransac
     assert "pass --ransac too" in one_error_line(capsys.readouterr().err)
+    # 5 triplets determine the tensor but leave no residual: null, and why (the
+    # review: exit 2 where the estimate itself is good)
+    five = tmp_path / "five.csv"
+    five.write_text("\n".join(csv.read_text().splitlines()[:6]) + "\n")
+    assert main(["estimate", str(five), "--covariance"]) == 0
+    out, err = capsys.readouterr()
+    assert json.loads(out)["covariance"] is None and json.loads(out)["normalized"]
+    assert (
+        err.startswith("tt1d estimate: warning: no covariance") and "5 inliers" in err
+    )
 
 
 def test_estimate_out_file_and_force(tmp_path, rng, capsys):
@@ -378,6 +388,17 @@ def test_a_pb_run_shorter_than_its_references_is_said(tmp_path, capsys):
     assert "lasts 30 s, less than pb.tau_s = 36 s" in line
     assert main([*args, "--duration", "36", "--out", str(tmp_path / "b")]) == 0
     assert capsys.readouterr().err == ""
+    # a run lasting tau itself, its periods' sum at round-off (the review: 30.3 s
+    # of 0.3 s periods read as less than 30.3 s)
+    tau = ["--set", "pb.Ts_s=0.3", "--set", "pb.tau_s=30.3", "--duration", "30.3"]
+    assert main([*args, *tau, "--out", str(tmp_path / "c")]) == 0
+    assert capsys.readouterr().err == ""
+    # camera 1 at the target: PB is told too (its filter never updates)
+    at = ["--set", "scene.camera1=pose", "--set", "scene.camera1_pose=[0,0,0]"]
+    at += ["--set", "pb.camera1_state=known", "--duration", "36"]
+    assert main([*args, *at, "--out", str(tmp_path / "d")]) == 0
+    (line,) = capsys.readouterr().err.strip().splitlines()
+    assert "camera 1 is at the target" in line and "never updates" in line
 
 
 def test_trajectory_csv_ends_with_the_pose_the_summary_judges(tmp_path):

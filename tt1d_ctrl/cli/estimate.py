@@ -18,7 +18,8 @@ zero straight ahead, positive to the right; --deg for degrees). Other columns ar
 ignored. Prints the estimated tensor as JSON: T (unit norm, order T111..T222),
 normalized (T / T121), inliers, residuals (rad), singular values, degeneracy, and
 with --covariance the first-order 8 x 8 covariance of normalized (from the fit's own
-residuals; null when the tensor is not determined).
+residuals; null, with a warning saying why, when there is none: a tensor not
+determined, no redundancy (5 triplets, 7 uncalibrated), or T121 = 0).
 
 The calibrated 5-point method (default) needs at least 5 triplets, --uncalibrated
 (7-point) at least 7. Use --ransac when some correspondences may be wrong.
@@ -164,7 +165,12 @@ def run(args: argparse.Namespace) -> int:
             f"{args.file}: {len(theta[0])} triplets; the {method} method "
             f"needs at least {need}"
         )
-    from tt1d_ctrl.geometry.estimation import RANSAC_THRESHOLD, estimate_tensor
+    from tt1d_ctrl.errors import DegenerateGeometryError
+    from tt1d_ctrl.geometry.estimation import (
+        RANSAC_THRESHOLD,
+        estimate_tensor,
+        normalized_covariance,
+    )
 
     threshold = RANSAC_THRESHOLD
     if args.threshold_deg is not None:
@@ -175,9 +181,15 @@ def run(args: argparse.Namespace) -> int:
         ransac=args.ransac,
         rng=args.seed,
         threshold=threshold,
-        covariance=args.covariance,
     )
-    text = json.dumps(est.to_dict(), indent=2)
+    result = est.to_dict()
+    no_covariance = None
+    if args.covariance:  # null, with why, where there is none
+        try:
+            result["covariance"] = normalized_covariance(est, *theta).tolist()
+        except DegenerateGeometryError as exc:
+            no_covariance = str(exc)
+    text = json.dumps(result, indent=2)
     print(text)
     _warn_implausible(est)
     if est.null_space_dim > 1:
@@ -186,6 +198,11 @@ def run(args: argparse.Namespace) -> int:
             f"tt1d estimate: warning: the tensor is not determined: its solution "
             f"space has dimension {est.null_space_dim} ({why}); 'normalized' is one "
             "member of it",
+            file=sys.stderr,
+        )
+    if no_covariance is not None:
+        print(
+            f"tt1d estimate: warning: {no_covariance} (covariance null)",
             file=sys.stderr,
         )
     if args.out is not None:

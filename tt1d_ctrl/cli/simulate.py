@@ -172,25 +172,24 @@ def _warn_outside_design(sc) -> None:
             "unstable (pb.zero_dynamics), and the robot tends to arrive turned round",
             file=sys.stderr,
         )
-    if sc.scheme == "pb" and sc.steps * sc.period < sc.pb.tau:
+    lasts = sc.steps * sc.period
+    if sc.scheme == "pb" and lasts < sc.pb.tau - 1e-9 * max(1.0, sc.pb.tau):
         print(
-            f"tt1d simulate: warning: the run lasts {sc.steps * sc.period:g} s, less "
-            f"than pb.tau_s = {sc.pb.tau:g} s, when law (13)'s references reach the "
+            f"tt1d simulate: warning: the run lasts {lasts:g} s, less than "
+            f"pb.tau_s = {sc.pb.tau:g} s, when law (13)'s references reach the "
             "target: it ends on its way, not at the target",
             file=sys.stderr,
         )
-    if sc.scheme != "ib":
-        return
-    from tt1d_ctrl.control.sliding_mode import unused_settings
     from tt1d_ctrl.geometry.tensor import at_target, sign_condition, target_depth
 
     degenerate = at_target(sc.camera1())
     if degenerate:
-        ends = (
-            f"the run stops undetermined at tau = {sc.ib.tau:g} s"
-            if sc.steps * sc.period >= sc.ib.tau
-            else "the loop never closes"
-        )
+        if sc.scheme == "pb":
+            ends = "the filter never updates (it only predicts)"
+        elif lasts >= sc.ib.tau:
+            ends = f"the run stops undetermined at tau = {sc.ib.tau:g} s"
+        else:
+            ends = "the loop never closes"
         print(
             "tt1d simulate: warning: camera 1 is at the target position: views 1 and "
             "3 share their centre, so every tensor is degenerate (camera1_at_target) "
@@ -198,6 +197,10 @@ def _warn_outside_design(sc) -> None:
             "the target",
             file=sys.stderr,
         )
+    if sc.scheme != "ib":
+        return
+    from tt1d_ctrl.control.sliding_mode import unused_settings
+
     unused = unused_settings(sc.ib)
     if unused:
         print(
@@ -220,15 +223,17 @@ def _warn_outside_design(sc) -> None:
     if depth <= 0 and not degenerate:  # both signs turned also make the product > 0
         print(
             f"tt1d simulate: warning: ty1 = {depth:.3g} m <= 0: the target is behind "
-            "camera 1; the image-based scheme is designed for the target in front "
-            "(theory §4), so it is not expected to converge (it may drive away)",
+            "camera 1; the sliding-mode law is designed for the target in front "
+            "(theory §4), so it is not expected to converge (it may drive away; the "
+            "polar law, ib.law = 'polar', is not bound so)",
             file=sys.stderr,
         )
     elif value <= 0 and not degenerate:  # 0 at the target: said above
         print(
             f"tt1d simulate: warning: ty1 cos(phi2) = {value:.3g} m <= 0 at the start "
-            "(the target is not in front of camera 1): the bounded law (8) needs it "
-            "positive (theory §4), so the image-based scheme is not expected to "
+            "(the target is in front of camera 1, but camera 2 is turned more than "
+            "90 deg from the target's heading): the bounded law (8) needs it "
+            "positive (theory §4), so the sliding-mode law is not expected to "
             "converge",
             file=sys.stderr,
         )
