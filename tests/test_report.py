@@ -363,7 +363,8 @@ def test_a_counter_example_not_shown_does_not_fail_a_good_run(tmp_path):
     data = json.loads((tmp_path / "analysis.json").read_text())
     e2 = next(v for v in data["verdicts"] if v["key"] == "counterexample.E2")
     assert e2["passed"] is False and e2["kind"] == "demo"
-    assert data["passed"] is True  # every check of the run passes
+    assert e2["label"] == "NOT SHOWN"
+    assert data["passed"] is True and data["failing"] == []  # every check passes
     md = (tmp_path / "report.md").read_text()
     head = md.splitlines()[2]
     assert head.startswith("Source: `polar_phi1_0`. **PASS**") and "FAIL" not in head

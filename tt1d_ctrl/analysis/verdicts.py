@@ -152,7 +152,8 @@ class Analysis:
         Returns
         -------
         dict
-            ``run``, ``scheme``, ``passed``, ``verdicts`` (each from
+            ``run``, ``scheme``, ``passed``, ``failing`` (the keys of the checks and
+            facts that failed), ``verdicts`` (each from
             :meth:`Verdict.to_dict`), ``summary`` and the sections of
             :attr:`details`, passed through :func:`json_safe`.
         """
@@ -162,6 +163,7 @@ class Analysis:
                 "run": rec.name,
                 "scheme": rec.scheme,
                 "passed": self.passed,
+                "failing": [v.key for v in self.failing],
                 "verdicts": [v.to_dict() for v in self.verdicts],
                 "summary": rec.summary,
                 **self.details,

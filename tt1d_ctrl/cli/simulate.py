@@ -16,7 +16,8 @@ from tt1d_ctrl.cli.common import (
 )
 
 HELP = """\
-Run a closed-loop scenario (a TOML file, see sims/) and write into the output folder:
+Run a closed-loop scenario (a TOML file, see sims/, or a run folder's scenario.json)
+and write into the output folder:
   summary.json     final errors, convergence verdict, commands' range, chattering,
                    the IB commutation and second-step times or the PB estimation error
   trajectory.csv   one row per control step: time, true pose, executed command,
@@ -142,7 +143,6 @@ def _overrides(args: argparse.Namespace) -> dict:
     return changes
 
 
-#: What ``tt1d simulate`` writes into its folder (``--force`` removes these first).
 #: What simulate writes in --out, and what --force replaces there: its files, the
 #: frames folder, and ``report`` (``tt1d report RUN_DIR``'s default output, which
 #: would describe the run replaced).

@@ -87,9 +87,10 @@ class Verdict:
         Returns
         -------
         dict
-            The fields by name, passed through :func:`json_safe`.
+            The fields by name and the ``label`` (PASS, FAIL, FACT, SHOWN or NOT
+            SHOWN), passed through :func:`json_safe`.
         """
-        return json_safe(dataclasses.asdict(self))
+        return json_safe(dataclasses.asdict(self) | {"label": self.label})
 
 
 def json_safe(value: Any) -> Any:
