@@ -98,6 +98,8 @@ def test_estimate_gives_the_covariance_when_asked(tmp_path, rng, capsys):
     np.testing.assert_allclose(cov, api, rtol=1e-9, atol=1e-15)
     assert main(["estimate", str(csv), "--threshold-deg", "1"]) == 2  # no --ransac
     assert "pass --ransac too" in one_error_line(capsys.readouterr().err)
+    assert main(["estimate", str(csv), "--seed", "3"]) == 2  # ignored, it was
+    assert "--seed is RANSAC's seed: pass --ransac too" in capsys.readouterr().err
     # 5 triplets determine the tensor but leave no residual: null, and why (the
     # review: exit 2 where the estimate itself is good)
     five = tmp_path / "five.csv"

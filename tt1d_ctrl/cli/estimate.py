@@ -49,7 +49,7 @@ def add_parser(sub: argparse._SubParsersAction, name: str, help_text: str) -> No
         help="RANSAC inlier threshold on the bearing error, degrees "
         "(default 1.43, i.e. 0.025 rad)",
     )
-    p.add_argument("--seed", type=int, default=0, help="RANSAC seed (default 0)")
+    p.add_argument("--seed", type=int, default=None, help="RANSAC seed (default 0)")
     p.add_argument(
         "--covariance",
         action="store_true",
@@ -148,11 +148,13 @@ def run(args: argparse.Namespace) -> int:
             raise ValueError(f"--out {args.out}: no folder {args.out.parent}")
         if args.out.exists() and not args.force:
             raise ValueError(f"{args.out} exists; pass --force to overwrite it")
-    if args.seed < 0:
+    if args.seed is not None and args.seed < 0:
         raise ValueError(f"--seed must be >= 0, got {args.seed}")
     t = args.threshold_deg
-    if t is not None and not args.ransac:
-        raise ValueError("--threshold-deg is RANSAC's inlier bound: pass --ransac too")
+    for given, name in ((t, "--threshold-deg is RANSAC's inlier bound"),
+                        (args.seed, "--seed is RANSAC's seed")):  # fmt: skip
+        if given is not None and not args.ransac:
+            raise ValueError(f"{name}: pass --ransac too")
     if t is not None and not (0 < t < 180):
         raise ValueError(f"--threshold-deg must lie in (0, 180) degrees, got {t}")
     theta = read_triplets(args.file, deg=args.deg)
@@ -179,7 +181,7 @@ def run(args: argparse.Namespace) -> int:
         *theta,
         calibrated=not args.uncalibrated,
         ransac=args.ransac,
-        rng=args.seed,
+        rng=0 if args.seed is None else args.seed,
         threshold=threshold,
     )
     result = est.to_dict()
