@@ -128,6 +128,20 @@ def test_sweep_command_writes_outputs(tmp_path):
     assert (out / "noise.png").stat().st_size > 0
 
 
+def test_the_sweeps_last_line_counts_the_failures_as_campaign_json(tmp_path, capsys):
+    # "3 failed (2 of them stopped)" beside outcomes that said 2 "T121 crossed zero"
+    # and 0 "stopped" (a newcomer's finding): the line gives the outcomes' counts.
+    out = tmp_path / "sw"
+    args = ["sweep", str(SWEEP), "--runs", "40", "--seed", "11", "--quiet"]
+    assert main([*args, "--out", str(out)]) == 0
+    outcomes = json.loads((out / "campaign.json").read_text())["outcomes"]
+    line = capsys.readouterr().out.strip().splitlines()[-1]
+    failed = {c: n for c, n in outcomes.items() if c != "converged" and n}
+    assert failed, outcomes  # measured: 1 T121 crossed zero, 2 position off
+    said = ", ".join(f"{n} {c}" for c, n in failed.items())
+    assert f"{sum(failed.values())} failed ({said})" in line
+
+
 def test_bad_sweep_table(tmp_path, capsys):
     text = SWEEP.read_text().replace("x_m = [-0.6, 0.6]", "x_m = [0.6, -0.6]")
     bad = tmp_path / "bad.toml"

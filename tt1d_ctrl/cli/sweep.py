@@ -183,11 +183,16 @@ def run(args: argparse.Namespace) -> int:
 
     write_campaign_figures(summary, sc.tolerances, args.out, grid=spec.mode == "grid")
     pe, ae = summary["envelope_position_m"], summary["envelope_orientation_deg"]
+    causes = ", ".join(  # the failures by outcome, as campaign.json counts them
+        f"{n} {cause}"
+        for cause, n in summary.get("outcomes", {}).items()
+        if cause != "converged" and n
+    )
     print(
         f"{summary['runs']} runs: success {100 * summary['success_rate']:.1f} % "
         f"(within {100 * tol.position:g} cm / {math.degrees(tol.orientation):g} deg "
-        f"over the last {tol.window:g} s), {len(summary['failures'])} failed "
-        f"({summary['stopped']} of them stopped)"
+        f"over the last {tol.window:g} s), {len(summary['failures'])} failed"
+        + (f" ({causes})" if causes else "")
         + (
             ""
             if pe is None
