@@ -293,6 +293,17 @@ def test_set_reaches_the_sweep_table_and_not_the_reruns(tmp_path, capsys):
     assert all(r["x0_m_m_deg"][0] == 0.25 for r in runs)
     assert all("--set ib.tau_s=9.0" in r["rerun"] for r in runs)
     assert not any("sweep." in r["rerun"] for r in runs)
+    # a file without a [sweep] table takes it from --set sweep.KEY alone (a
+    # newcomer's: "no [sweep] table"); with neither, the error says both ways
+    polar = SWEEP.parent / "ib_polar.toml"
+    new = ["sweep", str(polar), "--runs", "2", "--quiet", "--set", "duration_s=2.0"]
+    assert (
+        main([*new, "--set", "sweep.x_m=[-0.5,0.5]", "--out", str(tmp_path / "d")]) == 0
+    )
+    rows = json.loads((tmp_path / "d" / "campaign.json").read_text())["results"]
+    assert all(-0.5 <= r["x_m"] <= 0.5 for r in rows) and len(rows) == 2
+    assert main([*new, "--out", str(tmp_path / "e")]) == 2
+    assert "or give its keys with --set sweep.KEY=VALUE" in capsys.readouterr().err
 
 
 def test_a_sweep_range_whose_end_is_no_run_is_refused_before_running(tmp_path, capsys):

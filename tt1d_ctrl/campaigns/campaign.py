@@ -139,8 +139,13 @@ def load_sweep(
             f"{sc.tolerances.window:g} s: no run of the campaign could be judged"
         )
     table = tomllib.loads(Path(path).read_text(encoding="utf-8")).get("sweep")
+    if table is None and swept:  # the table made of --set sweep.KEY=... alone
+        table = {}
     if not isinstance(table, dict):
-        raise ValueError(f"{path}: no [sweep] table (see 'tt1d sweep --help')")
+        raise ValueError(
+            f"{path}: no [sweep] table (see 'tt1d sweep --help'; or give its keys "
+            "with --set sweep.KEY=VALUE)"
+        )
     table |= swept
     mode = table.get("mode", "random")
     if mode not in ("random", "grid"):
