@@ -366,15 +366,17 @@ def test_a_camera_at_the_laws_rate_steps_at_every_frame_within_its_jitter(
     assert ctrl.k == 90
 
 
-@pytest.mark.parametrize("rate_hz", [10.01, 9.99, 10.0001])
+@pytest.mark.parametrize("rate_hz", [10.01, 9.99, 10.0001, 10.5, 9.5])
 def test_a_camera_slightly_off_the_laws_rate_steps_at_nearly_every_frame(rate_hz):
     # The review: with the grid fixed at the first frame, a camera 1e-4 off the
     # law's rate drifted until its frames sat at the middle of a period, where +-3
     # ms of jitter sent them to alternate periods (26 of 100 frames lost in 10 s).
-    # The grid follows the frames' phase: 3000 frames with +-20 ms of jitter step
-    # the law at every frame but one a period of accumulated drift (the faster
-    # camera's frame in excess waits, the slower one's missing period is coasted),
-    # and steps and coasts account for the time within a period.
+    # The grid follows the frames' phase (and, 5 % off, their drift: following the
+    # phase alone wasted about a frame in 20 beyond the inherent ones at 10.5 or
+    # 9.5 Hz): 3000 frames with +-20 ms of jitter step the law at every frame but
+    # one a period of accumulated drift (the faster camera's frame in excess waits,
+    # the slower one's missing period is coasted), and steps and coasts account for
+    # the time within a period and a half (the phase, under one, and rounding).
     ctrl, m, pose = _still()
     ctrl._step = lambda k, t, obs: np.zeros(2)  # a law without state, any duration
     coasted = []
@@ -385,10 +387,10 @@ def test_a_camera_slightly_off_the_laws_rate_steps_at_nearly_every_frame(rate_hz
     obs = m(pose)
     statuses = [ctrl.step(float(tk), obs, np.zeros(2)).status for tk in t]
     assert set(statuses) <= {"ok", "ok: between control periods"}
-    drift = abs(t[-1] - t[0] - (n - 1) * 0.1) / 0.1  # periods of drift: 3, 3, 0.03
+    drift = abs(t[-1] - t[0] - (n - 1) * 0.1) / 0.1  # periods of drift: 3 ... 158
     waited = statuses.count("ok: between control periods")
     assert waited + sum(coasted) <= math.ceil(drift) + 1
-    assert abs(ctrl.k + sum(coasted) - ((t[-1] - t[0]) / 0.1 + 1)) <= 1.0
+    assert abs(ctrl.k + sum(coasted) - ((t[-1] - t[0]) / 0.1 + 1)) < 1.5
 
 
 def test_the_clock_going_back_between_periods_stops_the_robot():

@@ -35,7 +35,8 @@ way, whatever the first frame's); a later frame fills the next slot. For such a
 camera the grid follows the frames' phase, so that one slightly off the law's rate
 waits one frame, or coasts one period, per period of drift. The grid's periods that
 no frame filled are coasted through with the odometry, so that steps and coasts
-together account for the time elapsed, within a period, at any camera rate.
+together account for the time elapsed, within a period and a half (the grid's
+phase, under a period, and the last frame's rounding), at any camera rate.
 
 The laws' clock starts at the first step: the time given may be any clock (a ROS
 time since the epoch included).
@@ -356,21 +357,26 @@ class RuntimeController:
         """Set the next due time after a step at ``t``, the grid following the frames.
 
         For a camera at the law's rate (its mean frame interval ``frame`` within 10 %
-        of the period), the grid follows the frames' mean phase (:data:`_FOLLOW` of
-        each step's offset), so that neither the first frame's jitter nor a camera
-        slightly off the law's rate puts the frames at the middle of a period, where
-        jitter would send them to alternate periods. A grid a whole period off its
-        start is moved back by that period (to where it started: far from the next
-        such move, whatever the jitter): the next step fills one period more (a
-        slower camera: the period between is coasted through) or the next frame
-        waits (a faster one), so that steps and coasts keep accounting for the time,
-        within a period. The grid of other cameras stays where it is (each period has
-        its nearest frame, or its coast).
+        of the period), the grid follows the frames' phase: it moves by the drift of a
+        camera off the law's rate (``frame - period`` a step, once the mean is of a
+        whole window) and by :data:`_FOLLOW` of each step's offset, so that neither
+        the first frame's jitter nor a camera off the law's rate puts the frames at
+        the middle of a period, where jitter would send them to alternate periods.
+        A grid a whole period off its start is moved back by that period (to where
+        it started: far from the next such move, whatever the jitter): the next
+        step fills one period more (a slower camera: the period between is coasted
+        through) or the next frame waits (a faster one), so that steps and coasts
+        keep accounting for the time, within a period and a half. The grid of others
+        stays where it is (each period has its nearest frame, or its coast).
         """
         period = self.period
         phase = self._phase
         if frame is not None and abs(frame - period) <= 0.1 * period:
-            phase += _FOLLOW * (t - self._t0 - phase - self._slot * period)
+            offset = t - self._t0 - phase - self._slot * period
+            drift = 0.0  # a camera off the law's rate moves by frame - period a step
+            if len(self._intervals) == _INTERVALS:  # the mean of a whole window
+                drift = frame - period
+            phase += drift + _FOLLOW * offset
             if phase >= period:  # a period later than its start: one coast
                 phase -= period
             elif phase <= -period:  # a period earlier: one frame waits
