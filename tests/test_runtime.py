@@ -393,6 +393,24 @@ def test_a_camera_slightly_off_the_laws_rate_steps_at_nearly_every_frame(rate_hz
     assert abs(ctrl.k + sum(coasted) - ((t[-1] - t[0]) / 0.1 + 1)) < 1.5
 
 
+def test_dropped_frames_are_coasted_through_once_and_read_as_no_drift():
+    # A 10 Hz camera dropping every 10th frame, +-20 ms of jitter: each dropped
+    # frame's period is coasted through once and no frame waits. A mean interval
+    # with a dropped frame in it (1.125 period, read into the 10 % band by jitter)
+    # taken as drift ran the grid off: 169 waits and 168 extra coasts.
+    ctrl, m, pose = _still()
+    ctrl._step = lambda k, t, obs: np.zeros(2)
+    coasted = []
+    ctrl._coast = lambda u, periods: coasted.append(periods)
+    n = 3000
+    t = 0.1 * np.arange(n) + np.random.default_rng(2).uniform(-0.02, 0.02, n)
+    kept = [k for k in range(n) if k % 10 != 9]
+    obs = m(pose)
+    statuses = [ctrl.step(float(t[k]), obs, np.zeros(2)).status for k in kept]
+    assert set(statuses) == {"ok"}
+    assert sum(coasted) == n - len(kept) - (1 if (n - 1) % 10 == 9 else 0)
+
+
 def test_the_clock_going_back_between_periods_stops_the_robot():
     # The review: only the last step's time was compared, so a frame earlier than
     # the last frame, but later than the last step, read as between periods.

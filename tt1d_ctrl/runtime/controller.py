@@ -359,7 +359,8 @@ class RuntimeController:
         For a camera at the law's rate (its mean frame interval ``frame`` within 10 %
         of the period), the grid follows the frames' phase: it moves by the drift of a
         camera off the law's rate (``frame - period`` a step, once the mean is of a
-        whole window) and by :data:`_FOLLOW` of each step's offset, so that neither
+        whole window of single intervals: a dropped frame's would read as drift) and
+        by :data:`_FOLLOW` of each step's offset, so that neither
         the first frame's jitter nor a camera off the law's rate puts the frames at
         the middle of a period, where jitter would send them to alternate periods.
         A grid a whole period off its start is moved back by that period (to where
@@ -374,7 +375,12 @@ class RuntimeController:
         if frame is not None and abs(frame - period) <= 0.1 * period:
             offset = t - self._t0 - phase - self._slot * period
             drift = 0.0  # a camera off the law's rate moves by frame - period a step
-            if len(self._intervals) == _INTERVALS:  # the mean of a whole window
+            window = self._intervals
+            if (  # the mean of a whole window of single intervals (no dropped frame)
+                len(window) == _INTERVALS
+                and max(window) < 1.5 * period
+                and min(window) > 0.5 * period
+            ):
                 drift = frame - period
             phase += drift + _FOLLOW * offset
             if phase >= period:  # a period later than its start: one coast
