@@ -115,7 +115,7 @@ def test_centre_only_error_grows_with_the_asymmetry_calibrated_does_not(loops):
     # margin on both: the bearing errors' bands, a centre-only position error that
     # grows with the asymmetry and reaches 5 cm at 1.1, headings beyond 5 deg (the 3
     # deg tolerance, failed) for the asymmetric centre-only runs, and calibrated runs
-    # within 5 mm and the 3 deg tolerance.
+    # within 5 mm and 2 deg.
     by = {(r["bearings"], r["fy_over_fx"]): r for r in loops["results"]}
     ratios = (1.0, 1.05, 1.1)
     median = [by["centre", a]["tracking_bearing_error_median_deg"] for a in ratios]
@@ -129,7 +129,7 @@ def test_centre_only_error_grows_with_the_asymmetry_calibrated_does_not(loops):
         assert run["tracking_bearing_error_median_deg"] < 0.1
         assert run["tracking_bearing_error_p90_deg"] < 0.4
         assert run["position_error_m"] < 0.005 and run["stopped"] is None
-        assert run["orientation_error_deg"] < 3.0
+        assert run["orientation_error_deg"] < 2.0
         assert run["focal"] == [130.0, 130.0 * a]
     calibrated = [
         by["calibrated", a]["tracking_bearing_error_median_deg"] for a in (1.0, 1.1)

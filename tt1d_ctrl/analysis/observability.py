@@ -26,6 +26,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from tt1d_ctrl.conventions import I121
 from tt1d_ctrl.functions import Evaluator, evaluate
+from tt1d_ctrl.geometry.tensor import target_depth
 from tt1d_ctrl.sim.run_record import RunRecord, Verdict
 
 __all__ = [
@@ -176,8 +177,7 @@ def trajectory_verdict(rec: RunRecord, obs: dict[str, Array]) -> Verdict:
     k = int(np.argmin(obs["sigma_min"]))
     x = rec.get("x")[k]
     c1 = rec.camera1
-    # ty1 is T121 with camera 2 at the target (theory §3).
-    ty1 = float(evaluate("tensor_from_poses", c1, np.zeros(3))[0][I121])
+    ty1 = target_depth(c1)
     ok = (
         bool(np.all(obs["rank"] == 3))
         and float(np.max(obs["cond"])) <= COND_MAX

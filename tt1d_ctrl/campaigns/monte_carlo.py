@@ -160,13 +160,14 @@ def monte_carlo_verdict(
             r["envelope_orientation_deg"] / tol_deg,
         )
 
-    # Worst first: failed runs, then stopped ones (their envelope is the second
-    # before the stop), then by the envelope relative to the tolerances.
-    outside = sorted(
-        (r for r in results if not r["converged"]),
-        key=lambda r: (0, 0.0) if "error" in r else (1 if r.get("stopped") else 2,
-                                                      -excess(r)),
-    )  # fmt: skip
+    def rank(r: dict) -> tuple[int, float]:  # worst first
+        if "error" in r:
+            return (0, 0.0)
+        if r.get("stopped"):  # its envelope is the second before the stop
+            return (1, -excess(r))
+        return (2, -excess(r))  # by the envelope relative to the tolerances
+
+    outside = sorted((r for r in results if not r["converged"]), key=rank)
     listed: list[dict[str, Any]] = []
     for r in outside[:_LISTED]:
         item: dict[str, Any] = {"seed": r["seed"]}

@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from tt1d_ctrl.conventions import _as_pose, bearing_to_point, trifocal_rows
+from tt1d_ctrl.conventions import I121, _as_pose, bearing_to_point, trifocal_rows
 from tt1d_ctrl.functions import evaluate
 
 __all__ = [
@@ -106,15 +106,15 @@ def target_depth(c1: ArrayLike) -> float:
     -------
     float
         ``ty1 = x1 sin(phi1) - y1 cos(phi1)``: positive with the target in front,
-        negative behind.
+        negative behind; the generated T121 with camera 2 at the target (theory
+        §3).
 
     Examples
     --------
     >>> target_depth([0.0, -1.5, 0.0])
     1.5
     """
-    x1, y1, phi1 = _as_pose(c1)
-    return float(x1 * np.sin(phi1) - y1 * np.cos(phi1))
+    return float(tensor_from_poses(c1, np.zeros(3))[I121])
 
 
 def trifocal_residuals(

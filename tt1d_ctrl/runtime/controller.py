@@ -360,9 +360,9 @@ class RuntimeController:
         of the period), the grid follows the frames' phase: it moves by the drift of a
         camera off the law's rate (``frame - period`` a step, once the mean is of a
         whole window of single intervals: a dropped frame's would read as drift) and
-        by :data:`_FOLLOW` of each step's offset, so that neither
-        the first frame's jitter nor a camera off the law's rate puts the frames at
-        the middle of a period, where jitter would send them to alternate periods.
+        by :data:`_FOLLOW` of each step's offset, so that neither the first frame's
+        jitter nor a camera off the law's rate puts the frames at the middle of a
+        period, where jitter would send them to alternate periods.
         A grid a whole period off its start is moved back by that period (to where
         it started: far from the next such move, whatever the jitter): the next
         step fills one period more (a slower camera: the period between is coasted

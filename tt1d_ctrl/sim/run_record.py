@@ -199,10 +199,8 @@ class RunRecord:
         summary, scenario, arrays = load_run(Path(folder))
         try:
             sc = scenario_from_dict(scenario)
-        except (TypeError, KeyError) as exc:
-            raise ValueError(
-                f"{folder}/scenario.json does not describe a scenario ({exc})"
-            ) from None
+        except ValueError as exc:
+            raise ValueError(f"{Path(folder) / 'scenario.json'}: {exc}") from None
         return cls(sc, summary, arrays, name or Path(folder).resolve().name)
 
     # -- shorthands ---------------------------------------------------------------

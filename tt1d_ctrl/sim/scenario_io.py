@@ -190,8 +190,6 @@ def load_scenario_json(path: str | Path) -> Scenario:
         raise ValueError(f"{p}: not valid JSON ({exc})") from None
     try:
         return scenario_from_dict(data)
-    except (TypeError, KeyError, AttributeError) as exc:
-        raise ValueError(f"{p} does not describe a scenario ({exc})") from None
     except ValueError as exc:
         raise ValueError(f"{p}: {exc}") from None
 
@@ -223,19 +221,16 @@ def scenario_from_dict(data: dict[str, Any]) -> Scenario:
     def tup(v: Any) -> Any:
         return tuple(tup(x) for x in v) if isinstance(v, list) else v
 
-    data = {
-        name: {**_LEGACY.get(name, {}), **table} if name in _LEGACY else table
-        for name, table in data.items()
-    }
-
-    tables = {
-        name: cls(**{k: tup(v) for k, v in data.get(name, {}).items()})
-        for name, cls in TABLES.items()
-    }
-    top = {k: v for k, v in data.items() if k not in TABLES}
     try:
+        data = {
+            name: {**_LEGACY.get(name, {}), **table} if name in _LEGACY else table
+            for name, table in data.items()
+        }
+        tables = {
+            name: cls(**{k: tup(v) for k, v in data.get(name, {}).items()})
+            for name, cls in TABLES.items()
+        }
+        top = {k: v for k, v in data.items() if k not in TABLES}
         return validate(Scenario(**top, **tables))
-    except TypeError as exc:
-        raise ValueError(
-            f"scenario.json does not describe a scenario ({exc})"
-        ) from None
+    except (TypeError, KeyError, AttributeError) as exc:
+        raise ValueError(f"does not describe a scenario ({exc})") from None
