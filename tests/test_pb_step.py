@@ -7,13 +7,22 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from tt1d_ctrl.assembly.components import filter_of, law_of
 from tt1d_ctrl.campaigns.bench import _scenario
-from tt1d_ctrl.runtime.steppers import _pb_step_applies
+from tt1d_ctrl.contracts import resolve
 from tt1d_ctrl.sim.measure import Measure
 from tt1d_ctrl.sim.scenario_io import load_scenario
 from tt1d_ctrl.sim.simulation import simulate
 
 SIMS = Path(__file__).resolve().parent.parent / "sims"
+
+
+def _fused_applies(sc, fixed_views: bool) -> bool:
+    """The scenario's filter has a fused step and it covers the run."""
+    applies = resolve(filter_of(sc).fused)
+    return applies is not None and applies(sc.pb, law_of(sc), fixed_views)
+
+
 # The fused step is law (13) with the 3-state EKF: camera 1 known, no orientation step.
 PB = load_scenario(SIMS / "paper_pb.toml").with_overrides(
     pb__filter="ekf_fused", pb__camera1_state="known", pb__orientation_gain=0.0
@@ -66,6 +75,6 @@ def test_fused_step_applies_only_where_it_is_the_same_step(overrides):
     sc = PB.with_overrides(**overrides)
     rng = np.random.default_rng(0)
     measure = Measure(sc, np.array(sc.robot.x0), rng, sc.pb.Ts)
-    assert not _pb_step_applies(sc.pb, measure.estimator.views is not None)
+    assert not _fused_applies(sc, measure.estimator.views is not None)
     measure = Measure(PB, np.array(PB.robot.x0), rng, PB.pb.Ts)
-    assert _pb_step_applies(PB.pb, measure.estimator.views is not None)
+    assert _fused_applies(PB, measure.estimator.views is not None)

@@ -138,16 +138,13 @@ def test_waiting_for_the_first_frame():
 def test_bad_construction_is_refused():
     sc = load_scenario(SIMS / "ib_polar.toml")
     est = Estimator(sc.sensor)
-    with pytest.raises(ValueError, match="scheme"):
-        RuntimeController("xx", est, 0.1)
+    stepper = _controller(sc, None).stepper
     with pytest.raises(ValueError, match="period"):
-        RuntimeController("ib", est, 0.0, ib=sc.ib)
-    with pytest.raises(ValueError, match="IBParams"):
-        RuntimeController("ib", est, 0.1)
-    with pytest.raises(ValueError, match="pb_filter"):
-        RuntimeController("pb", est, 0.5, pb=sc.pb)
+        RuntimeController(est, 0.0, stepper)
     with pytest.raises(ValueError, match="hold_s"):
         SafetyParams(hold_s=-1.0)
+    with pytest.raises(ValueError, match=r"safety\.hold_s = -1"):
+        load_scenario(SIMS / "ib_polar.toml", {"safety.hold_s": -1.0})
 
 
 def test_the_record_grows():
@@ -228,7 +225,9 @@ def test_the_readme_ros2_recipe_runs_with_stand_ins_for_ros(tmp_path, monkeypatc
     first = sensor.renderer.render(x0).image
     scope: dict = {}
     exec(compile(recipe, "README.md", "exec"), scope)
-    node = scope["Tt1dNode"](target, first, calibration=str(calib))
+    node = scope["Tt1dNode"](
+        target, first, calibration=str(calib), scenario=str(SIMS / "ib_polar.toml")
+    )
     epoch = 1_700_000_000 * 10**9  # a ROS clock: nanoseconds since 1970
     for k in range(12):  # the straight bootstrap, then the polar law
         Node.clock_ns = epoch + k * 10**8
@@ -426,7 +425,7 @@ def test_limits_are_two_finite_positive_numbers(limits):
     sc = load_scenario(SIMS / "ib_polar.toml")
     est = Estimator(sc.sensor, seed=0, views=(np.zeros(6), np.ones(6)))
     with pytest.raises(ValueError, match="expected \\(v_max, omega_max\\), two"):
-        RuntimeController("ib", est, 0.1, ib=sc.ib, limits=limits)
+        RuntimeController(est, 0.1, _controller(sc, None).stepper, limits=limits)
 
 
 def test_a_pb_law_at_half_a_second_steps_twice_a_second_on_10_hz_frames():

@@ -169,10 +169,10 @@ def test_settings_the_law_does_not_read_are_said(tmp_path, capsys):
         "tt1d simulate: warning: ib.switching has no effect under ib.law = 'polar' "
         "(the other law's)"
     ]
-    from tt1d_ctrl.control.sliding_mode import unused_settings
+    from tt1d_ctrl.assembly.design import unused_settings
 
     sliding = load_scenario(SIMS / "paper_ib.toml").with_overrides(ib__polar_k_v=0.3)
-    assert unused_settings(sliding.ib) == ["ib.polar_k_v_mps"]
+    assert unused_settings(sliding) == ["ib.polar_k_v_mps"]
     for path in sorted(SIMS.glob("*.toml")):
         sc = load_scenario(path)
-        assert sc.scheme == "pb" or unused_settings(sc.ib) == [], path
+        assert unused_settings(sc) == [], path

@@ -49,6 +49,7 @@ __all__ = [
     "CALIBRATION_CONSTRAINTS",
     "MEASURED_ELEMENTS",
     "TENSOR_LABELS",
+    "as_pose",
     "bearing_to_point",
     "bearings",
     "camera_coordinates",
@@ -157,7 +158,18 @@ def rotation(phi: float) -> NDArray[np.float64]:
     return np.array([[c, -s], [s, c]])
 
 
-def _as_pose(pose: ArrayLike) -> NDArray[np.float64]:
+def as_pose(pose: ArrayLike) -> NDArray[np.float64]:
+    """A pose ``(x, y, phi)`` (m, m, rad) as a float array (3,), or ValueError.
+
+    Parameters
+    ----------
+    pose : array_like, shape (3,)
+        The pose.
+
+    Returns
+    -------
+    ndarray, shape (3,)
+    """
     c = np.asarray(pose, dtype=float)
     if c.shape != (3,):
         raise ValueError(
@@ -196,7 +208,7 @@ def camera_coordinates(pose: ArrayLike, points: ArrayLike) -> NDArray[np.float64
     ndarray, shape (n, 2)
         ``(q_x, q_y)``: to the right of and ahead of the camera, in metres.
     """
-    c = _as_pose(pose)
+    c = as_pose(pose)
     p = _as_points(points)
     d = p - c[:2]
     cphi, sphi = np.cos(c[2]), np.sin(c[2])

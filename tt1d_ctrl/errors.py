@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-__all__ = ["DegenerateGeometryError", "TrackingLostError"]
+__all__ = ["DegenerateGeometryError", "DesignWarning", "TrackingLostError"]
 
 
 class DegenerateGeometryError(ValueError):
@@ -16,3 +16,11 @@ class DegenerateGeometryError(ValueError):
 
 class TrackingLostError(RuntimeError):
     """Too few feature tracks survive to estimate the tensor."""
+
+
+class DesignWarning(UserWarning):
+    """A valid scenario outside its components' design (one line: what, and why).
+
+    :func:`~tt1d_ctrl.sim.simulation.simulate` raises them before a run
+    (:mod:`tt1d_ctrl.assembly.design`); the CLI prints them as ``warning:`` lines.
+    """

@@ -35,8 +35,10 @@ def key(
     scale : float
         Factor from the file's unit to SI (``DEG`` for degrees).
     **check
-        Bounds and kinds: ``gt``, ``ge``, ``lt``; ``choices``; ``integer``,
-        ``boolean``, ``text``, ``pose``, ``points``; ``length`` of a tuple.
+        Bounds and kinds: ``gt``, ``ge``, ``lt``; ``choices``; ``component``, a
+        ``(kind, scheme)`` of :mod:`tt1d_ctrl.registry` whose names are the choices
+        (``("laws", "ib")``, ``("filters", None)``); ``integer``, ``boolean``,
+        ``text``, ``pose``, ``points``; ``length`` of a tuple.
 
     Returns
     -------
@@ -124,6 +126,20 @@ def to_si(value: Any, where: str, meta: dict[str, Any]) -> Any:
         if not isinstance(value, str):
             raise ValueError(f"{where} = {value!r}: expected a string")
         return value
+    if "component" in meta:
+        from tt1d_ctrl import registry
+
+        kind, scheme = meta["component"]
+        if not isinstance(value, str):
+            raise ValueError(f"{where} = {value!r}: expected a name (a string)")
+        try:
+            if kind == "laws":
+                registry.law_spec(value, scheme)
+            else:
+                registry.spec(kind, value)
+        except ValueError as exc:
+            raise ValueError(f"{where} = {value!r}: {exc}") from None
+        return value
     if "choices" in meta:
         if value not in meta["choices"]:
             options = ", ".join(repr(c) for c in meta["choices"])
@@ -178,7 +194,7 @@ def check_fields(obj: Any, prefix: str) -> None:
         if "key" not in meta or value is None:
             continue
         where = f"{prefix}{meta['key']}"
-        if "choices" in meta or meta.get("boolean") or meta.get("text"):
+        if any(k in meta for k in ("choices", "component", "boolean", "text")):
             to_si(value, where, meta)
         elif meta.get("integer"):
             if isinstance(value, bool) or not isinstance(value, int):

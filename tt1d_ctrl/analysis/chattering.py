@@ -36,6 +36,7 @@ __all__ = [
     "compare_switching",
     "high_frequency_share",
     "ranking_verdict",
+    "switching_section",
 ]
 
 Array = NDArray[np.float64]
@@ -150,12 +151,12 @@ def compare_switching(
     if sc.camera.mode == "rendered" and (os.cpu_count() or 1) > 1:
         # Through images each run takes seconds: two worker processes (each on one
         # BLAS/OpenCV thread); the runs are seeded, so the results do not change.
-        from tt1d_ctrl.campaigns.campaign import _init_worker
+        from tt1d_ctrl.campaigns.campaign import init_worker
 
-        with ProcessPoolExecutor(max_workers=2, initializer=_init_worker) as pool:
+        with ProcessPoolExecutor(max_workers=2, initializer=init_worker) as pool:
             results = list(pool.map(simulate, runs))
     else:
-        results = [simulate(run) for run in runs]
+        results = [simulate(run, warn=False) for run in runs]
     for (noise, rate, variant), res in zip(plan, results, strict=True):
         dt = 1.0 / rate
         k0 = int(np.argmax(res.phase > 0)) if (res.phase > 0).any() else 0
@@ -226,3 +227,22 @@ def ranking_verdict(rows: list[dict[str, Any]]) -> Verdict:
         "The sign function switches the full gain at every sample inside the band; "
         "the boundary layer is linear there and super-twisting is continuous.",
     )
+
+
+def switching_section(
+    sc: Any,
+) -> tuple[list[Verdict], list[dict[str, Any]], dict[str, Any]]:
+    """The sliding-mode law's switching functions compared, as its spec's hook.
+
+    Parameters
+    ----------
+    sc : Scenario
+        The run's scenario.
+
+    Returns
+    -------
+    verdicts, rows, traces
+        ``[chattering.ranking]``, :func:`compare_switching`'s rows and traces.
+    """
+    rows, traces = compare_switching(sc)
+    return [ranking_verdict(rows)], rows, traces

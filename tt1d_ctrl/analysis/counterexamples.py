@@ -15,6 +15,7 @@ import numpy as np
 from tt1d_ctrl.analysis.regulation import regulation_verdict
 from tt1d_ctrl.analysis.stability_ib import ib_stability
 from tt1d_ctrl.analysis.stability_pb import pb_step_experiment
+from tt1d_ctrl.registry import ROLES, law_spec
 from tt1d_ctrl.sim.run_record import RunRecord, Verdict
 
 __all__ = ["UNSTABLE_KTS", "run_counterexample"]
@@ -52,14 +53,15 @@ def run_counterexample(rec: RunRecord) -> tuple[Verdict, dict[str, Any], Any]:
         decoupling = "A" if sc.ib.decoupling == "paper" else sc.ib.decoupling
         runs = {
             d: RunRecord.from_result(
-                simulate(
+                simulate(  # a variant of the run, said for the run itself
                     sc.with_overrides(  # E2 is the printed sliding-mode law's
-                        ib__law="sliding_mode",
+                        ib__law=ROLES["paper_ib_law"],
                         ib__switching="sign",  # a stronger robust term hides it
                         ib__decoupling=d,
                         ib__phi1=phi1,
                         ib__phi1_source="given",
-                    )
+                    ),
+                    warn=False,
                 ),
                 name=f"{rec.name}, D21 {label}",
             )
@@ -91,7 +93,11 @@ def run_counterexample(rec: RunRecord) -> tuple[Verdict, dict[str, Any], Any]:
         verdict = Verdict(
             "counterexample.E2",
             "Erratum E2 in closed loop: the printed D21 with φ̂1 = φ1 fails"
-            + (" (the sliding-mode law's)" if rec.scenario.ib.law == "polar" else ""),
+            + (
+                f" (the {law_spec(ROLES['paper_ib_law']).label}'s)"
+                if rec.scenario.ib.law != ROLES["paper_ib_law"]
+                else ""
+            ),
             shown and good.passed,
             "the same scenario (ideal sensor, the paper's sign switching) with "
             "decoupling = 'paper' (D21 = -sin φ1/T_N as printed) "

@@ -108,7 +108,7 @@ def _band_change(s: Array, band: Array, pairs: NDArray[np.bool_]) -> dict[str, A
 def ib_stability(
     rec: RunRecord, N_true: Array | None = None
 ) -> tuple[list[Verdict], dict[str, Any], dict[str, Any]]:
-    """Verdicts on the stability of the image-based two-step law.
+    """Verdicts on the stability of the image-based two-step (sliding-mode) law.
 
     Parameters
     ----------
@@ -121,9 +121,7 @@ def ib_stability(
     -------
     verdicts : list of Verdict
         ``ib.reaching``, ``ib.lyapunov``, ``ib.commutation``, ``ib.orientation_decay``
-        (the polar law, ``ib.law = "polar"``: ``ib.polar_condition`` and
-        ``ib.polar_lyapunov`` of
-        :mod:`tt1d_ctrl.analysis.stability_polar`).
+        (the polar law's are :mod:`tt1d_ctrl.analysis.stability_polar`'s).
     details : dict
         JSON-ready figures (band, noise, fit).
     series : dict
@@ -132,10 +130,6 @@ def ib_stability(
     """
     sc = rec.scenario
     p = sc.ib
-    if p.law == "polar":
-        from tt1d_ctrl.analysis.stability_polar import polar_stability
-
-        return polar_stability(rec)
     dt = rec.period
     s = rec.get("s")
     phase = rec.get("phase")

@@ -30,13 +30,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy import stats
 
-from tt1d_ctrl.analysis.chattering import (
-    CUTOFF_HZ,
-    GRID_HZ,
-    compare_switching,
-    high_frequency_share,
-    ranking_verdict,
-)
+from tt1d_ctrl.analysis.chattering import CUTOFF_HZ, GRID_HZ, high_frequency_share
 from tt1d_ctrl.analysis.counterexamples import run_counterexample
 from tt1d_ctrl.analysis.observability import (
     observability_along,
@@ -45,17 +39,15 @@ from tt1d_ctrl.analysis.observability import (
     trajectory_verdict,
 )
 from tt1d_ctrl.analysis.regulation import regulation_verdict
-from tt1d_ctrl.analysis.stability_ib import ib_stability
-from tt1d_ctrl.analysis.stability_pb import (
-    pb_stability,
-)
-from tt1d_ctrl.campaigns.basin import BasinConfig, basin_campaigns
+from tt1d_ctrl.assembly.components import filter_of, law_of
+from tt1d_ctrl.campaigns.basin import BasinConfig, basin_campaigns, basin_laws
 from tt1d_ctrl.campaigns.monte_carlo import (
     MonteCarloConfig,
     is_random,
     monte_carlo_verdict,
     noise_monte_carlo,
 )
+from tt1d_ctrl.contracts import resolve
 from tt1d_ctrl.conventions import wrap_angle
 from tt1d_ctrl.sim.metrics import chattering
 from tt1d_ctrl.sim.run_record import RunRecord, Verdict, json_safe
@@ -285,13 +277,10 @@ def _chattering_section(
     dt = rec.period
     k0 = rec.closed_loop_start() if rec.scheme == "ib" else 0
     u = rec.get("u")[k0:]
-    polar = rec.scheme == "ib" and rec.scenario.ib.law == "polar"
+    spec = law_of(rec.scenario)
+    variant = resolve(spec.variant)
     own = {
-        "variant": "polar"
-        if polar
-        else rec.scenario.ib.switching
-        if rec.scheme == "ib"
-        else "IO-linearising",
+        "variant": spec.name if variant is None else variant(rec.scenario),
         "rate_hz": 1.0 / dt,
         "noise_deg": math.degrees(rec.scenario.sensor.noise),
         **chattering(u, u.shape[0] * dt),
@@ -299,11 +288,39 @@ def _chattering_section(
         "v_hf_share": high_frequency_share(u[:, 0], dt),
     }
     section: dict[str, Any] = {"cutoff_hz": CUTOFF_HZ, "grid_hz": GRID_HZ, "run": own}
-    if not (run_comparison and rec.scheme == "ib") or polar:
-        return [], section, {}  # the switching functions are the sliding mode's
-    rows, traces = compare_switching(rec.scenario)
+    compare = resolve(spec.compare)
+    if not run_comparison or compare is None:
+        return [], section, {}  # a law with no variants to compare
+    verdicts, rows, traces = compare(rec.scenario)
     section["rows"] = rows
-    return [ranking_verdict(rows)], section, traces
+    return verdicts, section, traces
+
+
+def estimation_section(
+    rec: RunRecord,
+) -> tuple[list[Verdict], dict[str, Any], dict[str, Any]]:
+    """The package's filters' verdict (:func:`estimation_verdict`), as a hook.
+
+    Parameters
+    ----------
+    rec : RunRecord
+        A PB run.
+
+    Returns
+    -------
+    verdicts, details, series
+        ``[pb.estimation]``, its bands, no series.
+    """
+    verdict, details = estimation_verdict(rec)
+    return [verdict], details, {}
+
+
+def _component_verdicts(
+    spec: Any, rec: RunRecord
+) -> tuple[list[Verdict], dict[str, Any], dict[str, Any]]:
+    """A component's own verdicts (its spec's hook), or none."""
+    hook = resolve(spec.verdicts)
+    return ([], {}, {}) if hook is None else hook(rec)
 
 
 def analyze(
@@ -362,7 +379,7 @@ def analyze(
         details["monte_carlo"] = [{k: r[k] for k in keep if k in r} for r in results]
         series["monte_carlo"] = results
     if basin is not None:
-        laws = 2 if rec.scheme == "ib" else 1
+        laws = len(basin_laws(rec.scenario))
         say(
             f"basin of attraction: {basin.grid_points**3} starts x {laws} law(s), "
             "ideal sensor (--no-basin skips it)"
@@ -370,13 +387,13 @@ def analyze(
         rows = basin_campaigns(rec.scenario, basin, basin_progress)
         details["basin"] = rows
         series["basin"] = rows
-    if rec.scheme == "ib":
-        v, d, s = ib_stability(rec, N_true)
-    else:
-        v, d, s = pb_stability(rec)
-        est, est_d = estimation_verdict(rec)
-        v.append(est)
+    v, d, s = _component_verdicts(law_of(rec.scenario), rec)
+    pose_filter = filter_of(rec.scenario)
+    if pose_filter is not None:
+        est, est_d, est_s = _component_verdicts(pose_filter, rec)
+        v += est
         details["estimation"] = est_d
+        s |= est_s
     verdicts += v
     details["stability"] = d
     series |= s
@@ -392,7 +409,7 @@ def analyze(
         details["observability"] = {"singular_cases": rows}
         series["observability"] = obs
 
-    if compare_variants and rec.scheme == "ib" and rec.scenario.ib.law != "polar":
+    if compare_variants and law_of(rec.scenario).compare is not None:
         say(
             "comparing the switching functions: 12 short runs of the scenario "
             "(--no-variants skips them; with rendered images they take about a minute)"

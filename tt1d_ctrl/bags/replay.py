@@ -380,7 +380,7 @@ def _step(out: ReplayResult, ctrl: RuntimeController, side: _Side, t: float,
     k = ctrl.k - 1
     out.tensor.append(np.array(log.N[k]) if stepped else np.full(8, np.nan))
     out.determined.append(bool(log.determined[k]) if stepped else False)
-    if ctrl.scheme == "pb" and ctrl.belief is not None:
+    if ctrl.belief is not None:  # a pose filter's belief (PB)
         mean, cov = ctrl.belief(False)
         out.estimate.append(np.array(mean))
         out.covariance.append(np.array(cov))

@@ -36,6 +36,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from tt1d_ctrl.assembly.components import law_of
 from tt1d_ctrl.bags import messages as msg
 from tt1d_ctrl.runtime.observation import Bearings, Image, Observation, Triplets
 from tt1d_ctrl.sim.result import SimulationResult
@@ -61,10 +62,6 @@ TOPICS = {
     "/tt1d/reference/initial": "image",
     "/tt1d/reference/start": "image",
     "/tt1d/reference/bearings": "array",
-}
-_OUTPUTS = {
-    "polar": ["rho", "alpha_rad", "phi2_rad", "gamma_rad"],
-    "sliding_mode": ["xi1", "xi2", "s1", "s2"],
 }
 
 
@@ -120,6 +117,9 @@ def write_run_bag(
     period = float(res.t[1] - res.t[0]) if res.t.shape[0] > 1 else 0.1
     odo = dead_reckoning(res.u, period, sc.robot.ell)
     x0 = res.x[0]
+    columns = law_of(sc).columns  # the law's own, those it publishes
+    bagged = [i for i, c in enumerate(columns) if c.bag]
+    out_labels = [columns[i].bag_name for i in bagged]
     counts = dict.fromkeys(TOPICS, 0)
     path.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(dir=path.parent) as tmp:
@@ -166,10 +166,9 @@ def write_run_bag(
                 tensor = np.append(res.N[k], float(res.determined[k]))
                 labels = [*msg.N_LABELS, "determined"]
                 put("/tt1d/tensor", t, msg.float_array(ts, tensor, labels))
-                if sc.scheme == "ib":
-                    values = np.concatenate((res.outputs[k], res.s[k]))
-                    put("/tt1d/outputs", t,
-                        msg.float_array(ts, values, _OUTPUTS[sc.ib.law]))  # fmt: skip
+                if bagged:
+                    values = res.law[k, bagged]
+                    put("/tt1d/outputs", t, msg.float_array(ts, values, out_labels))
         written = next(bag.glob("*.mcap"))
         if path.exists():
             path.unlink()

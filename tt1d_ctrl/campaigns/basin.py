@@ -18,21 +18,48 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from tt1d_ctrl import registry
+from tt1d_ctrl.assembly.components import law_of
 from tt1d_ctrl.campaigns.campaign import SweepSpec, grid_size, plan_runs, run_campaign
 from tt1d_ctrl.campaigns.summary import summarize_campaign
 from tt1d_ctrl.sim.scenario import Scenario
 
-__all__ = ["BASIN_BOX", "BASIN_DURATION", "BasinConfig", "basin_campaigns"]
+__all__ = [
+    "BASIN_BOX",
+    "BASIN_DURATION",
+    "BasinConfig",
+    "basin_campaigns",
+    "basin_laws",
+]
 
 #: The box of starts of the basin grid (m, m, deg).
 BASIN_BOX = {"x_m": (-1.5, 1.5), "y_m": (-2.5, -1.0), "phi_deg": (-90.0, 90.0)}
 #: The shortest run of a basin cell per scheme (s): the far corners are 2.9 m away.
 BASIN_DURATION = {"ib": 25.0, "pb": 40.0}
-#: The laws of each scheme shown side by side: (label, ``ib.law`` or None).
-_LAWS = {
-    "ib": (("polar law", "polar"), ("sliding-mode law", "sliding_mode")),
-    "pb": (("EKF + IO-linearising law", None),),
-}
+
+
+def basin_laws(sc: Scenario) -> list[tuple[str, str | None]]:
+    """The laws a basin map shows side by side: ``(label, ib.law or None)``.
+
+    The run's own law first; for the image-based scheme also the package's other
+    image-based laws (a law of an installed package is mapped when it is the run's
+    own). None: the scheme's law is not changed (the position-based scheme).
+
+    Parameters
+    ----------
+    sc : Scenario
+        The run's scenario.
+
+    Returns
+    -------
+    list of (str, str or None)
+    """
+    own = law_of(sc)
+    if sc.scheme != "ib":
+        return [(own.label, None)]
+    others = [n for n in registry.BUILTIN["laws"] if n != own.name]
+    laws = [own] + [registry.law_spec(n) for n in others]
+    return [(spec.label, spec.name) for spec in laws if spec.scheme == "ib"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -85,11 +112,8 @@ def basin_campaigns(
     base = sc.with_overrides(camera__mode="ideal", duration=duration)
     planned = plan_runs(base, spec, grid_size(spec), base.seed)
     tol = (sc.tolerances.position, math.degrees(sc.tolerances.orientation))
-    laws = list(_LAWS[sc.scheme])
-    if sc.scheme == "ib":  # the run's own law first
-        laws.sort(key=lambda item: item[1] != sc.ib.law)
     out = []
-    for label, law in laws:
+    for label, law in basin_laws(sc):
         one = base if law is None else base.with_overrides(ib__law=law)
         extra = f" --camera ideal --duration {duration:g}"
         if law is not None:

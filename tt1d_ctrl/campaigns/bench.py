@@ -50,6 +50,8 @@ from pathlib import Path
 
 import numpy as np
 
+from tt1d_ctrl.registry import ROLES
+
 __all__ = ["machine", "run_benchmark"]
 
 _SIMS = Path(__file__).resolve().parents[2] / "sims"
@@ -97,7 +99,7 @@ def _scenario(scheme: str, steps: int):
         duration=steps * 0.1,
         pb__Ts=0.1,
         pb__tau=steps * 0.1,
-        pb__filter="ekf_fused",
+        pb__filter=ROLES["fused_filter"],
         pb__camera1_state="known",  # the fused step is the 3-state EKF
         pb__orientation_gain=0.0,  # and law (13) alone
     )
@@ -197,10 +199,10 @@ def _svd_us(n: int, number: int, repeats: int) -> float:
     engine's too: each run equals its single run bit for bit), on the rows of
     ``n`` noisy bearings.
     """
-    from tt1d_ctrl.geometry._linear_fit import _null_vectors
+    from tt1d_ctrl.geometry.kernels import null_vectors
 
     rows = _rows(n)
-    return 1e6 * _median_time(lambda: _null_vectors(rows), number, repeats)
+    return 1e6 * _median_time(lambda: null_vectors(rows), number, repeats)
 
 
 def _rows(n: int) -> np.ndarray:
@@ -218,10 +220,10 @@ def _fused_step_us(number: int, repeats: int) -> float:
     (the CasADi virtual machine's time does not depend on the values).
     """
     from tt1d_ctrl.functions import Evaluator
-    from tt1d_ctrl.geometry._linear_fit import _null_vectors
+    from tt1d_ctrl.geometry.kernels import null_vectors
     from tt1d_ctrl.runtime.pb_step import INPUTS, pb_step_function
 
-    s, vt = _null_vectors(_rows(20))
+    s, vt = null_vectors(_rows(20))
     ev = Evaluator(pb_step_function())
     values = {
         "vt": vt, "s": s, "n": 20, "x": [-0.6, -1.8, 0.0], "P": 1e-2 * np.eye(3),
@@ -248,7 +250,7 @@ def _pb_loops(reps: int) -> dict[str, float]:
 
     sc = _scenario("pb", 400)
     loops: tuple[Callable[[], object], ...] = (
-        lambda: simulate(sc),
+        lambda: simulate(sc, warn=False),
         lambda: numpy_pb_loop(sc),
     )
     times: tuple[list[float], list[float]] = ([], [])
@@ -326,7 +328,11 @@ def run_benchmark(*, quick: bool = False, seed: int = 0) -> dict[str, float | No
     Tp = tensor_from_poses(x0, [-0.5, -1.5, 0.1])
     z = (Tp / Tp[2])[[3, 4, 0]]
     u = np.array([0.05, 0.01])
-    for key, kind in (("pb_step_us", "ekf_fused"), ("pb_step_filterpy_us", "ekf")):
+    for key, role in (
+        ("pb_step_us", "fused_filter"),
+        ("pb_step_filterpy_us", "reference_filter"),
+    ):
+        kind = ROLES[role]
         one = sc_pb.with_overrides(pb__filter=kind, pb__camera1_state="known")
         ekf, _ = make_filter(one, x0)
 
@@ -337,17 +343,19 @@ def run_benchmark(*, quick: bool = False, seed: int = 0) -> dict[str, float | No
 
         out[key] = 1e6 * _median_time(pb_step, number, reps)
     loop_reps = 3 if quick else 7
-    sc_polar = sc_ib.with_overrides(ib__law="polar")
+    sc_polar = sc_ib.with_overrides(ib__law=ROLES["fast_ib_law"])
     for sc in (sc_ib, sc_polar, sc_pb):  # a loop that stops early would time less
-        res = simulate(sc)
+        res = simulate(sc, warn=False)
         if res.stopped is not None or res.u.shape[0] != 400:
             raise RuntimeError(
                 f"the {sc.scheme} benchmark loop ran {res.u.shape[0]} of 400 steps "
                 f"({res.stopped})"
             )
-    out["ib_loop_400_ms"] = 1e3 * _median_time(lambda: simulate(sc_ib), 1, loop_reps)
+    out["ib_loop_400_ms"] = 1e3 * _median_time(
+        lambda: simulate(sc_ib, warn=False), 1, loop_reps
+    )
     out["ib_polar_loop_400_ms"] = 1e3 * _median_time(
-        lambda: simulate(sc_polar), 1, loop_reps
+        lambda: simulate(sc_polar, warn=False), 1, loop_reps
     )
     out.update(_pb_loops(loop_reps))
     out.update(_campaign(quick))

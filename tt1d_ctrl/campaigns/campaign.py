@@ -397,7 +397,7 @@ def _result_row(
     }
 
 
-def _init_worker() -> None:
+def init_worker() -> None:
     for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
         os.environ[var] = "1"
     import cv2
@@ -470,7 +470,7 @@ def run_campaign(
             if progress is not None:
                 progress(len(batch))
         return out
-    with ProcessPoolExecutor(max_workers=workers, initializer=_init_worker) as pool:
+    with ProcessPoolExecutor(max_workers=workers, initializer=init_worker) as pool:
         jobs = [(sc, batch) for batch in batches]
         for rows in pool.map(_one_batch, jobs, [engine] * len(jobs)):
             out.extend(rows)
@@ -513,7 +513,7 @@ def _run_on_dask(
     from dask.distributed import Client, as_completed
 
     with Client(scheduler) as client:
-        client.run(_init_worker)
+        client.run(init_worker)
         workers = max(1, len(client.scheduler_info().get("workers", {})))
         batches = _batches(planned, 4 * workers)
         shared = client.scatter(sc, broadcast=True)

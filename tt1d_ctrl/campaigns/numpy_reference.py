@@ -24,8 +24,12 @@ from numpy.typing import NDArray
 from tt1d_ctrl.control.references import path_point
 from tt1d_ctrl.conventions import I121, MEASURED_ELEMENTS, wrap_angle
 from tt1d_ctrl.geometry._linear_fit import NULL_K
+from tt1d_ctrl.registry import ROLES
 from tt1d_ctrl.sim.scenario import Scenario
 from tt1d_ctrl.sim.simulation import prior_of_start
+
+#: The filter this loop is the plain-NumPy twin of.
+FUSED = ROLES["fused_filter"]
 
 __all__ = ["numpy_pb_loop"]
 
@@ -69,7 +73,7 @@ def _unsupported(sc: Scenario) -> str | None:
     p, r, sensor = sc.pb, sc.robot, sc.sensor
     checks = (
         (sc.scheme == "pb", "scheme = 'pb'"),
-        (p.filter == "ekf_fused", "pb.filter = 'ekf_fused'"),
+        (p.filter == FUSED, f"pb.filter = {FUSED!r}"),
         (p.camera1_state == "known", "pb.camera1_state = 'known'"),
         (sc.scene.camera1 == "initial", "scene.camera1 = 'initial'"),
         (p.orientation_gain == 0, "pb.orientation_gain = 0"),

@@ -50,6 +50,18 @@ def step_progress(
     return progress, close
 
 
+def say_design_warnings(sc: Any, prog: str) -> None:
+    """Print, one line each on stderr, where the scenario is outside its design.
+
+    The library's lines (:func:`tt1d_ctrl.assembly.design.design_warnings`), said
+    before the run; the run itself is then made with ``warn=False``.
+    """
+    from tt1d_ctrl.assembly.design import design_warnings
+
+    for line in design_warnings(sc):
+        print(f"{prog}: warning: {line}", file=sys.stderr)
+
+
 def add_settings_argument(p: argparse.ArgumentParser, example: str) -> None:
     """The ``--set KEY=VALUE`` option (repeatable) that :func:`parse_settings` reads.
 

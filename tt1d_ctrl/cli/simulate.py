@@ -12,6 +12,7 @@ from tt1d_ctrl.cli.common import (
     new_parser,
     parse_settings,
     prepare_out,
+    say_design_warnings,
     step_progress,
 )
 
@@ -151,94 +152,6 @@ OWN = (
 )  # fmt: skip
 
 
-def _warn_outside_design(sc) -> None:
-    """One line on stderr when a start or a robot is outside the schemes' design.
-
-    Also when the duration is not a whole number of control periods (the run takes
-    the next whole number).
-    """
-    n = sc.steps
-    if n * sc.period - sc.duration > 1e-9 * max(1.0, sc.duration):  # rounded up
-        print(
-            f"tt1d simulate: warning: duration_s = {sc.duration:.12g} s is not a whole "
-            f"number of control periods of {sc.period:g} s: the run takes {n} steps "
-            f"({n * sc.period:g} s)",
-            file=sys.stderr,
-        )
-    if sc.robot.ell < 0:
-        print(
-            f"tt1d simulate: warning: robot.ell_m = {sc.robot.ell:g} < 0 puts the "
-            "camera behind the axle: the heading dynamics under law (13) are then "
-            "unstable (pb.zero_dynamics), and the robot tends to arrive turned round",
-            file=sys.stderr,
-        )
-    lasts = sc.steps * sc.period
-    if sc.scheme == "pb" and lasts < sc.pb.tau - 1e-9 * max(1.0, sc.pb.tau):
-        print(
-            f"tt1d simulate: warning: the run lasts {lasts:g} s, less than "
-            f"pb.tau_s = {sc.pb.tau:g} s, when law (13)'s references reach the "
-            "target: it ends on its way, not at the target",
-            file=sys.stderr,
-        )
-    from tt1d_ctrl.geometry.tensor import at_target, sign_condition, target_depth
-
-    degenerate = at_target(sc.camera1())
-    if degenerate:
-        if sc.scheme == "pb":
-            ends = "the filter never updates (it only predicts)"
-        elif lasts >= sc.ib.tau:
-            ends = f"the run stops undetermined at tau = {sc.ib.tau:g} s"
-        else:
-            ends = "the loop never closes"
-        print(
-            "tt1d simulate: warning: camera 1 is at the target position: views 1 and "
-            "3 share their centre, so every tensor is degenerate (camera1_at_target) "
-            f"and {ends}; start, or place camera 1 (scene.camera1_pose), away from "
-            "the target",
-            file=sys.stderr,
-        )
-    if sc.scheme != "ib":
-        return
-    from tt1d_ctrl.control.sliding_mode import unused_settings
-
-    unused = unused_settings(sc.ib)
-    if unused:
-        print(
-            f"tt1d simulate: warning: {', '.join(unused)} "
-            f"{'has' if len(unused) == 1 else 'have'} no effect under ib.law = "
-            f"{sc.ib.law!r} (the other law's)",
-            file=sys.stderr,
-        )
-    if sc.ib.law == "polar":
-        if sc.robot.ell != 0:
-            print(
-                f"tt1d simulate: warning: robot.ell_m = {sc.robot.ell:g}: the polar "
-                "law assumes the camera on the axle (ell = 0, theory §13); with an "
-                "offset it is not proven to converge, and may end centimetres off",
-                file=sys.stderr,
-            )
-        return  # the sign condition below is law (8)'s
-    depth = target_depth(sc.camera1())
-    value = sign_condition(sc.camera1(), sc.robot.x0)
-    if depth <= 0 and not degenerate:  # both signs turned also make the product > 0
-        print(
-            f"tt1d simulate: warning: ty1 = {depth:.3g} m <= 0: the target is behind "
-            "camera 1; the sliding-mode law is designed for the target in front "
-            "(theory §4), so it is not expected to converge (it may drive away; the "
-            "polar law, ib.law = 'polar', is not bound so)",
-            file=sys.stderr,
-        )
-    elif value <= 0 and not degenerate:  # 0 at the target: said above
-        print(
-            f"tt1d simulate: warning: ty1 cos(phi2) = {value:.3g} m <= 0 at the start "
-            "(the target is in front of camera 1, but camera 2 is turned more than "
-            "90 deg from the target's heading): the bounded law (8) needs it "
-            "positive (theory §4), so the sliding-mode law is not expected to "
-            "converge",
-            file=sys.stderr,
-        )
-
-
 def run(args: argparse.Namespace) -> int:
     """Simulate, write the outputs, print a summary; return the exit code."""
     from tt1d_ctrl.sim.scenario_io import load_scenario, load_scenario_json
@@ -275,7 +188,7 @@ def run(args: argparse.Namespace) -> int:
             raise ValueError(f"--bag {args.bag} exists; pass --force to overwrite")
         typestore()
     prepare_out(args.out, args.force, OWN)
-    _warn_outside_design(sc)
+    say_design_warnings(sc, "tt1d simulate")
     writer = None
     if args.save_frames or args.video:
         from tt1d_ctrl.sim.rendered_sensor import FrameWriter
@@ -297,6 +210,7 @@ def run(args: argparse.Namespace) -> int:
             frames=writer,
             observations=None if args.bag is None else lambda k, obs: seen.append(obs),
             references=None if args.bag is None else refs.update,
+            warn=False,  # said above, before the run
         )
     finally:
         close()

@@ -26,6 +26,7 @@ from tt1d_ctrl.control.references import path_point
 from tt1d_ctrl.conventions import wrap_angle
 from tt1d_ctrl.functions import Evaluator, casadi_function
 from tt1d_ctrl.params import DEG, check_fields, key, pose_key
+from tt1d_ctrl.registry import DEFAULT
 
 __all__ = ["IOLinearizingController", "PBParams", "io_law"]
 
@@ -40,9 +41,10 @@ class PBParams:
     parabola; 3: zero curvature at the target, no heading lag); ``feedforward``:
     "increment" ``(x_d(t + Ts) - x_d(t)) / Ts``, which makes ``xi_{k+1} = (1 - k Ts)
     xi_k`` exact for eq. (2), or "derivative" ``x_d'(t)`` as printed in the paper
-    (leaves an O(Ts^2 x_d'') tracking error); ``filter``
-    "ekf" (filterpy), "ukf" (filterpy) or "ekf_fused" (the same EKF as one fused
-    CasADi function per step, several times faster); ``prior_pose`` the stated prior
+    (leaves an O(Ts^2 x_d'') tracking error); ``filter`` the pose filter and
+    ``law`` the pose law, by name (:mod:`tt1d_ctrl.registry`: the package's EKF and
+    UKF (filterpy), the same EKF as one fused CasADi function per step, law (13),
+    or an installed package's); ``prior_pose`` the stated prior
     of the start pose (m, m, rad); without one, ``prior_error``: "drawn" (the default:
     the prior is the true start plus an error drawn from ``N(0, prior_sigma^2)`` with
     the run's seed, as a user's measured start would be) or "none" (the prior is the
@@ -75,8 +77,11 @@ class PBParams:
         metadata=key("feedforward", None, choices=("increment", "derivative")),
     )
     filter: str = field(
-        default="ekf",
-        metadata=key("filter", None, choices=("ekf", "ukf", "ekf_fused")),
+        default=DEFAULT["pb.filter"],
+        metadata=key("filter", None, component=("filters", None)),
+    )
+    law: str = field(
+        default=DEFAULT["pb.law"], metadata=key("law", None, component=("laws", "pb"))
     )
     prior_pose: tuple[float, float, float] | None = field(
         default=None, metadata=pose_key("prior_pose")

@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from tt1d_ctrl.conventions import I121, _as_pose, bearing_to_point, trifocal_rows
+from tt1d_ctrl.conventions import I121, as_pose, bearing_to_point, trifocal_rows
 from tt1d_ctrl.functions import evaluate
 
 __all__ = [
@@ -43,7 +43,7 @@ def tensor_from_poses(c1: ArrayLike, c2: ArrayLike) -> NDArray[np.float64]:
     >>> np.round(T, 6).tolist()
     [0.0, -2.0, 2.0, 0.0, 0.0, -0.5, 0.5, 0.0]
     """
-    (T,) = evaluate("tensor_from_poses", _as_pose(c1), _as_pose(c2))
+    (T,) = evaluate("tensor_from_poses", as_pose(c1), as_pose(c2))
     return T + 0.0  # turn -0.0 into 0.0 for readable output
 
 
@@ -64,7 +64,7 @@ def at_target(pose: ArrayLike) -> bool:
     -------
     bool
     """
-    x, y, _ = _as_pose(pose)
+    x, y, _ = as_pose(pose)
     return bool(np.hypot(x, y) < AT_TARGET_M)
 
 
@@ -91,7 +91,7 @@ def sign_condition(c1: ArrayLike, c2: ArrayLike) -> float:
     >>> sign_condition([-0.55, -1.35, 0.0], [-0.55, -1.35, 0.0])
     1.35
     """
-    return target_depth(c1) * float(np.cos(_as_pose(c2)[2]))
+    return target_depth(c1) * float(np.cos(as_pose(c2)[2]))
 
 
 def target_depth(c1: ArrayLike) -> float:

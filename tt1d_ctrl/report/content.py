@@ -14,6 +14,8 @@ import math
 from typing import Any
 
 from tt1d_ctrl.analysis.verdicts import Analysis
+from tt1d_ctrl.assembly.components import law_of
+from tt1d_ctrl.contracts import resolve
 from tt1d_ctrl.report.errata import ERRATA
 from tt1d_ctrl.report.figure_specs import FIGURES, FigureSpec
 from tt1d_ctrl.report.render import Block, Heading, Table, Text
@@ -244,22 +246,9 @@ def chattering_blocks(a: Analysis) -> list[Block]:
             "bearing noise and without. " + intro + " Bold: the largest value of its "
             "(rate, noise) group."
         )
-    elif a.record.scheme == "ib" and a.record.scenario.ib.law == "polar":
-        intro = (
-            "This run's own figures (the polar law has no switching function; the "
-            "sliding-mode law's are compared in its report, reports/paper_ib). " + intro
-        )
-    elif a.record.scheme == "ib":
-        intro = (
-            "This run's own figures, with its switching function "
-            f"`{a.record.scenario.ib.switching}` (the report without --no-variants "
-            "compares all of them). " + intro
-        )
     else:
-        intro = (
-            "This run's own figures (the switching functions are compared in the "
-            "image-based report). " + intro
-        )
+        note = resolve(law_of(a.record.scenario).chattering_note)
+        intro = ("" if note is None else note(a.record.scenario)) + intro
     return [Text(intro), Table(header, tuple(body))]
 
 

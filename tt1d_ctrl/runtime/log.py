@@ -26,12 +26,16 @@ class StepRecord:
     ----------
     capacity : int
         Rows allocated at first; doubled whenever a step needs more.
+    columns : int
+        How many columns the law logs (its spec's ``columns``).
 
     Attributes
     ----------
     N : ndarray, (capacity, 8)
         The measured normalised tensor.
     determined : ndarray of bool
+    law : ndarray, (capacity, columns)
+        The law's own columns (NaN where it computed none).
     outputs, refs, s : ndarray, (capacity, 2)
         The law's outputs, references and errors (IB: polar terms or xi; PB: the
         estimated position, m).
@@ -49,11 +53,12 @@ class StepRecord:
     det: NDArray[np.float64]
     nis: NDArray[np.float64]
 
-    def __init__(self, capacity: int = 1024) -> None:
+    def __init__(self, capacity: int = 1024, columns: int = 0) -> None:
         if capacity < 1:
             raise ValueError(f"capacity must be >= 1, got {capacity}")
         for name, shape in _FIELDS.items():
             setattr(self, name, np.full((capacity, *shape), np.nan))
+        self.law: NDArray[np.float64] = np.full((capacity, columns), np.nan)
         self.determined: NDArray[np.bool_] = np.zeros(capacity, dtype=bool)
         self.phase: NDArray[np.int_] = np.zeros(capacity, dtype=int)
         self.events: dict = {}
@@ -76,7 +81,7 @@ class StepRecord:
             return
         while size <= k:
             size *= 2
-        for name in (*_FIELDS, "determined", "phase"):
+        for name in (*_FIELDS, "law", "determined", "phase"):
             old = getattr(self, name)
             fill = np.nan if old.dtype.kind == "f" else 0
             new = np.full((size, *old.shape[1:]), fill, dtype=old.dtype)

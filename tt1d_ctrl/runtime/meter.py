@@ -33,13 +33,13 @@ from numpy.typing import NDArray
 from tt1d_ctrl.conventions import I121
 from tt1d_ctrl.errors import DegenerateGeometryError
 from tt1d_ctrl.functions import Evaluator
-from tt1d_ctrl.geometry._linear_fit import _ANTISYM, _XI_FORMS
 from tt1d_ctrl.geometry.estimation import (
     TensorEstimate,
     estimate_tensor,
     transfer_errors,
 )
 from tt1d_ctrl.geometry.fixed_views import FixedViewsEstimator
+from tt1d_ctrl.geometry.kernels import ANTISYM, XI_FORMS
 from tt1d_ctrl.runtime.sensor_params import SensorParams
 
 __all__ = [
@@ -109,9 +109,9 @@ def near_degenerate(T: NDArray[np.float64]) -> bool:
         the margin.
     """
     u = T / np.sqrt(T @ T)
-    symmetric = u - _ANTISYM @ (_ANTISYM.T @ u)
+    symmetric = u - ANTISYM @ (ANTISYM.T @ u)
     return bool(
-        min(np.sqrt(symmetric @ symmetric), np.linalg.norm(_XI_FORMS @ u))
+        min(np.sqrt(symmetric @ symmetric), np.linalg.norm(XI_FORMS @ u))
         < DEGENERACY_MARGIN
     )
 

@@ -4,7 +4,7 @@ With the ideal sensor seeing every landmark and the fused EKF, a step of the PB
 scheme is: the SVD of the tensor's system (LAPACK), then
 
 1. the null vector and the first-order covariance of ``N``
-   (:func:`tt1d_ctrl.geometry._linear_fit._statistics`),
+   (:func:`tt1d_ctrl.geometry.kernels.statistics`),
 2. the meter's determination rule
    (:func:`tt1d_ctrl.runtime.meter.determination_function`),
 3. the EKF's predict (with the command executed) and update with ``z = (N122, N211,
@@ -27,7 +27,7 @@ import casadi as ca
 from tt1d_ctrl.control.io_linearizing import io_law
 from tt1d_ctrl.conventions import MEASURED_ELEMENTS
 from tt1d_ctrl.filters.fused_ekf import fused_functions
-from tt1d_ctrl.geometry._linear_fit import _statistics
+from tt1d_ctrl.geometry.kernels import statistics
 from tt1d_ctrl.runtime.meter import determination_function
 
 __all__ = ["INPUTS", "OUTPUTS", "pb_step_function"]
@@ -64,7 +64,7 @@ def pb_step_function() -> ca.Function:
     ``nis`` of the update and whether it was ``accepted`` (determined and within the
     gate; otherwise the belief is the prediction).
     """
-    stats = _statistics(True).function
+    stats = statistics(True).function
     decide = determination_function(6)
     predict, update = fused_functions()
     law = io_law()

@@ -34,8 +34,8 @@ from numpy.typing import NDArray
 from tt1d_ctrl.control.camera1_heading import votes_batch
 from tt1d_ctrl.conventions import wrap_angle
 from tt1d_ctrl.functions import Evaluator, casadi_function
-from tt1d_ctrl.geometry._linear_fit import _fix_signs, _null_vectors, _unit_tensor
 from tt1d_ctrl.geometry.fixed_views import design_rows
+from tt1d_ctrl.geometry.kernels import fix_signs, null_vectors, unit_tensor
 from tt1d_ctrl.runtime.meter import CurrentFit, determination_function
 from tt1d_ctrl.runtime.observation import Bearings
 from tt1d_ctrl.sim.bearing_sensor import BearingSensor, view_function
@@ -115,7 +115,7 @@ class _Lockstep:
         self._CT = np.array(contractions).transpose(1, 0, 2, 3).copy()  # (2, B, 6, n)
         # IB runs: the whole fit, their estimate needs no covariance (PB: the rows)
         self.fitted = [r.res.scenario.scheme == "ib" for r in runs]
-        self.unit = Evaluator(_mapped(_unit_tensor(True).function, B))
+        self.unit = Evaluator(_mapped(unit_tensor(True).function, B))
         self.decide = Evaluator(_mapped(determination_function(6), B))
         self._vt = _columns(self.unit.inputs[0])
         _, self._s, min_gap = map(_columns, self.decide.inputs)
@@ -140,13 +140,13 @@ class _Lockstep:
         if fitted:
             for j in list(fitted):
                 try:
-                    sv, vt = _null_vectors(M[j])
+                    sv, vt = null_vectors(M[j])
                 except np.linalg.LinAlgError:  # its own step raises it again
                     fitted.remove(j)
                     continue
                 self._vt[:, 6 * j : 6 * j + 6] = vt
                 self._s[:, j] = sv
-            T = _fix_signs(_columns(self.unit.run()[0]).T)  # (B, 8), fresh
+            T = fix_signs(_columns(self.unit.run()[0]).T)  # (B, 8), fresh
             self.decide.inputs[0][...] = T.T.reshape(self.decide.inputs[0].shape)
             N, gap, determined, degenerate = map(_columns, self.decide.run())
             self._preload_headings(fitted, N, determined, degenerate)
@@ -225,7 +225,7 @@ def simulate_alone(sc: Scenario, *, fused: bool = True) -> SimulationResult | Ru
         The record, or the exception the run raised (a campaign's failed run).
     """
     try:
-        return simulate(sc, fused=fused)
+        return simulate(sc, fused=fused, warn=False)  # a campaign's run
     except _ERRORS as exc:
         return exc
 

@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-from tt1d_ctrl.control.sliding_mode import Phase
+from tt1d_ctrl.assembly.components import law_of
 from tt1d_ctrl.conventions import TENSOR_LABELS
 from tt1d_ctrl.sim.simulation import SimulationResult
 
@@ -42,9 +42,9 @@ def trajectory_table(res: SimulationResult) -> tuple[list[str], np.ndarray]:
     -------
     names : list of str
         Column names, each with its unit where it has one (``t_s``, ``x_m``,
-        ``phi_deg``, ``v_mps``, ``omega_radps``, the law's columns named for the
-        law (:func:`_law_columns`), ...; the PB estimate columns only when the run
-        has an estimate).
+        ``phi_deg``, ``v_mps``, ``omega_radps``, the law's own columns
+        (:attr:`~tt1d_ctrl.contracts.LawSpec.columns`), ...; the PB estimate columns
+        only when the run has an estimate).
     rows : ndarray, shape (n + 1, len(names))
         The values: one row per control step, then the end.
     """
@@ -83,35 +83,13 @@ def trajectory_table(res: SimulationResult) -> tuple[list[str], np.ndarray]:
 
 
 def _law_columns(res: SimulationResult) -> dict[str, np.ndarray]:
-    """What the law logged at each step, named for the run's law.
+    """What the law logged at each step: its spec's columns, in the file's units.
 
-    The sliding mode: its outputs ``xi``, their references, the surfaces ``s`` and
-    ``det D``; the polar law: ``rho`` (in units of camera 1's distance), the
-    target's bearing ``alpha``, the heading ``phi2`` and the line of sight
-    ``gamma``; PB: the reference of law (13) and its tracking error (the estimate
-    has its own columns). NaN at the IB steps before the loop closes (the
-    bootstrap, the turn towards the target), where the law computes none.
+    NaN at the steps where the law computed none (the image-based laws' bootstrap
+    and turn towards the target).
     """
-    o, r, s = res.outputs, res.refs, res.s
-    sc = res.scenario
-    if sc.scheme == "ib":  # before the loop closes the law logs nothing: NaN
-        idle = np.isin(res.phase, (Phase.BOOTSTRAP, Phase.ALIGN))[:, None]
-        o, r, s = (np.where(idle, np.nan, a) for a in (o, r, s))
-        det = np.where(idle[:, 0], np.nan, res.det)
-    if sc.scheme == "pb":
-        return {
-            "ref_x_m": r[:, 0], "ref_y_m": r[:, 1],
-            "error_x_m": s[:, 0], "error_y_m": s[:, 1],
-        }  # fmt: skip
-    if sc.ib.law == "polar":
-        return {
-            "rho": o[:, 0], "alpha_deg": np.degrees(o[:, 1]),
-            "phi2_deg": np.degrees(s[:, 0]), "gamma_deg": np.degrees(s[:, 1]),
-        }  # fmt: skip
-    return {
-        "xi1": o[:, 0], "xi2": o[:, 1], "xi1_ref": r[:, 0], "xi2_ref": r[:, 1],
-        "s1": s[:, 0], "s2": s[:, 1], "det_D": det,
-    }  # fmt: skip
+    columns = law_of(res.scenario).columns
+    return {c.csv_name: c.to_csv(res.law[:, i]) for i, c in enumerate(columns)}
 
 
 def write_trajectory(res: SimulationResult, path: Path) -> None:

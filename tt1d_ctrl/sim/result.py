@@ -11,6 +11,7 @@ from dataclasses import dataclass, field, fields
 import numpy as np
 from numpy.typing import NDArray
 
+from tt1d_ctrl.assembly.components import law_of
 from tt1d_ctrl.sim.scenario import Scenario
 
 __all__ = ["SimulationResult", "allocate"]
@@ -28,6 +29,8 @@ class SimulationResult:
     determined : (n,) bool.  outputs, refs : (n, 2) controlled outputs and references
     (IB: xi; PB: estimated position, m).  s : (n, 2) IB sliding surfaces or PB
     tracking errors.  det : (n,) det of the IB decoupling matrix.  phase : (n,) int.
+    law : (n, c) the law's own columns (its spec's ``columns``; NaN where it computed
+    none).
     x_hat : (n + 1, 3) and sigma : (n + 1, 3) PB estimate and its standard deviations
     (None for IB).  nees, nis : (n,) PB filter consistency (nan before updates).
     tracking : dict, figures of the rendered camera's image chain (empty for the
@@ -45,6 +48,7 @@ class SimulationResult:
     s: NDArray[np.float64]
     det: NDArray[np.float64]
     phase: NDArray[np.int_]
+    law: NDArray[np.float64]
     x_hat: NDArray[np.float64] | None = None
     sigma: NDArray[np.float64] | None = None
     nis: NDArray[np.float64] | None = None
@@ -103,6 +107,7 @@ def allocate(sc: Scenario, n: int) -> SimulationResult:
         s=np.zeros((n, 2)),
         det=np.zeros(n),
         phase=np.zeros(n, dtype=int),
+        law=np.full((n, len(law_of(sc).columns)), np.nan),
         x_hat=np.zeros((n + 1, 3)) if pb else None,
         sigma=np.zeros((n + 1, 3)) if pb else None,
         nis=np.full(n, np.nan) if pb else None,

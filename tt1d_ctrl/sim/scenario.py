@@ -7,10 +7,14 @@ parameter dataclass of the component it configures, defined with that component:
 :class:`~tt1d_ctrl.sim.scene.SceneParams`, ``[sensor]``
 :class:`~tt1d_ctrl.sim.bearing_sensor.SensorParams`, ``[camera]``
 :class:`~tt1d_ctrl.vision.camera_params.CameraParams`, ``[ib]``
-:class:`~tt1d_ctrl.control.sliding_mode.IBParams`, ``[pb]``
-:class:`~tt1d_ctrl.control.io_linearizing.PBParams`; ``[tolerances]`` is the run's
-own. :class:`Scenario` composes them and :func:`validate` checks the rules that span
-tables. Reading TOML is :mod:`tt1d_ctrl.sim.scenario_io` (:func:`load_scenario`);
+:class:`~tt1d_ctrl.control.ib_params.IBParams`, ``[pb]``
+:class:`~tt1d_ctrl.control.io_linearizing.PBParams`, ``[safety]``
+:class:`~tt1d_ctrl.runtime.controller.SafetyParams` (a robot's controller; the
+simulator's clock is exact); ``[tolerances]`` is the run's own; a law of an
+installed package with a table of its own reads ``[its name]``. :class:`Scenario`
+composes them and :func:`validate` checks the rules that span tables and those of
+the scenario's components (:mod:`tt1d_ctrl.contracts`). Reading TOML is
+:mod:`tt1d_ctrl.sim.scenario_io` (:func:`load_scenario`);
 anything unknown, missing, non-finite, of the wrong type or out of range raises
 ``ValueError`` with a one-line message naming the key (``robot.x0``) and what is
 expected.
@@ -24,9 +28,11 @@ from typing import Any
 
 import numpy as np
 
+from tt1d_ctrl.assembly.components import components_of, law_of
+from tt1d_ctrl.control.ib_params import IBParams
 from tt1d_ctrl.control.io_linearizing import PBParams
-from tt1d_ctrl.control.sliding_mode import IBParams
 from tt1d_ctrl.params import DEG, check_fields, key
+from tt1d_ctrl.runtime.controller import SafetyParams
 from tt1d_ctrl.sim.bearing_sensor import SensorParams
 from tt1d_ctrl.sim.robot import RobotParams
 from tt1d_ctrl.sim.scene import SceneParams
@@ -38,6 +44,7 @@ __all__ = [
     "IBParams",
     "PBParams",
     "RobotParams",
+    "SafetyParams",
     "Scenario",
     "SceneParams",
     "SensorParams",
@@ -86,9 +93,15 @@ class Scenario:
     ib: IBParams = field(default_factory=IBParams)
     pb: PBParams = field(default_factory=PBParams)
     tolerances: Tolerances = field(default_factory=Tolerances)
+    safety: SafetyParams = field(default_factory=SafetyParams)
+    #: The table of a law that has its own (``[name]`` in the file), else None.
+    law_params: Any = None
 
     def __post_init__(self) -> None:
         check_fields(self, "")  # scheme, duration, seed (the tables check theirs)
+        own = law_of(self).params
+        if own is not None and self.law_params is None:  # the law's defaults
+            object.__setattr__(self, "law_params", own())
         steps = self.duration / self.period
         if steps > MAX_STEPS:  # its arrays would not fit in memory: say so first
             raise ValueError(
@@ -179,11 +192,15 @@ TABLES = {
     "ib": IBParams,
     "pb": PBParams,
     "tolerances": Tolerances,
+    "safety": SafetyParams,
 }
 
 
 def validate(sc: Scenario) -> Scenario:
-    """Check a scenario's values and cross-field rules; return it or raise.
+    """Check a scenario's values and cross-table rules; return it or raise.
+
+    The rules of the scenario's own tables (:data:`RULES`), then those of its
+    components (:meth:`~tt1d_ctrl.contracts.Spec.check`: its law's, its filter's).
 
     Parameters
     ----------
@@ -202,58 +219,34 @@ def validate(sc: Scenario) -> Scenario:
     """
     # Each table checked its own fields when it was made (its __post_init__).
     check_fields(sc, "")
-    if sc.scene.height[0] > sc.scene.height[1]:
+    for rule in RULES:
+        rule(sc)
+    for spec in components_of(sc):
+        spec.check(sc)
+    return sc
+
+
+def _scene_rules(sc: Scenario) -> None:
+    """The scene's ranges and camera 1's stated pose."""
+    scene = sc.scene
+    if scene.height[0] > scene.height[1]:
         raise ValueError("scene.height_m = [low, high]: low must not exceed high")
-    if abs(sc.ib.bootstrap_v) > sc.robot.v_max:
-        raise ValueError(
-            f"ib.bootstrap_v_mps = {sc.ib.bootstrap_v}: must not exceed "
-            f"robot.v_max_mps = {sc.robot.v_max}"
-        )
-    if (
-        sc.scheme == "pb"
-        and sc.pb.camera1_state == "estimated"
-        and sc.scene.camera1 == "initial"
-        and sc.pb.filter != "ekf"
-    ):
-        raise ValueError(
-            f"pb.camera1_state = 'estimated' needs pb.filter = 'ekf' (got "
-            f"{sc.pb.filter!r}); set pb.camera1_state = 'known' for the UKF or the "
-            "fused EKF"
-        )
-    if sc.scheme == "pb" and sc.pb.measurement_noise == "estimated":
-        points = sc.scene.points
-        n = len(points) if points is not None and len(points) else sc.scene.count
-        if n <= 5:
-            raise ValueError(
-                f"pb.measurement_noise = 'estimated' needs at least 6 landmarks, got "
-                f"{n}: 5 triplets fit the 5 unknowns of the calibrated tensor "
-                "exactly and leave no residual to estimate R from; add landmarks "
-                "or set pb.measurement_noise = 'fixed'"
-            )
-    prior = sc.pb.prior_pose if sc.pb.prior_pose is not None else sc.robot.x0
-    if sc.scheme == "pb" and abs(prior[1]) < 1e-9:
-        raise ValueError(
-            "pb: the start (pb.prior_pose, or robot.x0) has y = 0, abeam of the "
-            "target: the reference path x = x0 (y / y0)^p needs y0 != 0"
-        )
-    if sc.scheme == "ib" and sc.ib.law == "polar" and sc.scene.camera1 != "initial":
-        raise ValueError(
-            "ib.law = 'polar' needs scene.camera1 = 'initial' (it resolves the "
-            "tensor's sign and camera 2's heading from the straight start at camera 1, "
-            "theory §13); use ib.law = 'sliding_mode' with a stated camera 1"
-        )
-    if sc.scene.camera1 == "pose" and sc.scene.camera1_pose is None:
+    if scene.camera1 == "pose" and scene.camera1_pose is None:
         raise ValueError(
             "scene.camera1 = 'pose' needs scene.camera1_pose = [x_m, y_m, phi_deg]"
         )
-    if sc.scene.radius_min >= sc.scene.radius_max:
+    if scene.radius_min >= scene.radius_max:
         raise ValueError("scene.radius_min_m must be smaller than scene.radius_max_m")
-    lo, hi = sc.scene.sector
+    lo, hi = scene.sector
     if not lo < hi <= lo + 2 * math.pi + 1e-9:
         raise ValueError(
             "scene.sector_deg = [low, high]: need low < high <= low + 360, got "
             f"[{math.degrees(lo):g}, {math.degrees(hi):g}]"
         )
+
+
+def _camera_rules(sc: Scenario) -> None:
+    """The camera's pixels, rim and tracks; a centre error needs the omni model."""
     cam = sc.camera
     if any(v != round(v) for v in cam.image_size):
         raise ValueError(f"camera.image_size_px = {list(cam.image_size)}: whole pixels")
@@ -261,26 +254,48 @@ def validate(sc: Scenario) -> Scenario:
         raise ValueError("camera.blind_px must be smaller than camera.rim_px")
     if cam.min_tracks > cam.max_tracks:
         raise ValueError("camera.min_tracks must not exceed camera.max_tracks")
-    for i, k in enumerate(sc.pb.k):
-        if sc.scheme == "pb" and not 0 < k * sc.pb.Ts < 2:
-            raise ValueError(
-                f"pb.k[{i}] = {k}: k * Ts = {k * sc.pb.Ts:.3g} must lie in (0, 2) for "
-                "the discrete closed loop to be stable (theory E11)"
-            )
-    if sc.scheme == "pb" and sc.robot.ell == 0:
+    if any(cam.center_error) and cam.mode == "ideal" and cam.model != "omni":
         raise ValueError(
-            "robot.ell_m = 0: the IO-linearising law (13) is singular for ell = 0 "
-            "(det M = ell); the position-based scheme needs a camera offset"
+            "camera.center_error_px with camera.mode = 'ideal' needs "
+            "camera.model = 'omni' (the ideal sensor projects every landmark)"
         )
-    if sc.scheme == "pb" and sc.robot.ell_model == 0:
+
+
+def _robot_rules(sc: Scenario) -> None:
+    """The bootstrap's speed is one the robot can drive."""
+    if sc.scheme == "ib" and abs(sc.ib.bootstrap_v) > sc.robot.v_max:
         raise ValueError(
-            f"robot.ell_error_m = {sc.robot.ell_error}: the controller's offset "
-            "ell_m + ell_error_m = 0 makes law (13) singular"
+            f"ib.bootstrap_v_mps = {sc.ib.bootstrap_v}: must not exceed "
+            f"robot.v_max_mps = {sc.robot.v_max}"
         )
-    if any(sc.camera.center_error) and sc.camera.mode == "ideal":
-        if sc.camera.model != "omni":
-            raise ValueError(
-                "camera.center_error_px with camera.mode = 'ideal' needs "
-                "camera.model = 'omni' (the ideal sensor projects every landmark)"
-            )
-    return sc
+
+
+def _pb_rules(sc: Scenario) -> None:
+    """An estimated ``R`` needs a residual: more landmarks than unknowns."""
+    if sc.scheme != "pb" or sc.pb.measurement_noise != "estimated":
+        return
+    points = sc.scene.points
+    n = len(points) if points is not None and len(points) else sc.scene.count
+    if n <= 5:
+        raise ValueError(
+            f"pb.measurement_noise = 'estimated' needs at least 6 landmarks, got "
+            f"{n}: 5 triplets fit the 5 unknowns of the calibrated tensor "
+            "exactly and leave no residual to estimate R from; add landmarks "
+            "or set pb.measurement_noise = 'fixed'"
+        )
+
+
+def _law_table_rule(sc: Scenario) -> None:
+    """A law with a table of its own has it, of its type."""
+    spec = law_of(sc)
+    if spec.params is None:
+        return
+    if not isinstance(sc.law_params, spec.params):
+        raise ValueError(
+            f"the law {spec.name!r} reads the table [{spec.name}] "
+            f"({spec.params.__name__}), got {type(sc.law_params).__name__}"
+        )
+
+
+#: The rules that span the scenario's own tables, in the order checked.
+RULES = (_robot_rules, _pb_rules, _scene_rules, _camera_rules, _law_table_rule)

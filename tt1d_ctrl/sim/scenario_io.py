@@ -12,11 +12,13 @@ import json
 import re
 import tomllib
 from collections.abc import Mapping
-from dataclasses import MISSING, fields
+from dataclasses import MISSING, fields, replace
 from pathlib import Path
 from typing import Any
 
+from tt1d_ctrl import registry
 from tt1d_ctrl.params import to_si
+from tt1d_ctrl.registry import DEFAULT, ROLES
 from tt1d_ctrl.sim.scenario import TABLES, Scenario, validate
 
 __all__ = [
@@ -77,7 +79,39 @@ def parse_scenario(data: dict[str, Any]) -> Scenario:
     ValueError
         Naming the bad key and what is expected.
     """
-    return validate(_build(Scenario, data, ""))
+    data = dict(data)
+    own = _own_table(data)
+    sc = _build(Scenario, data, "")
+    if own is not None:
+        spec, table = own
+        sc = replace(sc, law_params=_build(spec.params, table, f"{spec.name}."))
+    return validate(sc)
+
+
+def _own_table(data: dict[str, Any]) -> tuple[Any, dict[str, Any]] | None:
+    """The selected law's own table ``[name]``, taken out of ``data``, and its spec.
+
+    None when the file has no table named for its law (a law with a table of its
+    own then takes its defaults).
+    """
+    scheme = data.get("scheme")
+    if scheme not in ("ib", "pb"):
+        return None  # the parser names a missing or bad scheme
+    table = data.get(scheme, {})
+    name = None
+    if isinstance(table, dict):
+        name = table.get("law", DEFAULT[f"{scheme}.law"])
+    if not isinstance(name, str) or name in TABLES or name not in data:
+        return None
+    spec = registry.law_spec(name, scheme)
+    if spec.params is None:
+        raise ValueError(
+            f"[{name}]: the law {name!r} has no table of its own (it reads [{scheme}])"
+        )
+    own = data.pop(name)
+    if not isinstance(own, dict):
+        raise ValueError(f"{name} = {own!r}: expected a table [{name}]")
+    return spec, own
 
 
 def load_scenario(
@@ -153,7 +187,7 @@ def _set(data: dict[str, Any], key: str, value: Any) -> None:
 #: ran, not with today's defaults.
 _LEGACY: dict[str, dict[str, Any]] = {
     "ib": {
-        "law": "sliding_mode",  # the only law before the polar one
+        "law": ROLES["legacy_ib_law"],  # the only law before the polar one
         "phi1_source": "given",
         "settle_layer": 0.0,
         "step2_distance": "xi1",
@@ -231,6 +265,11 @@ def scenario_from_dict(data: dict[str, Any]) -> Scenario:
             for name, cls in TABLES.items()
         }
         top = {k: v for k, v in data.items() if k not in TABLES}
-        return validate(Scenario(**top, **tables))
+        own = top.pop("law_params", None)
+        sc = Scenario(**top, **tables)
+        if own is not None:
+            cls = type(sc.law_params)
+            sc = replace(sc, law_params=cls(**{k: tup(v) for k, v in own.items()}))
+        return validate(sc)
     except (TypeError, KeyError, AttributeError) as exc:
         raise ValueError(f"does not describe a scenario ({exc})") from None

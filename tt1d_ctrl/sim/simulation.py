@@ -7,8 +7,10 @@ actuators accept it at most at their actuation rate, and the plant moves exactly
 under the held command. Ground truth reaches only the plant, the sensor's projection
 and the analysis below; never a controller or the filter.
 
-This module holds the loop, the PB filter built from the scenario's tables
-(:func:`make_filter`) and the analysis of a run (:func:`summarize`). The record is
+This module holds the loop and the analysis of a run (:func:`summarize`); the
+controller, its law and the PB filter are built from the scenario's components by
+:mod:`tt1d_ctrl.assembly.build` (:func:`make_controller`, :func:`make_filter`, both
+re-exported here). The record is
 :class:`~tt1d_ctrl.sim.result.SimulationResult` (re-exported here), the sensor
 :class:`~tt1d_ctrl.sim.measure.Measure`. The control is the runtime controller a
 robot runs (:class:`~tt1d_ctrl.runtime.controller.RuntimeController`: tracking,
@@ -24,16 +26,11 @@ from collections.abc import Callable
 import numpy as np
 from numpy.typing import NDArray
 
+from tt1d_ctrl.assembly.build import make_controller, make_filter, prior_of_start
+from tt1d_ctrl.assembly.design import warn_design
 from tt1d_ctrl.conventions import wrap_angle
-from tt1d_ctrl.filters.augmented_ekf import AugmentedEKF
-from tt1d_ctrl.filters.ekf import FilterParams, TensorEKF
-from tt1d_ctrl.filters.fused_ekf import FusedEKF
-from tt1d_ctrl.runtime.controller import Command, RuntimeController, SafetyParams
-from tt1d_ctrl.runtime.estimator import Estimator
+from tt1d_ctrl.runtime.controller import Command, SafetyParams
 from tt1d_ctrl.runtime.observation import Observation
-from tt1d_ctrl.runtime.steppers import StepLog
-
-# The "x as x" imports re-export names that lived here before the split.
 from tt1d_ctrl.sim.measure import Measure
 from tt1d_ctrl.sim.metrics import chattering, envelope, judged, pose_error
 from tt1d_ctrl.sim.result import SimulationResult, allocate
@@ -60,6 +57,7 @@ def simulate(
     fused: bool = True,
     observations: Callable[[int, Observation], None] | None = None,
     references: Callable[[dict[str, NDArray]], None] | None = None,
+    warn: bool = True,
 ) -> SimulationResult:
     """Run the closed loop of a scenario.
 
@@ -88,12 +86,23 @@ def simulate(
         camera 1 is not the start, ``"start"``; grey uint8); with the ideal sensor
         seeing every landmark, the fixed views' bearings ``"theta1"``, ``"theta3"``
         (rad).
+    warn : bool
+        Raise the scenario's design warnings first (the package's own reruns of a
+        scenario's variants, and a CLI that has said them, pass False).
 
     Returns
     -------
     SimulationResult
         Time-major arrays and the summary.
+
+    Warns
+    -----
+    DesignWarning
+        Where the scenario is outside its components' design
+        (:func:`~tt1d_ctrl.assembly.design.design_warnings`), before the run.
     """
+    if warn:
+        warn_design(sc)
     run = Run(sc, frames=frames, fused=fused)
     measure, robot, period = run.measure, run.robot, run.period
     if references is not None:
@@ -260,131 +269,6 @@ class Run:
         res.tracking = self.measure.figures()
         res.summary = summarize(res, self.period)
         return res
-
-
-def make_controller(
-    sc: Scenario,
-    estimator: Estimator,
-    log: StepLog | None = None,
-    *,
-    fused: bool = True,
-    safety: SafetyParams | None = None,
-) -> RuntimeController:
-    """The runtime controller a scenario describes, for any client.
-
-    Parameters
-    ----------
-    sc : Scenario
-        The scheme, its law's table, ``robot.ell_model`` (the offset the law and
-        the filter assume), ``sensor.min_gap``, and for PB the filter's settings and
-        prior (:func:`make_filter`).
-    estimator : Estimator
-        The measurement path for the observations the client will give (fixed
-        views, triplets, or a tracker of images).
-    log : StepLog, optional
-        Where the steps are logged (default: the controller's own growing record).
-    fused : bool
-        Use the fused PB step where it applies.
-    safety : SafetyParams, optional
-        Hold and clock-jump limits (default: relative to the control period).
-
-    Returns
-    -------
-    RuntimeController
-    """
-    period = control_period(sc)
-    filter_args: dict = {}
-    if sc.scheme == "pb":
-        ekf, prior = make_filter(sc, sc.camera1())
-        filter_args = {"pb_filter": ekf, "prior": prior}
-    return RuntimeController(
-        sc.scheme,
-        estimator,
-        period,
-        log,
-        ib=sc.ib,
-        pb=sc.pb,
-        ell=sc.robot.ell_model,
-        min_gap=sc.sensor.min_gap,
-        fused=fused,
-        safety=safety,
-        limits=(sc.robot.v_max, sc.robot.omega_max),
-        **filter_args,
-    )
-
-
-#: The random stream of the drawn prior (a second key beside the seed).
-_PRIOR_STREAM = 0x7072  # "pr"
-
-
-def prior_of_start(sc: Scenario) -> NDArray[np.float64]:
-    """The PB filter's prior mean of the start pose (m, m, rad).
-
-    Parameters
-    ----------
-    sc : Scenario
-        Its ``pb.prior_pose`` (stated), else ``pb.prior_error``: "drawn" adds to the
-        true start ``robot.x0`` an error from ``N(0, diag(pb.prior_sigma^2))``, drawn
-        from its own stream of the run's seed (the other draws are unchanged);
-        "none" is the true start.
-
-    Returns
-    -------
-    ndarray, shape (3,)
-        The prior mean, heading wrapped.
-    """
-    p = sc.pb
-    if p.prior_pose is not None:
-        return np.array(p.prior_pose, dtype=float)
-    prior = np.array(sc.robot.x0, dtype=float)
-    if p.prior_error == "drawn":
-        rng = np.random.default_rng([sc.seed, _PRIOR_STREAM])
-        prior += rng.normal(0.0, 1.0, 3) * np.asarray(p.prior_sigma)
-        prior[2] = wrap_angle(prior[2])
-    return prior
-
-
-def make_filter(sc: Scenario, camera1: NDArray[np.float64]):
-    """The PB scheme's filter (``pb.filter``) and its prior of the start pose.
-
-    Camera 1 as the filter knows it: when it is the start view (``scene.camera1 =
-    "initial"``), either part of the state, correlated with the start
-    (``pb.camera1_state = "estimated"``,
-    :class:`~tt1d_ctrl.filters.augmented_ekf.AugmentedEKF`), or the prior mean taken
-    as exact (``"known"``); else the stated auxiliary pose ``camera1``.
-
-    Parameters
-    ----------
-    sc : Scenario
-        The scenario: its ``pb`` table (filter kind, period, noise and prior),
-        ``robot.ell_model`` (m, the offset the filter assumes) and ``scene.camera1``.
-    camera1 : ndarray, shape (3,)
-        The pose of camera 1 (m, m, rad), used when it is not the start view.
-
-    Returns
-    -------
-    filter : TensorEKF, FusedEKF or AugmentedEKF
-        Initialised at the prior, with ``R = measurement_sigma^2 I`` by default.
-    prior : ndarray, shape (3,)
-        The prior mean of the start (:func:`prior_of_start`), m, m, rad.
-    """
-    p = sc.pb
-    prior = prior_of_start(sc)
-    start_view = sc.scene.camera1 == "initial"
-    c1_hat = prior.copy() if start_view else camera1
-    params = FilterParams(
-        Ts=p.Ts,
-        ell=sc.robot.ell_model,
-        c1=c1_hat,
-        Q=np.diag(np.square(p.process_sigma)),
-        R=np.eye(3) * p.measurement_sigma**2,
-        kind="ukf" if p.filter == "ukf" else "ekf",
-    )
-    P0 = np.diag(np.square(p.prior_sigma))
-    if start_view and p.camera1_state == "estimated":
-        return AugmentedEKF(params, prior, P0), prior
-    filter_class = FusedEKF if p.filter == "ekf_fused" else TensorEKF
-    return filter_class(params, prior, P0), prior
 
 
 def _belief_statistics(res: SimulationResult, P: NDArray[np.float64]) -> None:
