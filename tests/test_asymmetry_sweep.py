@@ -115,8 +115,9 @@ def test_centre_only_error_grows_with_the_asymmetry_calibrated_does_not(loops):
     # margin on both: the bearing errors' bands, a centre-only position error that
     # grows with the asymmetry and reaches 5 cm at 1.1, headings beyond 5 deg (the 3
     # deg tolerance, failed) for the asymmetric centre-only runs, and calibrated runs
-    # within 1.3 cm (the seeds' spread above; seed 0 ended 5.1 mm away on one EPYC,
-    # where 5 mm had been asserted) and 2 deg, far from the centre-only 5 cm.
+    # converged by the scenario's own tolerances (5 cm, 3 deg), within 2 deg, and at
+    # fy/fx = 1.1 at most a fifth of the centre-only run's distance (seed 0, EPYC:
+    # 0.51 against 10.4 cm).
     by = {(r["bearings"], r["fy_over_fx"]): r for r in loops["results"]}
     ratios = (1.0, 1.05, 1.1)
     median = [by["centre", a]["tracking_bearing_error_median_deg"] for a in ratios]
@@ -129,9 +130,11 @@ def test_centre_only_error_grows_with_the_asymmetry_calibrated_does_not(loops):
         run = by["calibrated", a]
         assert run["tracking_bearing_error_median_deg"] < 0.1
         assert run["tracking_bearing_error_p90_deg"] < 0.4
-        assert run["position_error_m"] < 0.013 and run["stopped"] is None
+        assert run["outcome"] == "converged" and run["stopped"] is None
         assert run["orientation_error_deg"] < 2.0
         assert run["focal"] == [130.0, 130.0 * a]
+    far = by["centre", 1.1]["position_error_m"]
+    assert by["calibrated", 1.1]["position_error_m"] < 0.2 * far
     calibrated = [
         by["calibrated", a]["tracking_bearing_error_median_deg"] for a in (1.0, 1.1)
     ]

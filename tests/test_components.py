@@ -15,7 +15,7 @@ import pytest
 from tt1d_ctrl import registry
 from tt1d_ctrl.assembly.components import law_of
 from tt1d_ctrl.assembly.design import design_warnings
-from tt1d_ctrl.contracts import Column, FilterSpec, LawSpec
+from tt1d_ctrl.contracts import Column, FilterSpec, ImageLaw, LawSpec, PoseLaw
 from tt1d_ctrl.errors import DesignWarning
 from tt1d_ctrl.sim.outputs import trajectory_table
 from tt1d_ctrl.sim.scenario_io import load_scenario
@@ -106,6 +106,19 @@ def test_builtin_specs_keep_their_contract():
         assert all(isinstance(c, Column) for c in spec.columns)
     for name in registry.names("filters"):
         assert isinstance(registry.filter_spec(name), FilterSpec)
+
+
+@pytest.mark.parametrize(("name", "kind"), [("ib_polar", ImageLaw),
+                                            ("paper_ib", ImageLaw),
+                                            ("paper_pb", PoseLaw)])  # fmt: skip
+def test_the_built_laws_keep_their_calling_shape(name, kind):
+    from tt1d_ctrl.contracts import PoseFilter
+    from tt1d_ctrl.sim.simulation import Run
+
+    ctrl = Run(load_scenario(ROOT / "sims" / f"{name}.toml")).ctrl
+    assert isinstance(ctrl.stepper.law, kind)
+    if kind is PoseLaw:
+        assert isinstance(ctrl.stepper.filter, PoseFilter)
     assert registry.names("laws", "pb") == ("io_linearizing",)
 
 
@@ -128,7 +141,23 @@ def test_trajectory_columns_are_the_laws_own(name):
         j = names.index(column.csv_name)
         logged = res.law[:, i]
         np.testing.assert_array_equal(rows[:-1, j], column.to_csv(logged))
-    assert isinstance(res.law, np.ndarray) and res.law.shape[1] == len(spec.columns)
+    assert res.law.shape[1] == len(spec.columns)
+    # the columns hold what the law's analyses read from its record's terms
+    law = {c.name: res.law[:, i] for i, c in enumerate(spec.columns)}
+    done = np.isfinite(res.law).all(axis=1)
+    assert done.sum() >= 5  # PB: 6 steps of 0.5 s
+    expected = {
+        "polar": {"rho": res.outputs[:, 0], "alpha": res.outputs[:, 1],
+                  "phi2": res.s[:, 0], "gamma": res.s[:, 1]},
+        "sliding_mode": {"xi1": res.outputs[:, 0], "xi2": res.outputs[:, 1],
+                         "xi1_ref": res.refs[:, 0], "xi2_ref": res.refs[:, 1],
+                         "s1": res.s[:, 0], "s2": res.s[:, 1], "det_D": res.det},
+        "io_linearizing": {"ref_x": res.refs[:, 0], "ref_y": res.refs[:, 1],
+                           "error_x": res.s[:, 0], "error_y": res.s[:, 1]},
+    }[spec.name]  # fmt: skip
+    assert law.keys() == expected.keys()
+    for key, values in expected.items():
+        np.testing.assert_array_equal(law[key][done], values[done], err_msg=key)
     # IB: nothing logged while the straight bootstrap runs (NaN), the law's after
     if sc.scheme == "ib":
         boot = res.phase == 0
@@ -196,7 +225,7 @@ def test_a_plugin_law_runs_where_the_packages_do(plugin, tmp_path):
     assert np.abs(res.u[:, 0]).max() <= cap + 1e-12
     assert np.abs(res.u[closed, 0]).max() == pytest.approx(cap)
     free = simulate(sc.with_overrides(ib__law="polar", law_params=None))
-    assert np.abs(free.u[:, 0]).max() > cap + 0.05  # the package's law is faster
+    assert np.abs(free.u[:, 0]).max() > 2 * cap  # the package's law: 0.245 m/s
     with pytest.raises(ValueError, match=r"capped_polar\.v_cap_mps = -1"):
         load_scenario(_capped_file(tmp_path, -1))
 
@@ -204,7 +233,7 @@ def test_a_plugin_law_runs_where_the_packages_do(plugin, tmp_path):
     path = _capped_file(tmp_path, cap)
     run = _cli(["simulate", str(path), "--out", "run", "--bag", "run.mcap",
                 "--quiet"], plugin, tmp_path)  # fmt: skip
-    assert run.returncode in (0, 1), run.stderr
+    assert run.returncode == 0, run.stderr  # ran to its end (14 s, capped: 0.12 m/s)
     header = (tmp_path / "run" / "trajectory.csv").read_text().splitlines()[0]
     assert all(c.csv_name in header.split(",") for c in law_of(sc).columns)
     saved = json.loads((tmp_path / "run" / "scenario.json").read_text())
@@ -220,17 +249,18 @@ def test_a_plugin_law_runs_where_the_packages_do(plugin, tmp_path):
     assert "alpha_rad" in " ".join(labels)
     sweep = _cli(["sweep", str(path), "--runs", "3", "--out", "sweep",
                   "--set", "sweep.x_m=[-0.5, 0.5]"], plugin, tmp_path)  # fmt: skip
-    assert sweep.returncode in (0, 1), sweep.stderr
+    assert sweep.returncode == 0, sweep.stderr
     assert (tmp_path / "sweep" / "campaign.json").is_file()
     report = _cli(["report", str(path), "--out", "rep", "--no-basin",
                    "--mc-runs", "0", "--no-variants"], plugin, tmp_path)  # fmt: skip
-    assert report.returncode in (0, 1), report.stderr
+    assert report.returncode == 0, report.stderr
     md = (tmp_path / "rep" / "report.md").read_text()
-    assert "ib.polar_lyapunov" in md or "polar" in md
+    # its spec's verdicts (the polar law's, which it names) and its chattering variant
+    assert "`ib.polar_lyapunov`" in md and "| `capped polar` |" in md
     # the rebuilt run is the plugin's: its folder's scenario.json
     again = _cli(["simulate", str(tmp_path / "run" / "scenario.json"), "--out",
                   "again", "--quiet"], plugin, tmp_path)  # fmt: skip
-    assert again.returncode in (0, 1), again.stderr
+    assert again.returncode == 0, again.stderr
     a = json.loads((tmp_path / "run" / "summary.json").read_text())
     b = json.loads((tmp_path / "again" / "summary.json").read_text())
     assert a["final_pose_m_m_deg"] == b["final_pose_m_m_deg"]

@@ -293,8 +293,7 @@ class Spec:
     ``ValueError`` where the scenario breaks a rule of the component;
     ``warnings(scenario)`` the lines said where the scenario is outside the
     component's design; ``verdicts(record)`` its checks,
-    ``(verdicts, details, series)`` (:mod:`tt1d_ctrl.analysis`); ``uses_truth``:
-    it reads the true pose (an oracle, for reference only).
+    ``(verdicts, details, series)`` (:mod:`tt1d_ctrl.analysis`).
     """
 
     name: str
@@ -305,7 +304,6 @@ class Spec:
     rules: Hook = None
     warnings: Hook = None
     verdicts: Hook = None
-    uses_truth: bool = False
 
     def check(self, sc: Any) -> None:
         """Raise the component's rules on a scenario (nothing when it has none).

@@ -62,10 +62,9 @@ def make_controller(
     spec = law_of(sc)
     period = sc.period
     log = StepRecord(columns=len(spec.columns)) if log is None else log
-    holder: dict[str, RuntimeController] = {}
 
-    def odometry() -> NDArray[np.float64]:
-        return holder["ctrl"].odometry
+    def odometry() -> NDArray[np.float64]:  # the controller's, once it is made
+        return ctrl.odometry
 
     table = sc.ib if sc.scheme == "ib" else sc.pb
     ell = sc.robot.ell_model
@@ -81,12 +80,11 @@ def make_controller(
         assert fspec is not None
         applies = resolve(fspec.fused)
         fixed = estimator.views is not None
-        make = PoseStepper
+        parts = (law, pose_filter, estimator, log, odometry, floor)
         if fused and applies is not None and applies(sc.pb, spec, fixed):
-            make = resolve(fspec.fused_step)  # type: ignore[assignment]
-            stepper = make(law, pose_filter, estimator, log, odometry, floor, sc.pb)
+            stepper = resolve(fspec.fused_step)(*parts, sc.pb)  # type: ignore[misc]
         else:
-            stepper = make(law, pose_filter, estimator, log, odometry, floor)
+            stepper = PoseStepper(*parts)
     ctrl = RuntimeController(
         estimator,
         period,
@@ -95,7 +93,6 @@ def make_controller(
         safety=safety if safety is not None else sc.safety,
         limits=(sc.robot.v_max, sc.robot.omega_max),
     )
-    holder["ctrl"] = ctrl
     return ctrl
 
 

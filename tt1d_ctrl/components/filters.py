@@ -16,7 +16,7 @@ The fused EKF also has a step of its own: with bearings against fixed views and 
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import NDArray
@@ -36,7 +36,9 @@ from tt1d_ctrl.runtime.steppers import PoseStepper
 __all__ = ["EKF", "EKF_FUSED", "UKF", "FusedStep"]
 
 
-def _params(sc: Any, c1: NDArray[np.float64], kind: str) -> FilterParams:
+def _params(
+    sc: Any, c1: NDArray[np.float64], kind: Literal["ekf", "ukf"]
+) -> FilterParams:
     p = sc.pb
     return FilterParams(
         Ts=p.Ts,
